@@ -1,0 +1,91 @@
+"""Camera post-processing systems: organized point clouds and per-link label images.
+
+Conventions: an organized point cloud is a float32 array (3, H, W) in the camera frame C
+(x right, y down, z forward), metres, with invalid pixels (no return, too near or too far)
+set to 0. A pixel (row v, column u) is centred at image coordinates (u + 0.5, v + 0.5), the
+convention of Drake's CameraInfo, so its ray is ((u + 0.5 - cx) / fx, (v + 0.5 - cy) / fy, 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import RenderLabel
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageLabel16I
+
+# RenderLabel values that Drake reserves (empty, do-not-render, don't-care, unspecified).
+RESERVED_LABELS = tuple(
+    int(label)
+    for label in (
+        RenderLabel.kEmpty,
+        RenderLabel.kDoNotRender,
+        RenderLabel.kDontCare,
+        RenderLabel.kUnspecified,
+    )
+)
+
+
+def pixel_rays(info: CameraInfo) -> np.ndarray:
+    """Ray directions (2, H, W) float64: (x/z, y/z) of each pixel centre, camera frame."""
+    u = (np.arange(info.width()) + 0.5 - info.center_x()) / info.focal_x()
+    v = (np.arange(info.height()) + 0.5 - info.center_y()) / info.focal_y()
+    return np.stack(np.meshgrid(u, v, indexing="xy"))
+
+
+def depth_to_organized_cloud(depth: np.ndarray, info: CameraInfo) -> np.ndarray:
+    """Back-projects a depth image (H, W) or (H, W, 1), metres, into a (3, H, W) float32
+    cloud in the camera frame; non-finite and non-positive depths give the point 0."""
+    z = np.asarray(depth, dtype=np.float64).reshape(info.height(), info.width())
+    valid = np.isfinite(z) & (z > 0)
+    z = np.where(valid, z, 0.0)
+    rays = pixel_rays(info)
+    return np.stack([rays[0] * z, rays[1] * z, z]).astype(np.float32)
+
+
+class OrganizedPointCloud(LeafSystem):
+    """depth_image (ImageDepth32F, m) -> point_cloud (numpy float32 (3, H, W), camera frame)."""
+
+    def __init__(self, info: CameraInfo):
+        super().__init__()
+        self._info = info
+        self._depth = self.DeclareAbstractInputPort(
+            "depth_image", AbstractValue.Make(ImageDepth32F(info.width(), info.height()))
+        )
+        empty = np.zeros((3, info.height(), info.width()), np.float32)
+        self.DeclareAbstractOutputPort(
+            "point_cloud",
+            lambda: AbstractValue.Make(empty.copy()),
+            self._calc_cloud,
+            prerequisites_of_calc={self._depth.ticket()},
+        )
+
+    @property
+    def camera_info(self) -> CameraInfo:
+        return self._info
+
+    def _calc_cloud(self, context, output):
+        depth = self._depth.Eval(context).data
+        output.set_value(depth_to_organized_cloud(depth, self._info))
+
+
+class LinkLabelImage(LeafSystem):
+    """Drake's label_image -> the same image with the background (Drake's reserved labels)
+    set to 0, so that every pixel holds its link label (0 = background or unlabelled)."""
+
+    def __init__(self, width: int, height: int):
+        super().__init__()
+        self._labels = self.DeclareAbstractInputPort(
+            "raw_label_image", AbstractValue.Make(ImageLabel16I(width, height))
+        )
+        self.DeclareAbstractOutputPort(
+            "label_image",
+            lambda: AbstractValue.Make(ImageLabel16I(width, height)),
+            self._calc_labels,
+            prerequisites_of_calc={self._labels.ticket()},
+        )
+
+    def _calc_labels(self, context, output):
+        raw = self._labels.Eval(context).data
+        image = output.get_mutable_value()
+        image.mutable_data[:] = np.where(np.isin(raw, RESERVED_LABELS), 0, raw)

@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+"""Build and run any station scenario with a default motion (a slow sinusoid on every
+driven joint), optionally live in Meshcat and recorded to a standalone HTML file.
+
+Example:
+  python scripts/simulate.py --scenario baxter --duration 5 --meshcat --record runs/baxter.html
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from diagrams.meshcat_tools import save_recording, start_meshcat
+from diagrams.motions import SinusoidalJointVelocity
+from diagrams.scenarios import ScenarioError, available_scenarios, load_scenario
+from diagrams.station import make_station
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--scenario",
+        default="baxter",
+        help=f"scenario name ({', '.join(available_scenarios())}) or a YAML path",
+    )
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds")
+    parser.add_argument(
+        "--amplitude", type=float, default=0.3, help="sinusoid amplitude per joint (rad)"
+    )
+    parser.add_argument("--frequency", type=float, default=0.25, help="sinusoid frequency (Hz)")
+    parser.add_argument(
+        "--visual-variant",
+        choices=["primitive", "realistic"],
+        help="override the scenario's visual variant",
+    )
+    parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    parser.add_argument(
+        "--record",
+        type=Path,
+        metavar="FILE.html",
+        help="save a Meshcat recording (implies --meshcat)",
+    )
+    parser.add_argument(
+        "--realtime",
+        type=float,
+        default=0.0,
+        help="target real-time rate (0 = as fast as possible)",
+    )
+    return parser.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    if args.visual_variant:
+        scenario.visual_variant = args.visual_variant
+    meshcat = start_meshcat() if (args.meshcat or args.record) else None
+    if meshcat is not None:
+        print(f"Meshcat: {meshcat.web_url()}")
+
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, meshcat))
+    robot = station.robot_name
+    joints = scenario.driver.joints
+    motion = builder.AddSystem(
+        SinusoidalJointVelocity(np.full(len(joints), args.amplitude), args.frequency)
+    )
+    builder.Connect(motion.get_output_port(), station.GetInputPort(f"{robot}.velocity_command"))
+    diagram = builder.Build()
+
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(args.realtime)
+    if meshcat is not None and args.record:
+        meshcat.StartRecording()
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(args.duration)
+    wall = time.perf_counter() - start
+
+    context = station.GetMyContextFromRoot(simulator.get_context())
+    q = station.GetOutputPort(f"{robot}.joint_state").Eval(context)[: len(joints)]
+    print(f"scenario {scenario.name} ({scenario.visual_variant} visuals)")
+    rate = args.duration / wall
+    print(f"simulated {args.duration:.2f} s in {wall:.2f} s (real-time factor {rate:.2f})")
+    final = ", ".join(f"{n}={v:+.3f}" for n, v in zip(joints, q, strict=True))
+    print(f"final joint positions (rad): {final}")
+    if args.record:
+        print(f"recording: {save_recording(meshcat, args.record)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,6 +1,6 @@
 # Sawyer with a Robotiq 2F-85-like gripper on a stand beside a table with 5 cm red and
 # blue cubes (the Imagined Value Gradients set-up), seen by two 64x64 RGB cameras at the
-# front-left and front-right. The arm is driven here by joint velocities; the tabletop
+# front-left and front-right, both looking at (0.5, 0, 0.9). The arm is driven here by joint velocities; the tabletop
 # issue adds end-effector actions through differential IK.
 plant_config:
   time_step: 0.002
@@ -78,8 +78,8 @@ cameras:
     renderer_class: RenderEngineVtk
     X_PB:
       base_frame: world
-      translation: [1.35, 0.45, 1.25]
-      rotation: !Rpy {deg: [-117.23, 0.0, 120.96]}
+      translation: [1.55, 0.6, 1.45]
+      rotation: !Rpy {deg: [-114.46, 0.0, 119.74]}
   camera_right:
     name: camera_right
     width: 64
@@ -92,5 +92,5 @@ cameras:
     renderer_class: RenderEngineVtk
     X_PB:
       base_frame: world
-      translation: [1.35, -0.45, 1.25]
-      rotation: !Rpy {deg: [-117.23, 0.0, 59.04]}
+      translation: [1.55, -0.6, 1.45]
+      rotation: !Rpy {deg: [-114.46, 0.0, 60.26]}

@@ -19,7 +19,6 @@ import dataclasses as dc
 import hashlib
 import importlib.metadata
 import importlib.util
-import logging
 import os
 import shutil
 import tempfile
@@ -34,8 +33,6 @@ from pydrake.multibody.tree import BodyIndex
 from tqdm import tqdm
 
 from diagrams.model_assets import MODELS_DIR, REALISTIC_PACKAGE, cache_dir, make_parser
-
-log = logging.getLogger(__name__)
 
 GENERATOR_VERSION = 2
 ROBOSUITE_VERSION = "1.5.2"

@@ -8,6 +8,7 @@ one Diagram.
 import dataclasses as dc
 from pathlib import Path
 
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective
 from pydrake.multibody.plant import MultibodyPlantConfig
@@ -91,7 +92,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path))
     except Exception as error:  # yaml_load_typed raises RuntimeError/ValueError/YAMLError
-        raise ScenarioError(f"cannot load scenario {str(path)!r}: {error}") from error
+        where = _locate_bad_field(path.read_text())
+        at = f" (at {where})" if where else ""
+        raise ScenarioError(f"cannot load scenario {str(path)!r}{at}: {error}") from error
     if not scenario.name:
         scenario.name = path.stem
     validate_scenario(scenario)
@@ -115,3 +118,71 @@ def validate_scenario(scenario: Scenario) -> None:
     for name, camera in scenario.cameras.items():
         if camera.width <= 0 or camera.height <= 0:
             raise ScenarioError(f"camera {name!r} has a non-positive image size")
+
+
+class _Tagged:
+    """A YAML node with a tag (e.g. `!Rpy`), kept so that it can be written back."""
+
+    def __init__(self, tag: str, value):
+        self.tag, self.value = tag, value
+
+
+class _TagLoader(yaml.SafeLoader):
+    pass
+
+
+class _TagDumper(yaml.SafeDumper):
+    pass
+
+
+def _construct_tagged(loader, suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        value = loader.construct_mapping(node, deep=True)
+    elif isinstance(node, yaml.SequenceNode):
+        value = loader.construct_sequence(node, deep=True)
+    else:
+        value = loader.construct_scalar(node)
+    return _Tagged("!" + suffix, value)
+
+
+def _represent_tagged(dumper, tagged: _Tagged):
+    if isinstance(tagged.value, dict):
+        return dumper.represent_mapping(tagged.tag, tagged.value)
+    if isinstance(tagged.value, list):
+        return dumper.represent_sequence(tagged.tag, tagged.value)
+    return dumper.represent_scalar(tagged.tag, tagged.value)
+
+
+_TagLoader.add_multi_constructor("!", _construct_tagged)
+_TagDumper.add_representer(_Tagged, _represent_tagged)
+
+
+def _locate_bad_field(text: str) -> str | None:
+    """The dotted path of the first field that fails to load on its own (for messages),
+    or None when the text is not even YAML or no single field is to blame."""
+    try:
+        data = yaml.load(text, Loader=_TagLoader)
+    except yaml.YAMLError:
+        return None
+    if not isinstance(data, dict):
+        return None
+
+    def fails(tree) -> bool:
+        try:
+            yaml_load_typed(schema=Scenario, data=yaml.dump(tree, Dumper=_TagDumper))
+        except Exception:
+            return True
+        return False
+
+    def search(prefix: list[str], value) -> str | None:
+        if not isinstance(value, dict):
+            return ".".join(prefix)
+        for key, child in value.items():
+            tree = child
+            for name in reversed([*prefix, key]):
+                tree = {name: tree}
+            if fails(tree):
+                return search([*prefix, key], child)
+        return ".".join(prefix) or None
+
+    return search([], data)

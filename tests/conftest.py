@@ -7,15 +7,6 @@ from pydrake.systems.analysis import Simulator
 from diagrams.scenarios import load_scenario
 from diagrams.station import make_station
 
-    "right_s0",
-    "right_s1",
-    "right_e0",
-    "right_e1",
-    "right_w0",
-    "right_w1",
-    "right_w2",
-]
-
 
 @pytest.fixture(scope="module")
 def baxter_station():

@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) scripts/simulate.py --scenario baxter --duration 4 --meshcat --record runs/demo/meshcat.html --log runs/demo
+	$(PY) scripts/simulate.py --scenario baxter --duration 10 --realtime 1 --meshcat --record runs/demo/meshcat.html
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

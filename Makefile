@@ -20,7 +20,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(PY) -m pytest
+	$(PY) -m pytest || [ $$? -eq 5 ]  # exit 5 = no tests collected
 
 bench: $(STAMP)
 	$(PY) scripts/bench.py

@@ -92,6 +92,9 @@ def add_plant(builder: DiagramBuilder, scenario: Scenario) -> tuple[MultibodyPla
         raise ScenarioError(f"scenario {scenario.name!r}: {error}") from error
     set_pd_gains(plant, scenario)
     plant.Finalize()
+    for i in plant.GetJointActuatorIndices():
+        if not plant.get_joint_actuator(i).has_controller():
+            raise ScenarioError(f"actuator {plant.get_joint_actuator(i).name()!r} has no PD gains")
     for joint_name, position in scenario.initial_positions.items():
         _joint(plant, joint_name).set_default_positions([position])
     return plant, scene_graph

@@ -130,3 +130,12 @@ def test_driver_joint_order_is_the_arm_chain(baxter_station):
         for n in BAXTER_RIGHT_ARM
     ]
     np.testing.assert_allclose(state[:7], expected)
+
+
+def test_every_actuator_is_pd_controlled_with_the_scenario_gains(baxter_station):
+    plant = baxter_station.GetSubsystemByName("plant")
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
+    assert len(actuators) == 15 and all(a.has_controller() for a in actuators)
+    gains = {a.joint().name(): a.get_controller_gains() for a in actuators}
+    assert (gains["right_s1"].p, gains["right_s1"].d) == (3000.0, 150.0)
+    assert (gains["right_w2"].p, gains["right_w2"].d) == (300.0, 20.0)

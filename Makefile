@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) scripts/simulate.py --scenario baxter --duration 10 --realtime 1 --meshcat --record runs/demo/meshcat.html
+	$(PY) scripts/simulate.py --scenario baxter --duration 10 --realtime 1 --meshcat --log runs/demo
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -14,8 +14,9 @@ from pydrake.geometry import RenderLabel
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageLabel16I
 
-# RenderLabel values that Drake reserves (empty, do-not-render, don't-care, unspecified).
-RESERVED_LABELS = tuple(
+# Drake reserves the largest RenderLabel values (empty, do-not-render, don't-care,
+# unspecified); every label at or above the smallest of them is background.
+FIRST_RESERVED_LABEL = min(
     int(label)
     for label in (
         RenderLabel.kEmpty,
@@ -88,4 +89,4 @@ class LinkLabelImage(LeafSystem):
     def _calc_labels(self, context, output):
         raw = self._labels.Eval(context).data
         image = output.get_mutable_value()
-        image.mutable_data[:] = np.where(np.isin(raw, RESERVED_LABELS), 0, raw)
+        image.mutable_data[:] = np.where(raw >= FIRST_RESERVED_LABEL, 0, raw)

@@ -3,13 +3,16 @@
 
 Prints: depth+label render time per 320x240 frame for each visual variant (and the ratio
 to the primitive one), the realistic meshes' silhouette agreement with the undecimated
-meshes, and the Baxter station's real-time factor without and with the 30 Hz camera.
+meshes, and the Baxter station's real-time factor plain, with the 30 Hz camera, and with
+MCAP logging (and the log's MB per simulated second).
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -17,10 +20,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageLabel16I
 
+from diagrams.mcap_logging import add_mcap_logger
 from diagrams.motions import SinusoidalJointVelocity
 from diagrams.scenarios import load_scenario
 from diagrams.station import make_station
 
+MODES = {
+    "plain": "no camera, no logging",
+    "camera": "camera depth+label at 30 Hz",
+    "log": "MCAP logging of every standard topic, 30 Hz",
+}
 VARIANTS = [("primitive", 0.9), ("realistic", 0.9), ("realistic", 0.97), ("realistic", 0.0)]
 
 
@@ -67,20 +76,28 @@ class CameraSampler(LeafSystem):
         self._label.Eval(context)
 
 
-def real_time_factor(with_camera: bool, duration: float) -> float:
+def real_time_factor(mode: str, duration: float, log_dir: Path) -> tuple[float, float]:
+    """Real-time factor of the Baxter station with `mode` 'plain', 'camera' (depth and
+    label at 30 Hz) or 'log' (every standard MCAP topic at 30 Hz), and MB written per
+    simulated second."""
     builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(load_scenario("baxter")))
+    scenario = load_scenario("baxter")
+    station = builder.AddSystem(make_station(scenario))
     motion = builder.AddSystem(SinusoidalJointVelocity(np.full(7, 0.3)))
     builder.Connect(motion.get_output_port(), station.GetInputPort("baxter.velocity_command"))
-    if with_camera:
+    logger = None
+    if mode == "camera":
         sampler = builder.AddSystem(CameraSampler(320, 240, 30.0))
         builder.Connect(station.GetOutputPort("camera0.depth_image"), sampler.get_input_port(0))
         builder.Connect(station.GetOutputPort("camera0.label_image"), sampler.get_input_port(1))
+    elif mode == "log":
+        logger = add_mcap_logger(builder, station, log_dir / "bench.mcap", scenario)
     simulator = Simulator(builder.Build())
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(duration)
-    return duration / (time.perf_counter() - start)
+    size = logger.log.close().stat().st_size / 1e6 if logger else 0.0
+    return duration / (time.perf_counter() - start), size / duration
 
 
 def main() -> None:
@@ -98,12 +115,15 @@ def main() -> None:
         name = variant if variant == "primitive" else f"realistic, {decimation:.0%} removed"
         iou = (mask & full_mask).sum() / (mask | full_mask).sum()
         print(f"{name:<28}{1000 * seconds:>10.1f}{seconds / base:>13.2f}{iou:>20.3f}")
-    without = real_time_factor(False, args.duration)
-    with_camera = real_time_factor(True, args.duration)
     print(f"\nBaxter station, primitive visuals, {args.duration:.0f} s of sinusoidal motion")
-    print(f"real-time factor without camera       {without:6.2f}")
-    slower = without / with_camera
-    print(f"real-time factor with camera at 30 Hz {with_camera:6.2f}  ({slower:.2f}x slower)")
+    with tempfile.TemporaryDirectory() as log_dir:
+        rates = {m: real_time_factor(m, args.duration, Path(log_dir)) for m in MODES}
+    plain = rates["plain"][0]
+    print(f"{'':<44}{'real-time factor':>17}{'x slower':>10}")
+    for mode, label in MODES.items():
+        rate, megabytes = rates[mode]
+        extra = f"   {megabytes:.1f} MB per simulated second" if mode == "log" else ""
+        print(f"{label:<44}{rate:>17.2f}{plain / rate:>10.2f}{extra}")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.mcap_logging import LoggingError, add_mcap_logger
 from diagrams.meshcat_tools import save_recording, start_meshcat
 from diagrams.motions import SinusoidalJointVelocity
 from diagrams.scenarios import ScenarioError, available_scenarios, load_scenario
@@ -48,6 +49,15 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="save a Meshcat recording (implies --meshcat)",
     )
     parser.add_argument(
+        "--log",
+        type=Path,
+        metavar="DIR",
+        help="write DIR/log.mcap (and DIR/meshcat.html with --meshcat)",
+    )
+    parser.add_argument(
+        "--log-period", type=float, default=1 / 30, help="seconds between logged frames"
+    )
+    parser.add_argument(
         "--realtime",
         type=float,
         default=0.0,
@@ -65,6 +75,8 @@ def main(argv=None) -> int:
         return 2
     if args.visual_variant:
         scenario.visual_variant = args.visual_variant
+    if args.log is not None and args.record is None and args.meshcat:
+        args.record = args.log / "meshcat.html"
     meshcat = start_meshcat() if (args.meshcat or args.record) else None
     if meshcat is not None:
         print(f"Meshcat: {meshcat.web_url()}")
@@ -77,7 +89,23 @@ def main(argv=None) -> int:
         SinusoidalJointVelocity(np.full(len(joints), args.amplitude), args.frequency)
     )
     builder.Connect(motion.get_output_port(), station.GetInputPort(f"{robot}.velocity_command"))
+    logger = None
+    if args.log is not None:
+        try:
+            logger = add_mcap_logger(
+                builder,
+                station,
+                args.log / "log.mcap",
+                scenario,
+                image_period=args.log_period,
+                state_period=args.log_period,
+            )
+        except LoggingError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     diagram = builder.Build()
+    if logger is not None:
+        logger.record_diagram(diagram)
 
     simulator = Simulator(diagram)
     simulator.set_target_realtime_rate(args.realtime)
@@ -97,6 +125,10 @@ def main(argv=None) -> int:
     print(f"final joint positions (rad): {final}")
     if args.record:
         print(f"recording: {save_recording(meshcat, args.record)}")
+    if logger is not None:
+        path = logger.log.close()
+        size = path.stat().st_size / 1e6
+        print(f"log: {path} ({size:.1f} MB, {size / args.duration:.1f} MB per simulated second)")
     return 0
 
 

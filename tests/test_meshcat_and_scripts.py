@@ -106,3 +106,29 @@ def test_simulate_rejects_an_unknown_scenario():
     result = run_script("--scenario", "nonexistent")
     assert result.returncode == 2
     assert "unknown scenario 'nonexistent'" in result.stderr
+
+
+def test_simulate_log_writes_a_readable_mcap_and_recover_repairs_a_cut(tmp_path):
+    from diagrams.mcap_reader import LogReader
+
+    result = run_script("--scenario", "baxter", "--duration", "0.5", "--log", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stderr
+    assert "MB per simulated second" in result.stdout
+    log = tmp_path / "run" / "log.mcap"
+    topics = LogReader(log).topics()
+    assert topics["/camera0/depth"] == ("foxglove.RawImage", 16)
+    # cut the file in the middle of its data, as a crash would, and repair it
+    data = log.read_bytes()
+    cut = tmp_path / "cut.mcap.partial"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    repaired = tmp_path / "repaired.mcap"
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "mcap_recover.py"), str(cut), str(repaired)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "recovered" in result.stdout
+    recovered = LogReader(repaired).topics()
+    assert 0 < recovered["/baxter/joint_states"][1] <= 16

@@ -1,0 +1,37 @@
+#!/usr/bin/env python3
+"""Repair a cut-short MCAP log (e.g. NAME.mcap.partial left by a killed run) into a valid
+one, losing at most the chunk that was being written.
+
+Example:
+  python scripts/mcap_recover.py runs/x/log.mcap.partial runs/x/log.mcap
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+from diagrams.mcap_logging import LoggingError, recover_log
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("source", type=Path, help="the damaged file")
+    parser.add_argument("target", type=Path, help="the repaired file to write")
+    args = parser.parse_args(argv)
+    if not args.source.exists():
+        print(f"error: {args.source} does not exist", file=sys.stderr)
+        return 2
+    try:
+        counts = recover_log(args.source, args.target)
+    except LoggingError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(
+        f"recovered {counts['messages']} messages on {counts['channels']} channels "
+        f"and {counts['metadata']} metadata records into {args.target}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -224,6 +224,11 @@ def encode_frame_transforms(
 
 
 IMAGE_ENCODINGS = {"rgb8": (np.uint8, 3), "32FC1": (np.float32, 1), "16UC1": (np.uint16, 1)}
+IMAGE_TOPICS = [  # (topic suffix, station port suffix, encoding)
+    ("color", "rgb_image", "rgb8"),
+    ("depth", "depth_image", "32FC1"),
+    ("label", "label_image", "16UC1"),
+]
 
 
 def encode_raw_image(pixels: np.ndarray, encoding: str, frame_id: str, t_ns: int) -> bytes:
@@ -238,7 +243,7 @@ def encode_raw_image(pixels: np.ndarray, encoding: str, frame_id: str, t_ns: int
     _timestamp(message, t_ns)
     message.height, message.width = pixels.shape[:2]
     message.step = message.width * channels * np.dtype(dtype).itemsize
-    message.data = pixels.astype(dtype, copy=False).tobytes()
+    message.data = pixels.astype(dtype, copy=False).tobytes()  # int16 labels: same bits
     return message.SerializeToString()
 
 
@@ -421,28 +426,17 @@ def station_streams(
     ]
     for c in names:
         info = station.GetSubsystemByName(f"{c}.point_cloud").camera_info
+        for kind, port_name, encoding in IMAGE_TOPICS:
+            streams.append(
+                Stream(
+                    f"/{c}/{kind}",
+                    [port(f"{c}.{port_name}")],
+                    lambda v, t, c=c, e=encoding: encode_raw_image(v[0].data, e, c, t),
+                    RawImage,
+                    image_period,
+                )
+            )
         streams += [
-            Stream(
-                f"/{c}/color",
-                [port(f"{c}.rgb_image")],
-                lambda v, t, c=c: encode_raw_image(v[0].data, "rgb8", c, t),
-                RawImage,
-                image_period,
-            ),
-            Stream(
-                f"/{c}/depth",
-                [port(f"{c}.depth_image")],
-                lambda v, t, c=c: encode_raw_image(v[0].data, "32FC1", c, t),
-                RawImage,
-                image_period,
-            ),
-            Stream(
-                f"/{c}/label",
-                [port(f"{c}.label_image")],
-                lambda v, t, c=c: encode_raw_image(v[0].data.view(np.uint16), "16UC1", c, t),
-                RawImage,
-                image_period,
-            ),
             Stream(
                 f"/{c}/camera_info",
                 [port(f"{c}.X_WC")],

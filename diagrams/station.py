@@ -178,47 +178,50 @@ def _joint_state_selection(plant: MultibodyPlant, joints) -> np.ndarray:
     return selection
 
 
-def link_label_table(plant: MultibodyPlant, labelled_joints: list[str]) -> dict[int, list[str]]:
-    """Label -> scoped names ('model::body') of the bodies it marks. Label k >= 1 marks the
-    bodies moved by labelled_joints[k-1] and by no later joint of the list; 0 marks all
-    other bodies (and, in images, the background)."""
-    label_of = {i: 0 for i in range(plant.num_bodies())}
+def body_link_labels(plant: MultibodyPlant, labelled_joints: list[str]) -> np.ndarray:
+    """The link label of every body (indexed by BodyIndex): k >= 1 for the bodies moved by
+    labelled_joints[k-1] and by no later joint of the list, 0 for all others."""
+    labels = np.zeros(plant.num_bodies(), dtype=np.int64)
     for k, name in enumerate(labelled_joints, start=1):
         joint = _joint(plant, name)
         for body in plant.GetBodiesKinematicallyAffectedBy([joint.index()]):
-            label_of[int(body)] = k
+            labels[int(body)] = k
+    return labels
+
+
+def link_label_table(plant: MultibodyPlant, labelled_joints: list[str]) -> dict[int, list[str]]:
+    """Label -> scoped names ('model::body') of the bodies it marks (see body_link_labels);
+    label 0 also marks the background in images."""
+    labels = body_link_labels(plant, labelled_joints)
     table: dict[int, list[str]] = {k: [] for k in range(len(labelled_joints) + 1)}
-    for index, label in label_of.items():
-        body = plant.get_body(BodyIndex(index))
-        table[label].append(body.scoped_name().get_full())
+    for index, label in enumerate(labels):
+        table[int(label)].append(plant.get_body(BodyIndex(index)).scoped_name().get_full())
     return table
+
+
+def assign_render_labels(
+    plant: MultibodyPlant, scene_graph: SceneGraph, body_labels: np.ndarray
+) -> None:
+    """Gives every perception geometry of body b the RenderLabel body_labels[b]."""
+    inspector = scene_graph.model_inspector()
+    for index, label in enumerate(body_labels):
+        frame_id = plant.GetBodyFrameIdIfExists(BodyIndex(index))
+        if frame_id is None:
+            continue
+        for geometry in inspector.GetGeometries(frame_id, Role.kPerception):
+            props = PerceptionProperties(inspector.GetPerceptionProperties(geometry))
+            props.UpdateProperty("label", "id", RenderLabel(int(label)))
+            # kReplace is not supported for perception properties: remove, then assign.
+            scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kPerception)
+            scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kNew)
 
 
 def add_link_labels(
     plant: MultibodyPlant, scene_graph: SceneGraph, labelled_joints: list[str]
 ) -> dict[int, list[str]]:
-    """Gives every perception geometry the RenderLabel of its body (link_label_table) and
-    returns the table."""
-    table = link_label_table(plant, labelled_joints)
-    inspector = scene_graph.model_inspector()
-    for label, bodies in table.items():
-        for scoped in bodies:
-            body = plant.GetBodyByName(*_split_scoped(plant, scoped))
-            frame_id = plant.GetBodyFrameIdIfExists(body.index())
-            if frame_id is None:
-                continue
-            for geometry in inspector.GetGeometries(frame_id, Role.kPerception):
-                props = PerceptionProperties(inspector.GetPerceptionProperties(geometry))
-                props.UpdateProperty("label", "id", RenderLabel(label))
-                # kReplace is not supported for perception properties: remove, then assign.
-                scene_graph.RemoveRole(plant.get_source_id(), geometry, Role.kPerception)
-                scene_graph.AssignRole(plant.get_source_id(), geometry, props, RoleAssign.kNew)
-    return table
-
-
-def _split_scoped(plant: MultibodyPlant, scoped: str):
-    model, _, name = scoped.rpartition("::")
-    return name, plant.GetModelInstanceByName(model)
+    """Labels every perception geometry with its body's link label; returns the table."""
+    assign_render_labels(plant, scene_graph, body_link_labels(plant, labelled_joints))
+    return link_label_table(plant, labelled_joints)
 
 
 def camera_info(config: CameraConfig) -> CameraInfo:

@@ -1,0 +1,157 @@
+"""torch Datasets over structdyn's data sets (see `diagrams.data_format`).
+
+`FlowPairs` serves training pairs (frame t, frame t + k) of one split:
+
+    cloud        (3, h, w) float32  organized cloud at t, camera frame, m (invalid = 0)
+    next_cloud   (3, h, w)          the cloud at t + k
+    control      (U,)               Baxter: the mean joint-velocity command over [t, t + k)
+                                    (= (q[t+k] − q[t]) / (k dt) for kinematic data, rad/s);
+                                    boxes: ball pose and force at t (camera frame)
+    flow         (3, h, w)          training target: 3D motion of each point of `cloud`
+    true_flow    (3, h, w)          the exact flow (differs from `flow` under association noise)
+    visible      (h, w) bool        the point is seen at t + k (not occluded, in the image)
+    joint_angles (J,)               rad at t (for the "+JA" variants)
+    labels       (h, w) int64       link label of each pixel at t (0 = background)
+
+at any resolution (h, w) = (H/s, W/s) for an integer s (pixels subsampled, so points stay
+exact), with the noise models of thesis Tables 2.2 and 2.3 as options.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+import torch
+from pydrake.systems.sensors import CameraInfo
+
+from diagrams.data_format import DatasetError, depth_from_storage, read_meta, read_shard
+from diagrams.ground_truth import rigid_flow, visibility
+from diagrams.sensors import depth_to_organized_cloud
+
+DEPTH_NOISE = {"scaled": ("scaled", 0.0075), "unscaled": ("unscaled", 0.015)}
+"""Thesis Table 2.2: σ = 0.75 cm times the depth in metres, or a flat σ = 1.5 cm."""
+ASSOCIATION_NOISE = {"9x9": (9, 0.10), "15x15": (15, 0.20)}
+"""Thesis Table 2.3: re-associate within an m x m window if depths differ by <= gate (m)."""
+
+
+class FlowPairs(torch.utils.data.Dataset):
+    def __init__(
+        self,
+        directory: str | Path,
+        split: str = "train",
+        k: int | None = None,
+        resolution: tuple[int, int] | None = None,
+        depth_noise: str | None = None,
+        association_noise: str | None = None,
+        seed: int = 0,
+        cached_shards: int = 4,
+    ):
+        self.directory = Path(directory)
+        self.meta = read_meta(self.directory)
+        self.k = self.meta.k if k is None else k
+        if split not in ("train", "val", "test", "all"):
+            raise DatasetError(f"split must be train, val, test or all, not {split!r}")
+        height, width = self.meta.height, self.meta.width
+        h, w = resolution or (height, width)
+        if height % h or width % w or height // h != width // w:
+            raise DatasetError(
+                f"resolution {h}x{w} does not divide the stored {height}x{width} evenly"
+            )
+        self.stride = height // h
+        self.resolution = (h, w)
+        for name, table in (("depth_noise", DEPTH_NOISE), ("association_noise", ASSOCIATION_NOISE)):
+            value = depth_noise if name == "depth_noise" else association_noise
+            if value is not None and value not in table:
+                raise DatasetError(f"{name} must be one of {sorted(table)} or None, not {value!r}")
+        self.depth_noise, self.association_noise, self.seed = depth_noise, association_noise, seed
+        self.sequences = [s for s in self.meta.sequences if split == "all" or s.split == split]
+        self.index = [
+            (i, t) for i, s in enumerate(self.sequences) for t in range(max(s.frames - self.k, 0))
+        ]
+        self.body_labels = np.array(self.meta.body_labels, dtype=np.int64)
+        i = self.meta.intrinsics
+        self.full_info = CameraInfo(width, height, i["fx"], i["fy"], i["cx"], i["cy"])
+        self._cache: OrderedDict[int, dict] = OrderedDict()
+        self._cached = cached_shards
+
+    @property
+    def camera_info(self) -> CameraInfo:
+        """The intrinsics of the served (subsampled) images, Drake's pixel convention."""
+        s, i = self.stride, self.meta.intrinsics
+        h, w = self.resolution
+        # the served pixel j is stored pixel s·j, centred at s·j + 0.5
+        return CameraInfo(
+            w, h, i["fx"] / s, i["fy"] / s, (i["cx"] - 0.5) / s + 0.5, (i["cy"] - 0.5) / s + 0.5
+        )
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def _shard(self, i: int) -> dict:
+        if i not in self._cache:
+            entry = self.sequences[i]
+            self._cache[i] = read_shard(self.directory / entry.file, self.meta, entry)
+            while len(self._cache) > self._cached:
+                self._cache.popitem(last=False)
+        self._cache.move_to_end(i)
+        return self._cache[i]
+
+    def __getitem__(self, item: int) -> dict[str, torch.Tensor]:
+        if not 0 <= item < len(self):
+            raise IndexError(item)
+        shard_index, t = self.index[item]
+        shard = self._shard(shard_index)
+        tk = t + self.k
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, shard_index, t]))
+        s = self.stride
+        depth_t = depth_from_storage(shard["depth"][t])
+        depth_tk = depth_from_storage(shard["depth"][tk])
+        bodies_t = shard["bodies"][t, ::s, ::s].astype(np.int64)
+        exact_t = depth_to_organized_cloud(depth_t, self.full_info)[:, ::s, ::s]
+        flow = rigid_flow(exact_t, bodies_t, shard["X_CB"][t], shard["X_CB"][tk])
+        visible = visibility(
+            exact_t, bodies_t, flow, depth_tk, shard["bodies"][tk].astype(np.int64), self.full_info
+        )
+        noisy_flow = (
+            self._associate(flow, depth_t[::s, ::s], rng) if self.association_noise else flow
+        )
+        cloud_t = self._noisy(depth_t, rng)[:, ::s, ::s]
+        cloud_tk = self._noisy(depth_tk, rng)[:, ::s, ::s]
+        commands = shard["commands"]
+        control = commands[t] if self.meta.kind != "baxter" else commands[t:tk].mean(axis=0)
+        return {
+            "cloud": torch.from_numpy(np.ascontiguousarray(cloud_t)),
+            "next_cloud": torch.from_numpy(np.ascontiguousarray(cloud_tk)),
+            "control": torch.from_numpy(control.astype(np.float32)),
+            "flow": torch.from_numpy(np.ascontiguousarray(noisy_flow)),
+            "true_flow": torch.from_numpy(flow),
+            "visible": torch.from_numpy(visible),
+            "joint_angles": torch.from_numpy(shard["joint_positions"][t].astype(np.float32)),
+            "labels": torch.from_numpy(self.body_labels[bodies_t]),
+        }
+
+    def _noisy(self, depth: np.ndarray, rng) -> np.ndarray:
+        """The organized cloud of `depth` with the configured depth noise (full size)."""
+        if self.depth_noise is not None:
+            kind, sigma = DEPTH_NOISE[self.depth_noise]
+            valid = depth > 0
+            scale = sigma * depth if kind == "scaled" else sigma
+            noisy = depth + rng.normal(size=depth.shape).astype(np.float32) * scale
+            depth = np.where(valid, np.maximum(noisy, 1e-3), 0).astype(np.float32)
+        return depth_to_organized_cloud(depth, self.full_info)
+
+    def _associate(self, flow: np.ndarray, depth: np.ndarray, rng) -> np.ndarray:
+        """Flow targets from spurious data associations: each valid pixel takes the flow of
+        a random pixel of its window whose depth is within the gate (else keeps its own).
+        The window is in served pixels."""
+        window, gate = ASSOCIATION_NOISE[self.association_noise]
+        height, width = depth.shape
+        half = window // 2
+        v, u = np.mgrid[0:height, 0:width]
+        dv = rng.integers(-half, half + 1, size=(height, width))
+        du = rng.integers(-half, half + 1, size=(height, width))
+        vq, uq = np.clip(v + dv, 0, height - 1), np.clip(u + du, 0, width - 1)
+        accept = (depth > 0) & (depth[vq, uq] > 0) & (np.abs(depth[vq, uq] - depth) <= gate)
+        return np.where(accept[None], flow[:, vq, uq], flow)

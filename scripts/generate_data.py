@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""Generate a data set of depth images with exact ground-truth flow: Baxter right-arm
+motions (SE3-Pose-Nets, thesis 3.5.1) or pushed boxes (SE3-Nets, thesis 2.3.1).
+
+Resumable: run the same command again after an interruption and only the missing
+sequences are generated (byte-identical to an uninterrupted run); a larger --frames
+extends the set. Deterministic for a given --seed, whatever --workers.
+
+Example:
+  python scripts/generate_data.py --scenario baxter --frames 20000 --out data/baxter --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diagrams.data_format import DatasetError, read_meta
+from diagrams.data_generation import (
+    DATA_SCENARIOS,
+    ArmMotionConfig,
+    DatasetConfig,
+    generate_dataset,
+)
+
+
+def parse_args(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", choices=DATA_SCENARIOS, default="baxter")
+    parser.add_argument("--frames", type=int, required=True, help="frames to generate at least")
+    parser.add_argument("--out", type=Path, required=True, help="the data set folder")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1, help="generator processes")
+    parser.add_argument(
+        "--sequence-frames",
+        type=int,
+        help="frames per motion sequence (default 150 for the Baxter, 30 = 1 s for boxes)",
+    )
+    parser.add_argument("--fps", type=float, default=30.0, help="camera frame rate")
+    parser.add_argument(
+        "--k",
+        type=int,
+        default=2,
+        help="frames between the two of a pair "
+        "(2 at 30 fps = 66 ms; the thesis's 0.15 s is --fps 20 --k 3)",
+    )
+    parser.add_argument(
+        "--dynamics",
+        choices=["kinematic", "physics"],
+        default="kinematic",
+        help="Baxter: follow commands exactly, or the PD-driven station",
+    )
+    parser.add_argument(
+        "--motion",
+        choices=["thesis", "babbling"],
+        default="thesis",
+        help="Baxter: IK targets + single-joint perturbations, or babbling",
+    )
+    parser.add_argument(
+        "--stats-pairs",
+        type=int,
+        default=200,
+        help="pairs sampled for the motion statistics printed at the end",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser.parse_args(argv)
+
+
+def motion_statistics(directory: Path, pairs: int, seed: int = 0) -> dict:
+    """Mean flow of moving points (> 1 mm) and fraction of moving pixels over sampled pairs."""
+    from learned_systems.datasets import FlowPairs
+
+    data = FlowPairs(directory, "all")
+    rng = np.random.default_rng(seed)
+    picks = rng.choice(len(data), size=min(pairs, len(data)), replace=False)
+    magnitudes, moving_fraction, labelled = [], [], []
+    for i in picks:
+        item = data[int(i)]
+        m = item["true_flow"].norm(dim=0).numpy()
+        moving = m > 1e-3
+        magnitudes.append(m[moving])
+        moving_fraction.append(moving.mean())
+        labelled.append((item["labels"].numpy() > 0).mean())
+    flows = np.concatenate(magnitudes) if magnitudes else np.zeros(0)
+    return {
+        "pairs_sampled": int(len(picks)),
+        "mean_moving_flow_cm": float(100 * flows.mean()) if len(flows) else 0.0,
+        "moving_pixel_fraction": float(np.mean(moving_fraction)),
+        "labelled_pixel_fraction": float(np.mean(labelled)),
+    }
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    boxes = args.scenario != "baxter"
+    config = DatasetConfig(
+        scenario=args.scenario,
+        frames_per_sequence=args.sequence_frames or (30 if boxes else 150),
+        fps=args.fps,
+        k=args.k,
+        dynamics=args.dynamics,
+        seed=args.seed,
+        motion=ArmMotionConfig(kind=args.motion),
+    )
+    start = time.perf_counter()
+    try:
+        before = 0
+        if (args.out / "meta.json").exists():
+            before = read_meta(args.out).num_frames
+        meta = generate_dataset(config, args.out, args.frames, args.workers, not args.quiet)
+    except DatasetError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    wall = time.perf_counter() - start
+    made = meta.num_frames - before
+    simulated = made / config.fps
+    splits = {
+        s: sum(q.frames for q in meta.sequences if q.split == s) for s in ("train", "val", "test")
+    }
+    print(
+        f"{args.out}: {meta.num_frames} frames, {meta.num_pairs} pairs (k = {meta.k}) in "
+        f"{len(meta.sequences)} sequences; frames per split {splits}"
+    )
+    if made:
+        print(
+            f"generated {made} frames in {wall:.1f} s: {made / wall:.1f} frames/s, "
+            f"{simulated / wall:.2f}x real time ({args.workers} workers)"
+        )
+    stats = motion_statistics(args.out, args.stats_pairs)
+    print(json.dumps(stats))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,217 @@
+"""Data generation: limits, stored state, determinism, resume, bad shards; the Dataset."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from pydrake.multibody.tree import BodyIndex
+
+from diagrams.data_format import (
+    DatasetError,
+    depth_from_storage,
+    depth_to_storage,
+    read_meta,
+    read_shard,
+)
+from diagrams.data_generation import (
+    ArmMotionConfig,
+    DatasetConfig,
+    generate_dataset,
+    make_generator,
+)
+from diagrams.ground_truth import rigid_flow
+from diagrams.sensors import depth_to_organized_cloud
+from learned_systems.datasets import FlowPairs
+
+FRAMES = 12
+
+
+def baxter_config(**changes) -> DatasetConfig:
+    return DatasetConfig(frames_per_sequence=FRAMES, **changes)
+
+
+@pytest.fixture(scope="module")
+def baxter_generator():
+    return make_generator(baxter_config(motion=ArmMotionConfig(kind="babbling", limit_margin=0.05)))
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("baxter")
+    generate_dataset(baxter_config(), out, 5 * FRAMES, workers=1, progress=False)
+    return out
+
+
+def test_commands_respect_limits_and_integrate_to_the_positions(baxter_generator):
+    g = baxter_generator
+    dt = 1 / g.config.fps
+    for index in range(4):
+        s = g.sequence(index)
+        q, u = s["joint_positions"], s["commands"]
+        assert np.all(q >= g.lower - 1e-12) and np.all(q <= g.upper + 1e-12)
+        limits = np.array([j.velocity_upper_limits()[0] for j in g.arm])
+        assert np.all(np.abs(u) <= limits + 1e-9)
+        np.testing.assert_allclose(q[1:], q[:-1] + dt * u[:-1], atol=1e-12)
+        assert np.any(np.abs(u) > 0.4)  # babbling moves at 0.5-1.5 rad/s
+
+
+def test_stored_poses_match_the_plant_at_the_stored_joints(baxter_generator):
+    g = baxter_generator
+    s = g.sequence(7)
+    plant = g.scene.plant
+    context = plant.CreateDefaultContext()
+    X_CW = s["X_CB"][0][0]  # the world body's pose in the camera frame
+    for t in (0, FRAMES - 1):
+        plant.SetPositions(context, g._full(s["joint_positions"][t]))
+        for b in (9, 12, 15):
+            X_WB = plant.EvalBodyPoseInWorld(context, plant.get_body(BodyIndex(b))).GetAsMatrix4()
+            np.testing.assert_allclose(s["X_CB"][t][b], X_CW @ X_WB, atol=1e-9)
+
+
+def test_a_link_that_does_not_move_has_zero_flow(baxter_generator):
+    g = baxter_generator
+    q = np.array([0.1, -0.5, 0.2, 1.0, 0.1, 1.0, 0.0])
+    moved = q.copy()
+    moved[5] += 0.2  # w1 only: labels 6 and 7 move, 1..5 stay
+    depth, bodies, X_t = g.scene.render(g._full(q))
+    _, _, X_tk = g.scene.render(g._full(moved))
+    flow = rigid_flow(depth_to_organized_cloud(depth, g.scene.info), bodies.astype(int), X_t, X_tk)
+    labels = np.array(g.meta().body_labels)[bodies]
+    magnitude = np.linalg.norm(flow, axis=0)
+    assert np.all(magnitude[(labels >= 1) & (labels <= 5)] == 0)
+    assert np.all(magnitude[labels == 0] == 0)
+    assert magnitude[labels == 7].min() > 0.005  # every wrist point moves
+
+
+def test_depth_storage_is_exact_to_a_tenth_of_a_millimetre():
+    depth = np.array([[0.5, 1.23456, 4.99999], [np.inf, 0.0, np.nan]], np.float32)
+    restored = depth_from_storage(depth_to_storage(depth))
+    np.testing.assert_allclose(restored[0], depth[0], atol=0.5e-4)
+    np.testing.assert_array_equal(restored[1], 0.0)
+
+
+def test_meta_and_splits_by_sequence(dataset):
+    meta = read_meta(dataset)
+    assert meta.num_frames == 5 * FRAMES and meta.num_pairs == 5 * (FRAMES - 2)
+    assert meta.intrinsics == {"fx": 294.68, "fy": 294.68, "cx": 160.25, "cy": 120.25}
+    assert meta.joint_names[0] == "right_s0" and meta.label_names["7"][0] == "baxter::right_wrist"
+    splits = {
+        s: {q.index for q in meta.sequences if q.split == s} for s in ("train", "val", "test")
+    }
+    assert set().union(*splits.values()) == set(range(5))
+    assert sum(len(v) for v in splits.values()) == 5  # disjoint
+    total = sum(len(FlowPairs(dataset, s)) for s in ("train", "val", "test"))
+    assert total == len(FlowPairs(dataset, "all")) == meta.num_pairs
+
+
+def test_resume_after_an_interruption_gives_identical_shards(dataset, tmp_path, monkeypatch):
+    import diagrams.data_generation as generation
+
+    original = generation.BaxterGenerator.sequence
+
+    def crash_at_three(self, index):
+        if index == 3:
+            raise KeyboardInterrupt
+        return original(self, index)
+
+    monkeypatch.setattr(generation.BaxterGenerator, "sequence", crash_at_three)
+    with pytest.raises(KeyboardInterrupt):
+        generate_dataset(baxter_config(), tmp_path, 5 * FRAMES, progress=False)
+    assert len(read_meta(tmp_path).sequences) == 3
+    monkeypatch.setattr(generation.BaxterGenerator, "sequence", original)
+    generate_dataset(baxter_config(), tmp_path, 5 * FRAMES, workers=2, progress=False)
+    for i in range(5):
+        name = f"shards/seq_{i:05d}.npz"
+        assert (tmp_path / name).read_bytes() == (dataset / name).read_bytes()
+
+
+def test_other_settings_in_an_existing_folder_are_refused(dataset):
+    with pytest.raises(DatasetError, match="other settings.*k"):
+        generate_dataset(baxter_config(k=3), dataset, 5 * FRAMES, progress=False)
+
+
+def test_corrupted_truncated_and_mismatched_data_give_clear_errors(dataset, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(dataset, copy)
+    meta = read_meta(copy)
+    shard = copy / meta.sequences[0].file
+    data = bytearray(shard.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    shard.write_bytes(bytes(data))
+    with pytest.raises(DatasetError, match="corrupted"):
+        read_shard(shard, meta, meta.sequences[0])
+    shard.write_bytes(bytes(data[: len(data) // 3]))
+    with pytest.raises(DatasetError, match="truncated or corrupted"):
+        read_shard(shard, meta)
+    raw = json.loads((copy / "meta.json").read_text())
+    raw["width"] = 640
+    (copy / "meta.json").write_text(json.dumps(raw))
+    with pytest.raises(DatasetError, match="depth is uint16.*meta.json says"):
+        read_shard(copy / meta.sequences[1].file, read_meta(copy))
+    raw["format_version"] = 99
+    (copy / "meta.json").write_text(json.dumps(raw))
+    with pytest.raises(DatasetError, match="format version 99"):
+        read_meta(copy)
+    with pytest.raises(DatasetError, match="does not exist"):
+        read_meta(tmp_path / "nothing")
+
+
+def test_dataset_items_at_a_lower_resolution(dataset):
+    full = FlowPairs(dataset, "all")
+    half = FlowPairs(dataset, "all", resolution=(120, 160))
+    a, b = full[3], half[3]
+    assert b["cloud"].shape == (3, 120, 160) and b["labels"].shape == (120, 160)
+    torch.testing.assert_close(b["cloud"], a["cloud"][:, ::2, ::2])
+    torch.testing.assert_close(b["true_flow"], a["true_flow"][:, ::2, ::2])
+    assert torch.equal(b["visible"], a["visible"][::2, ::2])
+    info = half.camera_info
+    # served pixel j is stored pixel 2j, centred at 2j + 0.5: cx' = (cx - 0.5) / 2 + 0.5
+    assert info.focal_x() == pytest.approx(294.68 / 2) and info.center_x() == pytest.approx(80.375)
+    # the served cloud back-projects with the served intrinsics
+    z = b["cloud"][2].numpy()
+    np.testing.assert_allclose(depth_to_organized_cloud(z, info), b["cloud"].numpy(), atol=1e-6)
+    with pytest.raises(DatasetError, match="does not divide"):
+        FlowPairs(dataset, "all", resolution=(100, 160))
+
+
+def test_control_is_the_mean_command_over_the_pair(dataset):
+    data = FlowPairs(dataset, "all")
+    meta = read_meta(dataset)
+    shard = read_shard(dataset / meta.sequences[0].file, meta)
+    item = data[4]
+    expected = shard["commands"][4:6].mean(axis=0)
+    np.testing.assert_allclose(item["control"].numpy(), expected, rtol=1e-6)
+    q = shard["joint_positions"]
+    np.testing.assert_allclose(expected, (q[6] - q[4]) / (2 / 30), atol=1e-9)
+
+
+def test_noise_options_change_inputs_or_targets_only(dataset):
+    data = FlowPairs(dataset, "all")
+    item = max(range(len(data)), key=lambda i: (data[i]["true_flow"].norm(dim=0) > 1e-3).sum())
+    clean = data[item]
+    noisy_depth = FlowPairs(dataset, "all", depth_noise="unscaled")[item]
+    noisy_association = FlowPairs(dataset, "all", association_noise="9x9")[item]
+    valid = clean["cloud"][2] > 0
+    difference = (noisy_depth["cloud"][2] - clean["cloud"][2])[valid]
+    assert 0.01 < difference.std().item() < 0.02  # σ = 1.5 cm
+    torch.testing.assert_close(noisy_depth["true_flow"], clean["true_flow"])
+    torch.testing.assert_close(noisy_association["cloud"], clean["cloud"])
+    torch.testing.assert_close(noisy_association["true_flow"], clean["true_flow"])
+    moving = clean["true_flow"].norm(dim=0) > 1e-3
+    changed = (noisy_association["flow"] - clean["true_flow"]).norm(dim=0) > 1e-6
+    assert changed[moving].float().mean() > 0.2
+    with pytest.raises(DatasetError, match="depth_noise"):
+        FlowPairs(dataset, "all", depth_noise="loud")
+
+
+def test_box_sequences_push_boxes():
+    g = make_generator(DatasetConfig(scenario="boxes_multiple", frames_per_sequence=20))
+    s = g.sequence(2)
+    assert s["commands"].shape[1] == 10 and s["joint_positions"].shape[1] == 0
+    positions = np.array([np.linalg.inv(X[0]) @ X[2] for X in s["X_CB"]])[:, :3, 3]
+    assert np.linalg.norm(positions[-1] - positions[0]) > 0.05  # the box was pushed
+    quaternions = s["commands"][:, 3:7]
+    np.testing.assert_allclose(np.linalg.norm(quaternions, axis=1), 1.0, atol=1e-9)

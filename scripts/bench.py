@@ -4,7 +4,8 @@
 Prints: depth+label render time per 320x240 frame for each visual variant (and the ratio
 to the primitive one), the realistic meshes' silhouette agreement with the undecimated
 meshes, and the Baxter station's real-time factor plain, with the 30 Hz camera, and with
-MCAP logging (and the log's MB per simulated second).
+MCAP logging (and the log's MB per simulated second), and data-generation throughput
+with one and two worker processes.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageLabel16I
 
+from diagrams.data_generation import DatasetConfig, generate_dataset
 from diagrams.mcap_logging import add_mcap_logger
 from diagrams.motions import SinusoidalJointVelocity
 from diagrams.scenarios import load_scenario
@@ -100,10 +102,22 @@ def real_time_factor(mode: str, duration: float, log_dir: Path) -> tuple[float, 
     return duration / (time.perf_counter() - start), size / duration
 
 
+def generation_rate(scenario: str, frames: int, workers: int) -> float:
+    """Frames per second generating a fresh data set of `frames` 320x240 frames."""
+    config = DatasetConfig(
+        scenario=scenario, frames_per_sequence=30 if "boxes" in scenario else 150
+    )
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        meta = generate_dataset(config, out, frames, workers=workers, progress=False)
+        return meta.num_frames / (time.perf_counter() - start)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, default=30, help="renders per variant")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds for RTF")
+    parser.add_argument("--gen-frames", type=int, default=600, help="frames per generation run")
     args = parser.parse_args()
 
     print(f"Baxter camera0, 320x240 depth+label, median of {args.frames} poses")
@@ -124,6 +138,14 @@ def main() -> None:
         rate, megabytes = rates[mode]
         extra = f"   {megabytes:.1f} MB per simulated second" if mode == "log" else ""
         print(f"{label:<44}{rate:>17.2f}{plain / rate:>10.2f}{extra}")
+
+    print("\ndata generation, 320x240 depth + labels + poses, frames/s (x real time at 30 fps)")
+    print(f"{'scenario':<20}{'1 worker':>18}{'2 workers':>18}{'ratio':>8}")
+    for scenario in ("baxter", "boxes_single"):
+        one = generation_rate(scenario, args.gen_frames, 1)
+        two = generation_rate(scenario, args.gen_frames, 2)
+        cells = f"{one:>9.1f} ({one / 30:4.1f}x){two:>10.1f} ({two / 30:4.1f}x)"
+        print(f"{scenario:<20}{cells}{two / one:>8.2f}")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@
     true_flow    (3, h, w)          the exact flow (differs from `flow` under association noise)
     visible      (h, w) bool        the point is seen at t + k (not occluded, in the image)
     joint_angles (J,)               rad at t (for the "+JA" variants)
+    next_joint_angles (J,)          rad at t + k
     labels       (h, w) int64       link label of each pixel at t (0 = background)
 
 at any resolution (h, w) = (H/s, W/s) for an integer s (pixels subsampled, so points stay
@@ -129,6 +130,7 @@ class FlowPairs(torch.utils.data.Dataset):
             "true_flow": torch.from_numpy(flow),
             "visible": torch.from_numpy(visible),
             "joint_angles": torch.from_numpy(shard["joint_positions"][t].astype(np.float32)),
+            "next_joint_angles": torch.from_numpy(shard["joint_positions"][tk].astype(np.float32)),
             "labels": torch.from_numpy(self.body_labels[bodies_t]),
         }
 

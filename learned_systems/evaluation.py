@@ -1,0 +1,213 @@
+"""Evaluation of flow models: the thesis's flow tables, multi-step rollouts, pose
+consistency and mask images."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from diagrams.data_format import depth_from_storage
+from diagrams.ground_truth import rigid_flow
+from diagrams.sensors import depth_to_organized_cloud
+from learned_systems.datasets import FlowPairs
+from learned_systems.losses import MOVING
+from learned_systems.se3 import blend_transforms, compose, inverse
+from learned_systems.training import evaluate_pairs, preload_pairs
+
+THESIS = {
+    # Table 3.1 (flow RMSE, cm, simulated) and Table 2.1 (flow MSE, Baxter row)
+    "table_3_1_rmse_cm": {
+        "se3posenet": 0.027,
+        "se3posenet_ja": 0.017,
+        "se3net": 0.022,
+        "se3net_ja": 0.012,
+        "flow": 0.037,
+        "flow_ja": 0.021,
+    },
+    "table_2_1_baxter_mse": {
+        "se3net": 0.074,
+        "nopenalty": 0.074,
+        "flow": 0.11,
+        "flow_large": 0.063,
+        "nomotion": 0.33,
+    },
+}
+NAMES = {
+    "se3posenet": "SE3-Pose-Nets",
+    "se3posenet_ja": "SE3-Pose-Nets +JA",
+    "se3net": "SE3-Nets",
+    "se3net_ja": "SE3-Nets +JA",
+    "nopenalty": "No-Penalty",
+    "flow": "Flow",
+    "flow_ja": "Flow +JA",
+    "flow_large": "Flow (Large)",
+    "nomotion": "No-Motion",
+}
+
+
+def flow_table(models: dict, data_dir, resolution, split: str = "test", pairs: int = 0) -> dict:
+    """{model name: metrics} on the split (every pair, or the first `pairs`)."""
+    data = preload_pairs(
+        FlowPairs(data_dir, split, resolution=resolution), pairs, desc=f"loading {split}"
+    )
+    return {name: evaluate_pairs(model, data) for name, model in models.items()}
+
+
+def markdown_table(results: dict, timing: dict | None = None) -> str:
+    """Layout of thesis Tables 2.1/3.1: models side by side, ours beside the thesis's."""
+    names = list(results)
+    header = "| | " + " | ".join(NAMES.get(n, n) for n in names) + " |"
+    rule = "|---" * (len(names) + 1) + "|"
+    rows = [
+        "| flow MSE (cm², ours) | "
+        + " | ".join(f"{results[n]['flow_mse_cm2']:.4f}" for n in names)
+        + " |",
+        "| flow RMSE (cm, ours) | "
+        + " | ".join(f"{results[n]['flow_rmse_cm']:.4f}" for n in names)
+        + " |",
+        "| thesis Table 2.1 MSE | "
+        + " | ".join(str(THESIS["table_2_1_baxter_mse"].get(n, "–")) for n in names)
+        + " |",
+        "| thesis Table 3.1 RMSE | "
+        + " | ".join(str(THESIS["table_3_1_rmse_cm"].get(n, "–")) for n in names)
+        + " |",
+    ]
+    if timing:
+        rows.append(
+            "| training time (min) | "
+            + " | ".join(
+                f"{timing[n]['train_seconds'] / 60:.1f}" if n in timing else "–" for n in names
+            )
+            + " |"
+        )
+        rows.append(
+            "| training samples/s | "
+            + " | ".join(f"{timing[n]['samples_per_s']:.0f}" if n in timing else "–" for n in names)
+            + " |"
+        )
+    return "\n".join([header, rule, *rows])
+
+
+def rollout_errors(model, data: FlowPairs, horizon: int, starts: int = 32, seed: int = 0) -> dict:
+    """Multi-step prediction error (flow RMSE of the accumulated motion, cm) for steps
+    1..horizon, feeding predictions back; for SE3-Pose-Nets also rolled out in pose space
+    (poses iterated by the transition, masks of the first frame). Returns {mode: (horizon,)}."""
+    meta, k, s = data.meta, data.k, data.stride
+    rng = np.random.default_rng(seed)
+    usable = [i for i, q in enumerate(data.sequences) if q.frames > horizon * k]
+    if not usable:
+        raise ValueError(f"no sequence is longer than {horizon * k} frames")
+    sums = {"cloud": np.zeros(horizon), "pose": np.zeros(horizon)}
+    counts = np.zeros(horizon)
+    pose_space = hasattr(model, "transition")
+    model.eval()
+    for _ in range(starts):
+        i = int(rng.choice(usable))
+        shard = data._shard(i)
+        t0 = int(rng.integers(0, data.sequences[i].frames - horizon * k))
+        depth = depth_from_storage(shard["depth"][t0])
+        cloud0 = depth_to_organized_cloud(depth, data.full_info)[:, ::s, ::s]
+        bodies = shard["bodies"][t0, ::s, ::s].astype(np.int64)
+        x0 = torch.from_numpy(np.ascontiguousarray(cloud0))[None]
+        cloud, valid = x0.clone(), x0[:, 2] > 0
+        with torch.no_grad():
+            if pose_space:
+                poses, masks = model.encoder(
+                    x0, torch.from_numpy(shard["joint_positions"][t0]).float()[None]
+                )
+                poses0 = poses
+            for step in range(1, horizon + 1):
+                t = t0 + (step - 1) * k
+                control = (
+                    shard["commands"][t : t + k].mean(0)
+                    if meta.kind == "baxter"
+                    else shard["commands"][t]
+                )
+                batch = {
+                    "cloud": cloud,
+                    "control": torch.from_numpy(control).float()[None],
+                    "joint_angles": torch.from_numpy(shard["joint_positions"][t]).float()[None],
+                }
+                cloud = cloud + model(batch)["flow"]
+                truth = rigid_flow(cloud0, bodies, shard["X_CB"][t0], shard["X_CB"][t0 + step * k])
+                truth = torch.from_numpy(truth)[None]
+                moving = (truth.norm(dim=1) > MOVING) & valid
+                counts[step - 1] += int(moving.sum())
+                sums["cloud"][step - 1] += float(
+                    (((cloud - x0) - truth) * 100).pow(2).sum(1)[moving].sum()
+                )
+                if pose_space:
+                    poses = compose(model.transition(poses, batch["control"]), poses)
+                    motion = compose(poses, inverse(poses0))
+                    predicted = blend_transforms(x0, masks, motion) - x0
+                    sums["pose"][step - 1] += float(
+                        ((predicted - truth) * 100).pow(2).sum(1)[moving].sum()
+                    )
+    result = {"cloud": np.sqrt(sums["cloud"] / np.maximum(counts, 1))}
+    if pose_space:
+        result["pose"] = np.sqrt(sums["pose"] / np.maximum(counts, 1))
+    return result
+
+
+def pose_consistency(
+    model, data: FlowPairs, pairs: int = 400, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """(joint error (rad, norm over the 7 joints), pose error (Frobenius, summed over parts))
+    between random frame pairs of the same sequence (thesis Fig. 3.7)."""
+    rng = np.random.default_rng(seed)
+    s = data.stride
+    joint_errors, pose_errors = [], []
+    model.eval()
+    with torch.no_grad():
+        for _ in range(pairs):
+            i = int(rng.integers(len(data.sequences)))
+            shard = data._shard(i)
+            a, b = rng.integers(0, data.sequences[i].frames, 2)
+            clouds = [
+                depth_to_organized_cloud(depth_from_storage(shard["depth"][f]), data.full_info)[
+                    :, ::s, ::s
+                ]
+                for f in (a, b)
+            ]
+            x = torch.from_numpy(np.ascontiguousarray(np.stack(clouds)))
+            q = torch.from_numpy(shard["joint_positions"][[a, b]]).float()
+            poses, _ = model.encoder(x, q)
+            joint_errors.append(
+                float(np.linalg.norm(shard["joint_positions"][a] - shard["joint_positions"][b]))
+            )
+            pose_errors.append(float((poses[0] - poses[1]).pow(2).sum().sqrt()))
+    return np.array(joint_errors), np.array(pose_errors)
+
+
+def mask_grid(model, data: FlowPairs, path, examples: int = 6, seed: int = 0):
+    """PNG grid: depth, true link labels and the arg-max of the predicted masks."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rng = np.random.default_rng(seed)
+    picks = rng.choice(len(data), size=min(examples, len(data)), replace=False)
+    fig, axes = plt.subplots(3, len(picks), figsize=(2.2 * len(picks), 5.4), squeeze=False)
+    model.eval()
+    for column, i in enumerate(picks):
+        item = data[int(i)]
+        batch = {k: v[None] for k, v in item.items()}
+        with torch.no_grad():
+            masks = model(batch)["masks"][0]
+        axes[0, column].imshow(item["cloud"][2].numpy(), cmap="viridis")
+        axes[1, column].imshow(
+            item["labels"].numpy(), cmap="tab10", vmin=0, vmax=9, interpolation="nearest"
+        )
+        axes[2, column].imshow(
+            masks.argmax(0).numpy(), cmap="tab10", vmin=0, vmax=9, interpolation="nearest"
+        )
+        for row in range(3):
+            axes[row, column].set_xticks([])
+            axes[row, column].set_yticks([])
+    for row, label in enumerate(["depth", "true links", "predicted masks"]):
+        axes[row, 0].set_ylabel(label)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

@@ -1,0 +1,56 @@
+"""Losses and metrics of SE3-Nets and SE3-Pose-Nets (thesis 3.3.4) and the flow tables."""
+
+from __future__ import annotations
+
+import torch
+
+from learned_systems.se3 import compose
+
+MOVING = 1e-3  # m: a point moves if its true flow is longer than 1 mm (thesis tables)
+
+
+def normalized_3d_loss(
+    flow: torch.Tensor,
+    target: torch.Tensor,
+    valid: torch.Tensor,
+    alpha: float = 0.5,
+    beta: float = 1e-3,
+) -> torch.Tensor:
+    """L_x = (1/N) Σ_j ‖x̂_j − x̃_j‖² / (α ‖f̃_j‖ + β) over valid points, N = moving points.
+
+    flow, target (B, 3, H, W) m; valid (B, H, W) bool (points with depth)."""
+    magnitude = target.norm(dim=1)
+    error = (flow - target).pow(2).sum(1) / (alpha * magnitude + beta)
+    moving = ((magnitude > MOVING) & valid).sum().clamp_min(1)
+    return (error * valid).sum() / moving
+
+
+def pose_consistency_loss(poses, deltas, encoded_next) -> torch.Tensor:
+    """L_p = ‖(p_t ⊕ Δp_t) − h_enc(x_{t+1})‖² (summed over the 3x4 entries, mean over
+    parts and batch), with no gradient into Δp (thesis 3.3.4)."""
+    predicted = compose(deltas.detach(), poses)
+    return (predicted - encoded_next).pow(2).sum((-1, -2)).mean()
+
+
+def training_loss(out: dict, batch: dict, consistency_weight: float = 10.0) -> dict:
+    """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only); returns the terms and the total."""
+    valid = batch["cloud"][:, 2] > 0
+    terms = {"flow_loss": normalized_3d_loss(out["flow"], batch["flow"], valid)}
+    total = terms["flow_loss"]
+    if "encoded_next_poses" in out:
+        terms["pose_loss"] = pose_consistency_loss(
+            out["poses"], out["transforms"], out["encoded_next_poses"]
+        )
+        total = total + consistency_weight * terms["pose_loss"]
+    terms["loss"] = total
+    return terms
+
+
+def flow_errors(
+    flow: torch.Tensor, true_flow: torch.Tensor, valid: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-example sums for the thesis's metric: Σ over moving points (true flow > 1 mm) of
+    Σ_xyz ((pred − gt) · 100)² (cm²), and their count. MSE = sum / count; RMSE = √MSE."""
+    moving = (true_flow.norm(dim=1) > MOVING) & valid
+    squared = ((flow - true_flow) * 100).pow(2).sum(1)
+    return (squared * moving).flatten(1).sum(1), moving.flatten(1).sum(1)

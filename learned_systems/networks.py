@@ -1,0 +1,338 @@
+"""SE3-Nets, SE3-Pose-Nets and flow baselines (thesis ch. 2 and 3) as plain nn.Modules.
+
+Every model maps a batch (dict of tensors, see `learned_systems.datasets`) to a dict with
+at least `flow` (B, 3, H, W), the predicted 3D motion of each input point (m, camera
+frame); SE(3) models also return `masks` (B, K, H, W) and `transforms` (B, K, 3, 4), and
+SE3-Pose-Nets `poses` and `next_poses`. Sizes are configurable (ModelConfig); the
+defaults are the thesis's (K = 8, axis-angle, identity-initialised SE(3) heads, weight
+sharpening on, PReLU and BatchNorm).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from learned_systems.se3 import PARAMETER_SIZES, blend_transforms, compose, se3_from_params
+
+
+@dc.dataclass
+class ModelConfig:
+    num_masks: int = 8
+    """K: rigid parts (Baxter: 7 joints + background; boxes: 3)."""
+    width: int = 32
+    """Channels of the first conv layer; layer i has width · (1, 2, 4, 8, 8)[i]."""
+    fc_width: int = 128
+    control_dim: int = 7
+    joint_dim: int = 7
+    se3_kind: str = "axis_angle"
+    sharpening: bool = True
+    gamma_every: int = 500  # iterations per +1 on the sharpening exponent γ
+    gamma_max: float = 100.0
+    sigma_every: int = 1000  # iterations per +0.01 on the mask noise σ
+    sigma_step: float = 0.01
+    sigma_max: float = 0.1
+
+
+class WeightSharpener(nn.Module):
+    """m' = (m + ε)^γ / Σ_k (m_k + ε_k)^γ, ε ~ N(0, σ²) while training (thesis 2.2): γ grows
+    by 1 every `gamma_every` steps up to γ_max, σ by `sigma_step` every `sigma_every` steps
+    up to σ_max. The step counter is a buffer, so a resumed run continues the schedule."""
+
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        self.config = config
+        self.register_buffer("iteration", torch.zeros((), dtype=torch.long))
+
+    @property
+    def gamma(self) -> float:
+        c = self.config
+        return min(1.0 + int(self.iteration) // c.gamma_every, c.gamma_max)
+
+    @property
+    def sigma(self) -> float:
+        c = self.config
+        return min(c.sigma_step * (int(self.iteration) // c.sigma_every), c.sigma_max)
+
+    def step(self) -> None:
+        self.iteration += 1
+
+    def forward(self, masks: torch.Tensor) -> torch.Tensor:
+        if self.training and self.sigma > 0:
+            masks = masks + self.sigma * torch.randn_like(masks)
+        logs = masks.clamp_min(1e-12).log()
+        return torch.softmax(self.gamma * logs, dim=1)
+
+
+def conv_block(cin: int, cout: int) -> nn.Sequential:
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, padding=1), nn.BatchNorm2d(cout), nn.PReLU(cout))
+
+
+def fc_block(cin: int, cout: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(cin, cout), nn.PReLU(cout))
+
+
+class ConvEncoder(nn.Module):
+    """5 conv + max-pool stages; returns every stage's features (for skip-adds)."""
+
+    def __init__(self, cin: int, width: int):
+        super().__init__()
+        self.channels = [width * m for m in (1, 2, 4, 8, 8)]
+        sizes = [cin] + self.channels
+        self.stages = nn.ModuleList(
+            conv_block(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True)
+        )
+
+    def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
+        features = []
+        for stage in self.stages:
+            x = F.max_pool2d(stage(x), 2, ceil_mode=True)
+            features.append(x)
+        return features
+
+
+class SkipDecoder(nn.Module):
+    """5 upsample + conv stages with skip-adds of the encoder's features, then a 1x1 conv
+    to `cout` channels at the input resolution."""
+
+    def __init__(self, channels: list[int], cout: int, bottleneck_extra: int = 0):
+        super().__init__()
+        reverse = channels[::-1]  # e.g. 256 256 128 64 32
+        self.inject = nn.Conv2d(reverse[0] + bottleneck_extra, reverse[0], 1)
+        outs = reverse[1:] + [reverse[-1]]
+        self.stages = nn.ModuleList(conv_block(a, b) for a, b in zip(reverse, outs, strict=True))
+        self.head = nn.Conv2d(outs[-1], cout, 1)
+
+    def forward(self, features: list[torch.Tensor], size, extra: torch.Tensor | None = None):
+        x = features[-1]
+        if extra is not None:
+            x = torch.cat([x, extra[..., None, None].expand(-1, -1, *x.shape[-2:])], dim=1)
+        x = self.inject(x)
+        skips = features[-2::-1] + [None]
+        for stage, skip in zip(self.stages, skips, strict=True):
+            target = skip.shape[-2:] if skip is not None else size
+            x = stage(F.interpolate(x, size=target, mode="nearest"))
+            if skip is not None:
+                x = x + skip
+        return self.head(x)
+
+
+class PoseHead(nn.Module):
+    """3 FC layers from pooled features (and optional extra inputs) to K SE(3)s, the last
+    layer zero-initialised so that the head starts at a chosen transform (identity)."""
+
+    def __init__(self, cin: int, fc_width: int, k: int, kind: str, extra: int = 0):
+        super().__init__()
+        self.k, self.kind = k, kind
+        size = PARAMETER_SIZES[kind]
+        self.layers = nn.Sequential(
+            fc_block(cin + extra, fc_width), fc_block(fc_width, fc_width // 2)
+        )
+        self.out = nn.Linear(fc_width // 2, k * size)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+        if kind == "quaternion":
+            with torch.no_grad():
+                self.out.bias.view(k, size)[:, 3] = 1.0
+
+    def params(self, x: torch.Tensor) -> torch.Tensor:
+        return self.out(self.layers(x)).view(x.shape[0], self.k, -1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return se3_from_params(self.params(x), self.kind)
+
+
+def pooled(features: torch.Tensor) -> torch.Tensor:
+    return F.adaptive_avg_pool2d(features, (3, 4)).flatten(1)
+
+
+def _check_input(batch: dict, channels: int = 3) -> torch.Tensor:
+    cloud = batch["cloud"]
+    if cloud.ndim != 4 or cloud.shape[1] != channels:
+        raise ValueError(f"cloud must be (B, {channels}, H, W), not {tuple(cloud.shape)}")
+    if not torch.isfinite(cloud).all():
+        raise ValueError("cloud holds NaN or inf values (invalid points must be 0)")
+    return cloud
+
+
+class SE3Net(nn.Module):
+    """SE3-Nets (thesis 2.2): cloud + control -> K masks and K SE(3) motions; the predicted
+    next cloud is the transform layer's blend. `use_joints` adds joint angles to the
+    control (the "+JA" variant); `config.sharpening = False` is the No-Penalty baseline."""
+
+    def __init__(self, config: ModelConfig, use_joints: bool = False):
+        super().__init__()
+        self.config, self.use_joints = config, use_joints
+        control = config.control_dim + (config.joint_dim if use_joints else 0)
+        self.encoder = ConvEncoder(3, config.width)
+        self.control = nn.Sequential(
+            fc_block(control, config.fc_width // 2),
+            fc_block(config.fc_width // 2, config.fc_width // 2),
+        )
+        bottleneck = self.encoder.channels[-1]
+        self.decoder = SkipDecoder(self.encoder.channels, config.num_masks, config.fc_width // 2)
+        self.se3 = PoseHead(
+            12 * bottleneck,
+            config.fc_width,
+            config.num_masks,
+            config.se3_kind,
+            config.fc_width // 2,
+        )
+        self.sharpener = WeightSharpener(config)
+
+    def forward(self, batch: dict) -> dict:
+        cloud = _check_input(batch)
+        control = batch["control"]
+        if self.use_joints:
+            control = torch.cat([control, batch["joint_angles"]], dim=1)
+        features = self.encoder(cloud)
+        u = self.control(control)
+        masks = torch.softmax(self.decoder(features, cloud.shape[-2:], u), dim=1)
+        if self.config.sharpening:
+            masks = self.sharpener(masks)
+        transforms = self.se3(torch.cat([pooled(features[-1]), u], dim=1))
+        next_cloud = blend_transforms(cloud, masks, transforms)
+        return {"flow": next_cloud - cloud, "masks": masks, "transforms": transforms}
+
+
+class PoseEncoder(nn.Module):
+    """h_enc(x) -> (poses (B, K, 3, 4), masks (B, K, H, W)) (thesis 3.3.1)."""
+
+    def __init__(self, config: ModelConfig, use_joints: bool = False):
+        super().__init__()
+        self.config, self.use_joints = config, use_joints
+        self.encoder = ConvEncoder(3, config.width)
+        self.decoder = SkipDecoder(self.encoder.channels, config.num_masks)
+        extra = config.joint_dim if use_joints else 0
+        self.poses = PoseHead(
+            12 * self.encoder.channels[-1],
+            config.fc_width,
+            config.num_masks,
+            config.se3_kind,
+            extra,
+        )
+        self.sharpener = WeightSharpener(config)
+
+    def forward(self, cloud: torch.Tensor, joint_angles: torch.Tensor | None = None):
+        features = self.encoder(cloud)
+        masks = torch.softmax(self.decoder(features, cloud.shape[-2:]), dim=1)
+        if self.config.sharpening:
+            masks = self.sharpener(masks)
+        inputs = pooled(features[-1])
+        if self.use_joints:
+            inputs = torch.cat([inputs, joint_angles], dim=1)
+        return self.poses(inputs), masks
+
+
+class PoseTransition(nn.Module):
+    """h_trans(p, u) -> Δp (thesis 3.3.2): 2 FC layers on each input, concatenated, 2 FC
+    layers to K SE(3) deltas (zero-initialised: Δp starts at the identity)."""
+
+    def __init__(self, config: ModelConfig):
+        super().__init__()
+        k, w = config.num_masks, config.fc_width
+        self.pose = nn.Sequential(fc_block(12 * k, w), fc_block(w, w))
+        self.control = nn.Sequential(fc_block(config.control_dim, w // 2), fc_block(w // 2, w // 2))
+        self.delta = PoseHead(w + w // 2, w, k, config.se3_kind)
+
+    def forward(self, poses: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([self.pose(poses.flatten(1)), self.control(control)], dim=1)
+        return self.delta(x)
+
+
+class SE3PoseNet(nn.Module):
+    """SE3-Pose-Nets (thesis 3.3): encoder, transition, and the transform layer applied to
+    the current cloud with the delta transforms; next poses p ⊕ Δp = Δp ∘ p."""
+
+    def __init__(self, config: ModelConfig, use_joints: bool = False):
+        super().__init__()
+        self.config = config
+        self.encoder = PoseEncoder(config, use_joints)
+        self.transition = PoseTransition(config)
+        self.sharpener = self.encoder.sharpener
+
+    def forward(self, batch: dict) -> dict:
+        cloud = _check_input(batch)
+        poses, masks = self.encoder(cloud, batch.get("joint_angles"))
+        deltas = self.transition(poses, batch["control"])
+        next_cloud = blend_transforms(cloud, masks, deltas)
+        out = {
+            "flow": next_cloud - cloud,
+            "masks": masks,
+            "transforms": deltas,
+            "poses": poses,
+            "next_poses": compose(deltas, poses),
+        }
+        if self.training and "next_cloud" in batch:
+            out["encoded_next_poses"], _ = self.encoder(
+                batch["next_cloud"], batch.get("next_joint_angles")
+            )
+        return out
+
+
+class FlowNet(nn.Module):
+    """The Flow baseline: an encoder-decoder that predicts the flow directly from the cloud
+    and the control (fused at the bottleneck). Flow (Large) doubles the width."""
+
+    def __init__(self, config: ModelConfig, use_joints: bool = False):
+        super().__init__()
+        self.config, self.use_joints = config, use_joints
+        control = config.control_dim + (config.joint_dim if use_joints else 0)
+        self.encoder = ConvEncoder(3, config.width)
+        self.control = nn.Sequential(
+            fc_block(control, config.fc_width // 2),
+            fc_block(config.fc_width // 2, config.fc_width // 2),
+        )
+        self.decoder = SkipDecoder(self.encoder.channels, 3, config.fc_width // 2)
+        nn.init.zeros_(self.decoder.head.weight)
+        nn.init.zeros_(self.decoder.head.bias)
+
+    def forward(self, batch: dict) -> dict:
+        cloud = _check_input(batch)
+        control = batch["control"]
+        if self.use_joints:
+            control = torch.cat([control, batch["joint_angles"]], dim=1)
+        flow = self.decoder(self.encoder(cloud), cloud.shape[-2:], self.control(control))
+        return {"flow": flow * (cloud[:, 2:3] > 0)}
+
+
+class NoMotion(nn.Module):
+    """Predicts zero flow: the error it gets is the data's own motion."""
+
+    def __init__(self, config: ModelConfig, use_joints: bool = False):
+        super().__init__()
+        self.config = config
+        self.dummy = nn.Parameter(torch.zeros(1), requires_grad=False)
+
+    def forward(self, batch: dict) -> dict:
+        return {"flow": torch.zeros_like(_check_input(batch))}
+
+
+MODELS = {
+    "se3posenet": (SE3PoseNet, {}, False),
+    "se3posenet_ja": (SE3PoseNet, {}, True),
+    "se3net": (SE3Net, {}, False),
+    "se3net_ja": (SE3Net, {}, True),
+    "nopenalty": (SE3Net, {"sharpening": False}, False),
+    "flow": (FlowNet, {}, False),
+    "flow_ja": (FlowNet, {}, True),
+    "flow_large": (FlowNet, {"width_scale": 2}, False),
+    "nomotion": (NoMotion, {}, False),
+}
+
+
+def make_model(name: str, config: ModelConfig) -> nn.Module:
+    if name not in MODELS:
+        raise ValueError(f"unknown model {name!r}; choose from {sorted(MODELS)}")
+    cls, changes, use_joints = MODELS[name]
+    config = dc.replace(config, **{k: v for k, v in changes.items() if k != "width_scale"})
+    if "width_scale" in changes:
+        config = dc.replace(
+            config,
+            width=config.width * changes["width_scale"],
+            fc_width=config.fc_width * changes["width_scale"],
+        )
+    return cls(config, use_joints)

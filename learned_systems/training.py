@@ -1,0 +1,325 @@
+"""Training of the flow models: configs, checkpoints (with resume), metrics and plots.
+
+A run folder holds `config.json`, `metrics.csv` (one row per logged step), `val.csv`,
+`checkpoints/last.pt` (model, optimizer, sharpening schedule, RNG state, configs, format
+version) and `loss.png`. Resuming continues bit-identically on the CPU: batches are drawn
+from per-epoch permutations seeded by (seed, epoch), and the torch RNG is restored.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses as dc
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from diagrams.data_format import read_meta
+from learned_systems.datasets import FlowPairs
+from learned_systems.losses import flow_errors, training_loss
+from learned_systems.networks import MODELS, ModelConfig, make_model
+
+CHECKPOINT_FORMAT = "structdyn.flow-model"
+CHECKPOINT_VERSION = 1
+BATCH_KEYS = (
+    "cloud",
+    "next_cloud",
+    "control",
+    "flow",
+    "true_flow",
+    "joint_angles",
+    "next_joint_angles",
+)
+
+
+@dc.dataclass
+class TrainConfig:
+    model: str = "se3posenet"
+    resolution: tuple[int, int] = (240, 320)
+    batch_size: int = 16
+    learning_rate: float = 1e-4
+    iterations: int = 100_000
+    width: int = 32
+    fc_width: int = 128
+    num_masks: int = 8
+    se3_kind: str = "axis_angle"
+    consistency_weight: float = 10.0
+    schedule_iterations: int = 100_000
+    """The sharpening schedule (γ +1 per 500, σ +0.01 per 1000 iterations) is stretched
+    by iterations / schedule_iterations, so a short run sharpens as a full one does."""
+    depth_noise: str | None = None
+    association_noise: str | None = None
+    train_pairs: int = 0  # 0 = every training pair
+    val_pairs: int = 512
+    log_every: int = 25
+    eval_every: int = 500
+    checkpoint_every: int = 500
+    preload: bool = False
+    """Load every training pair into memory once (fast steps on small images)."""
+    loader_workers: int = 2
+    seed: int = 0
+
+
+PRESETS = {
+    "paper": TrainConfig(),
+    "cpu": TrainConfig(
+        resolution=(60, 80),
+        batch_size=16,
+        learning_rate=1e-3,
+        iterations=3000,
+        width=12,
+        fc_width=96,
+        preload=True,
+        eval_every=500,
+    ),
+}
+
+
+def model_config(config: TrainConfig, meta) -> ModelConfig:
+    scale = config.iterations / config.schedule_iterations
+    return ModelConfig(
+        num_masks=config.num_masks,
+        width=config.width,
+        fc_width=config.fc_width,
+        control_dim=len(meta.control_names),
+        joint_dim=len(meta.joint_names),
+        se3_kind=config.se3_kind,
+        gamma_every=max(1, round(500 * scale)),
+        sigma_every=max(1, round(1000 * scale)),
+    )
+
+
+def save_checkpoint(
+    path: Path, model, optimizer, iteration: int, config: TrainConfig, mcfg: ModelConfig
+):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_suffix(".tmp")
+    torch.save(
+        {
+            "format": CHECKPOINT_FORMAT,
+            "format_version": CHECKPOINT_VERSION,
+            "model_name": config.model,
+            "model_config": dc.asdict(mcfg),
+            "train_config": dc.asdict(config),
+            "iteration": iteration,
+            "model_state": model.state_dict(),
+            "optimizer_state": optimizer.state_dict() if optimizer else None,
+            "torch_rng": torch.get_rng_state(),
+        },
+        temporary,
+    )
+    temporary.replace(path)
+
+
+class CheckpointError(ValueError):
+    """A checkpoint of another kind, model or format version."""
+
+
+def load_checkpoint(path: str | Path, model_name: str | None = None, device: str = "cpu"):
+    """(model in eval mode, checkpoint dict); CheckpointError on a wrong file."""
+    try:
+        checkpoint = torch.load(path, map_location=device, weights_only=False)
+    except Exception as error:  # torch raises many kinds for a bad file
+        raise CheckpointError(f"cannot read checkpoint {str(path)!r}: {error}") from error
+    if not isinstance(checkpoint, dict) or checkpoint.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{str(path)!r} is not a structdyn flow-model checkpoint")
+    if checkpoint.get("format_version") != CHECKPOINT_VERSION:
+        raise CheckpointError(
+            f"{str(path)!r} has format version {checkpoint.get('format_version')}, "
+            f"this code reads {CHECKPOINT_VERSION}"
+        )
+    if model_name is not None and checkpoint["model_name"] != model_name:
+        raise CheckpointError(
+            f"{str(path)!r} holds a {checkpoint['model_name']}, not a {model_name}"
+        )
+    model = make_model(checkpoint["model_name"], ModelConfig(**checkpoint["model_config"]))
+    model.load_state_dict(checkpoint["model_state"])
+    return model.to(device).eval(), checkpoint
+
+
+def preload_pairs(data: FlowPairs, limit: int = 0, workers: int = 2, desc: str = "loading") -> dict:
+    """Every pair (or the first `limit`) as stacked tensors."""
+    subset = torch.utils.data.Subset(data, range(min(limit, len(data)) if limit else len(data)))
+    loader = torch.utils.data.DataLoader(subset, batch_size=64, num_workers=workers)
+    parts = {key: [] for key in BATCH_KEYS}
+    for batch in tqdm(loader, desc=desc, unit="batch", leave=False):
+        for key in BATCH_KEYS:
+            parts[key].append(batch[key])
+    return {key: torch.cat(value) for key, value in parts.items()}
+
+
+class BatchStream:
+    """Deterministic batches: epoch e draws a permutation seeded by (seed, e)."""
+
+    def __init__(self, size: int, batch_size: int, seed: int):
+        self.size, self.batch_size, self.seed = size, batch_size, seed
+        self.per_epoch = max(size // batch_size, 1)
+
+    def indices(self, iteration: int) -> torch.Tensor:
+        epoch, step = divmod(iteration, self.per_epoch)
+        generator = torch.Generator().manual_seed(self.seed * 1_000_003 + epoch)
+        permutation = torch.randperm(self.size, generator=generator)
+        return permutation[step * self.batch_size : (step + 1) * self.batch_size]
+
+
+def evaluate_pairs(model, pairs: dict, batch_size: int = 32) -> dict:
+    """Flow MSE (cm², over points moving > 1 mm) and RMSE of a model on stacked pairs."""
+    model.eval()
+    total, count = 0.0, 0
+    with torch.no_grad():
+        for start in range(0, len(pairs["cloud"]), batch_size):
+            batch = {k: v[start : start + batch_size] for k, v in pairs.items()}
+            out = model(batch)
+            s, n = flow_errors(out["flow"], batch["true_flow"], batch["cloud"][:, 2] > 0)
+            total += float(s.sum())
+            count += int(n.sum())
+    mse = total / max(count, 1)
+    return {"flow_mse_cm2": mse, "flow_rmse_cm": float(np.sqrt(mse)), "moving_points": count}
+
+
+def train(
+    config: TrainConfig,
+    data_dir: str | Path,
+    out: str | Path,
+    resume: bool = False,
+    progress: bool = True,
+) -> dict:
+    """Trains `config.model` on the data set; returns the final metrics."""
+    if config.model not in MODELS:
+        raise ValueError(f"unknown model {config.model!r}; choose from {sorted(MODELS)}")
+    out = Path(out)
+    checkpoint_path = out / "checkpoints" / "last.pt"
+    if checkpoint_path.exists() and not resume:
+        raise FileExistsError(
+            f"{out} already holds a run; pass resume=True (--resume) to continue it"
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(config.seed)
+    meta = read_meta(data_dir)
+    mcfg = model_config(config, meta)
+    (out / "config.json").write_text(
+        json.dumps(
+            {"train": dc.asdict(config), "model": dc.asdict(mcfg), "data": str(data_dir)}, indent=1
+        )
+    )
+    options = dict(
+        resolution=config.resolution,
+        depth_noise=config.depth_noise,
+        association_noise=config.association_noise,
+        seed=config.seed,
+    )
+    train_data = FlowPairs(data_dir, "train", **options)
+    val_data = FlowPairs(data_dir, "val", resolution=config.resolution)
+    val = preload_pairs(val_data, config.val_pairs, config.loader_workers, "loading val")
+    model = make_model(config.model, mcfg)
+    trainable = [p for p in model.parameters() if p.requires_grad]
+    optimizer = torch.optim.Adam(trainable, lr=config.learning_rate) if trainable else None
+    start, rng_state = 0, None
+    if resume and checkpoint_path.exists():
+        _, checkpoint = load_checkpoint(checkpoint_path, config.model)
+        model.load_state_dict(checkpoint["model_state"])
+        if optimizer and checkpoint["optimizer_state"]:
+            optimizer.load_state_dict(checkpoint["optimizer_state"])
+        start, rng_state = checkpoint["iteration"], checkpoint["torch_rng"]
+    if config.preload:
+        pairs = preload_pairs(
+            train_data, config.train_pairs, config.loader_workers, "loading train"
+        )
+        size = len(pairs["cloud"])
+        fetch = lambda idx: {k: v[idx] for k, v in pairs.items()}  # noqa: E731
+    else:
+        size = min(config.train_pairs, len(train_data)) if config.train_pairs else len(train_data)
+
+        def fetch(idx):
+            items = [train_data[int(i)] for i in idx]
+            return {k: torch.stack([it[k] for it in items]) for k in BATCH_KEYS}
+
+    stream = BatchStream(size, config.batch_size, config.seed)
+    if rng_state is not None:  # restored last: loading data draws from the torch RNG
+        torch.set_rng_state(rng_state)
+    metrics_file = out / "metrics.csv"
+    new_file = not metrics_file.exists() or start == 0
+    metrics = open(metrics_file, "w" if start == 0 else "a", newline="")  # noqa: SIM115
+    writer = csv.writer(metrics)
+    if new_file:
+        writer.writerow(
+            ["iteration", "loss", "flow_loss", "pose_loss", "gamma", "sigma", "samples_per_s"]
+        )
+    val_file = out / "val.csv"
+    if start == 0:
+        val_file.write_text("iteration,flow_mse_cm2,flow_rmse_cm\n")
+    sharpener = getattr(model, "sharpener", None)
+    bar = tqdm(
+        total=config.iterations, initial=start, disable=not progress, desc=config.model, unit="it"
+    )
+    clock, samples = time.perf_counter(), 0
+    try:
+        for iteration in range(start, config.iterations):
+            model.train()
+            batch = fetch(stream.indices(iteration))
+            out_dict = model(batch)
+            terms = training_loss(out_dict, batch, config.consistency_weight)
+            if optimizer:
+                optimizer.zero_grad()
+                terms["loss"].backward()
+                optimizer.step()
+            if sharpener is not None:
+                sharpener.step()
+            samples += len(batch["cloud"])
+            done = iteration + 1
+            if done % config.log_every == 0 or done == config.iterations:
+                rate = samples / (time.perf_counter() - clock)
+                clock, samples = time.perf_counter(), 0
+                writer.writerow(
+                    [
+                        done,
+                        f"{terms['loss'].item():.6g}",
+                        f"{terms['flow_loss'].item():.6g}",
+                        f"{terms.get('pose_loss', torch.zeros(())).item():.6g}",
+                        sharpener.gamma if sharpener else "",
+                        sharpener.sigma if sharpener else "",
+                        f"{rate:.1f}",
+                    ]
+                )
+                metrics.flush()
+                bar.set_postfix(loss=f"{terms['loss'].item():.4g}")
+            if done % config.eval_every == 0 or done == config.iterations:
+                result = evaluate_pairs(model, val)
+                with open(val_file, "a") as f:
+                    f.write(f"{done},{result['flow_mse_cm2']:.6g},{result['flow_rmse_cm']:.6g}\n")
+            if done % config.checkpoint_every == 0 or done == config.iterations:
+                save_checkpoint(checkpoint_path, model, optimizer, done, config, mcfg)
+            bar.update(1)
+    finally:
+        bar.close()
+        metrics.close()
+    plot_losses(out)
+    return evaluate_pairs(model, val)
+
+
+def plot_losses(run: Path) -> Path:
+    """loss.png: training loss and validation flow RMSE against iterations."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(run / "metrics.csv")))
+    val = list(csv.DictReader(open(run / "val.csv"))) if (run / "val.csv").exists() else []
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    axes[0].semilogy([int(r["iteration"]) for r in rows], [float(r["loss"]) for r in rows])
+    axes[0].set(xlabel="iteration", ylabel="training loss", title="loss")
+    if val:
+        axes[1].plot(
+            [int(r["iteration"]) for r in val], [float(r["flow_rmse_cm"]) for r in val], "o-"
+        )
+    axes[1].set(xlabel="iteration", ylabel="flow RMSE (cm)", title="validation")
+    fig.tight_layout()
+    path = run / "loss.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

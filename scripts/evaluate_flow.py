@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""Evaluate trained flow models side by side on a data set's test split: the flow table
+(per-point MSE in cm² and RMSE in cm over points moving > 1 mm, as thesis Tables 2.1 and
+3.1), multi-step rollouts (error vs horizon; SE3-Pose-Nets also in pose space, Fig. 3.6),
+pose consistency (pose error vs joint error, Fig. 3.7) and the learned masks.
+
+Example:
+  python scripts/evaluate_flow.py --checkpoint runs/se3posenet/checkpoints/last.pt \\
+      runs/se3net/checkpoints/last.pt --data data/baxter --out runs/eval --json runs/eval/flow.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from learned_systems.datasets import FlowPairs
+from learned_systems.evaluation import (
+    NAMES,
+    flow_table,
+    markdown_table,
+    mask_grid,
+    pose_consistency,
+    rollout_errors,
+)
+from learned_systems.training import CheckpointError, load_checkpoint
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--checkpoint", type=Path, nargs="+", required=True)
+    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument("--split", default="test", choices=["train", "val", "test"])
+    parser.add_argument("--pairs", type=int, default=0, help="evaluate the first N pairs (0 = all)")
+    parser.add_argument("--horizon", type=int, default=8, help="rollout steps")
+    parser.add_argument("--out", type=Path, help="folder for table.md and the figures")
+    parser.add_argument("--json", type=Path, help="write every number here")
+    args = parser.parse_args(argv)
+    models, runs = {}, {}
+    try:
+        for path in args.checkpoint:
+            model, checkpoint = load_checkpoint(path)
+            models[checkpoint["model_name"]] = model
+            runs[checkpoint["model_name"]] = checkpoint
+    except CheckpointError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    resolutions = {tuple(c["train_config"]["resolution"]) for c in runs.values()}
+    if len(resolutions) != 1:
+        print(
+            f"error: the checkpoints were trained at different resolutions {resolutions}",
+            file=sys.stderr,
+        )
+        return 2
+    (resolution,) = resolutions
+    results = flow_table(models, args.data, resolution, args.split, args.pairs)
+    timing = {}
+    for name, path in zip(models, args.checkpoint, strict=True):
+        result_file = path.parent.parent / "result.json"
+        metrics = path.parent.parent / "metrics.csv"
+        if result_file.exists() and metrics.exists():
+            rates = [float(line.split(",")[-1]) for line in metrics.read_text().splitlines()[1:]]
+            timing[name] = {
+                "train_seconds": json.loads(result_file.read_text())["train_seconds"],
+                "samples_per_s": float(np.median(rates)) if rates else 0.0,
+            }
+    table = markdown_table(results, timing)
+    print(table)
+    report = {"split": args.split, "resolution": resolution, "flow": results, "timing": timing}
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "table.md").write_text(table + "\n")
+        data = FlowPairs(args.data, args.split, resolution=resolution)
+        report["rollouts"] = {}
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(5, 3.5))
+        steps = np.arange(1, args.horizon + 1)
+        for name, model in models.items():
+            if name == "nomotion":
+                continue
+            errors = rollout_errors(model, data, args.horizon)
+            report["rollouts"][name] = {mode: e.tolist() for mode, e in errors.items()}
+            ax.plot(steps, errors["cloud"], "o-", label=f"{NAMES.get(name, name)} (point cloud)")
+            if "pose" in errors:
+                ax.plot(steps, errors["pose"], "s--", label=f"{NAMES.get(name, name)} (pose space)")
+        ax.set(
+            xlabel=f"steps of {data.k} frames",
+            ylabel="flow RMSE (cm)",
+            title="multi-step prediction",
+        )
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(args.out / "rollout.png", dpi=90)
+        plt.close(fig)
+        for name, model in models.items():
+            if hasattr(model, "transition"):
+                joints, poses = pose_consistency(model, data)
+                order = np.argsort(joints)
+                bins = np.array_split(order, 8)
+                report.setdefault("pose_consistency", {})[name] = {
+                    "joint_error_rad": [float(joints[b].mean()) for b in bins],
+                    "pose_error": [float(poses[b].mean()) for b in bins],
+                    "spearman": float(_spearman(joints, poses)),
+                }
+                fig, ax = plt.subplots(figsize=(4.5, 3.5))
+                ax.scatter(joints, poses, s=4, alpha=0.4)
+                ax.plot(
+                    report["pose_consistency"][name]["joint_error_rad"],
+                    report["pose_consistency"][name]["pose_error"],
+                    "r-o",
+                )
+                ax.set(xlabel="joint error (rad)", ylabel="pose error", title=NAMES.get(name, name))
+                fig.tight_layout()
+                fig.savefig(args.out / f"pose_consistency_{name}.png", dpi=90)
+                plt.close(fig)
+            if name != "nomotion" and "masks" in model(_one(data)):
+                mask_grid(model, data, args.out / f"masks_{name}.png")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=1))
+    return 0
+
+
+def _one(data):
+    return {k: v[None] for k, v in data[0].items()}
+
+
+def _spearman(a, b) -> float:
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+if __name__ == "__main__":
+    sys.exit(main())

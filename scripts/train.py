@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""Train an SE3-Pose-Net, SE3-Net or flow baseline on a structdyn data set.
+
+Writes a run folder: config.json, metrics.csv, val.csv, checkpoints/last.pt, loss.png.
+`--config cpu` trains small models on 60x80 clouds in minutes on 2 cores; `--config
+paper` is the thesis's 240x320, batch 16, lr 1e-4, 100K iterations (for a GPU).
+
+Example:
+  python scripts/train.py --model se3posenet --data data/baxter --config cpu --out runs/se3posenet
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses as dc
+import json
+import sys
+import time
+from pathlib import Path
+
+from learned_systems.networks import MODELS
+from learned_systems.training import PRESETS, train
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--model", choices=sorted(MODELS), required=True)
+    parser.add_argument("--data", type=Path, required=True, help="data set folder")
+    parser.add_argument("--config", choices=sorted(PRESETS), default="cpu")
+    parser.add_argument("--out", type=Path, required=True, help="run folder")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out")
+    parser.add_argument("--iterations", type=int, help="override the preset's iterations")
+    parser.add_argument("--train-pairs", type=int, help="use only the first N training pairs")
+    parser.add_argument("--num-masks", type=int, help="K (8 for the Baxter, 3 for boxes)")
+    parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
+    parser.add_argument("--association-noise", choices=["9x9", "15x15"])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    changes = {
+        "model": args.model,
+        "seed": args.seed,
+        "depth_noise": args.depth_noise,
+        "association_noise": args.association_noise,
+    }
+    for name in ("iterations", "train_pairs", "num_masks"):
+        if getattr(args, name) is not None:
+            changes[name] = getattr(args, name)
+    config = dc.replace(PRESETS[args.config], **changes)
+    start = time.perf_counter()
+    try:
+        result = train(config, args.data, args.out, resume=args.resume, progress=not args.quiet)
+    except (FileExistsError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    result["train_seconds"] = time.perf_counter() - start
+    (args.out / "result.json").write_text(json.dumps(result, indent=1))
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,212 @@
+"""Networks, losses and training: identity init, overfitting a tiny rigid-box batch,
+bit-identical resume, and clear errors."""
+
+import dataclasses as dc
+
+import pytest
+import torch
+
+from diagrams.data_generation import DatasetConfig, generate_dataset
+from learned_systems.losses import normalized_3d_loss, training_loss
+from learned_systems.networks import ModelConfig, WeightSharpener, make_model
+from learned_systems.se3 import blend_transforms, se3_from_params
+from learned_systems.training import (
+    PRESETS,
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+    train,
+)
+
+SMALL = ModelConfig(
+    num_masks=3, width=4, fc_width=32, control_dim=12, joint_dim=2, gamma_every=20, sigma_every=40
+)
+
+
+def rigid_boxes(batch: int = 8, seed: int = 0) -> dict:
+    """Two boxes (left and right parts of a 16x16 image, 0.9-1.2 m away, in front of a
+    wall) moved by known small rigid motions; the control is the two motions' parameters."""
+    g = torch.Generator().manual_seed(seed)
+    h = w = 16
+    v, u = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    cloud = torch.zeros(batch, 3, h, w)
+    masks = torch.zeros(batch, 3, h, w)
+    for b in range(batch):
+        left = int(torch.randint(4, 7, (1,), generator=g))
+        right = int(torch.randint(10, 13, (1,), generator=g))
+        z = torch.full((h, w), 1.5)
+        z[:, :left] = 0.9 + 0.3 * torch.rand(1, generator=g)
+        z[:, right:] = 0.9 + 0.3 * torch.rand(1, generator=g)
+        cloud[b] = torch.stack([(u - 7.5) / 16 * z, (v - 7.5) / 16 * z, z])
+        masks[b, 1, :, :left], masks[b, 2, :, right:] = 1, 1
+    masks[:, 0] = 1 - masks[:, 1:].sum(1)
+    params = torch.zeros(batch, 3, 6)
+    params[:, 1:] = 0.05 * torch.randn(batch, 2, 6, generator=g)
+    next_cloud = blend_transforms(cloud, masks, se3_from_params(params))
+    return {
+        "cloud": cloud,
+        "next_cloud": next_cloud,
+        "flow": next_cloud - cloud,
+        "true_flow": next_cloud - cloud,
+        "control": params[:, 1:].flatten(1),
+        "joint_angles": torch.zeros(batch, 2),
+        "next_joint_angles": torch.zeros(batch, 2),
+        "masks": masks,
+    }
+
+
+@pytest.mark.parametrize(
+    "name", ["se3posenet", "se3net", "nopenalty", "flow", "flow_large", "se3net_ja"]
+)
+def test_initial_models_predict_zero_flow(name):
+    model = make_model(name, SMALL).eval()
+    out = model(rigid_boxes())
+    assert out["flow"].shape == (8, 3, 16, 16)
+    assert out["flow"].abs().max() < 1e-6
+    if "masks" in out:
+        torch.testing.assert_close(out["masks"].sum(1), torch.ones(8, 16, 16))
+
+
+@pytest.mark.parametrize("name", ["se3posenet", "se3net", "flow"])
+def test_each_network_overfits_rigid_boxes_and_masks_separate_them(name):
+    torch.manual_seed(0)
+    batch = rigid_boxes()
+    model = make_model(name, dc.replace(SMALL, width=8, fc_width=64))
+    optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, 500)
+    motion = batch["flow"].norm(dim=1)
+    moving = motion > 1e-3
+    for _ in range(500):
+        model.train()
+        loss = training_loss(model(batch), batch)["loss"]
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        schedule.step()
+        if hasattr(model, "sharpener"):
+            model.sharpener.step()
+    model.eval()
+    with torch.no_grad():
+        out = model(batch)
+    error = (out["flow"] - batch["flow"]).norm(dim=1)
+    assert error[moving].mean() < 0.2 * motion[moving].mean()  # from 100% at the start
+    if "masks" in out:
+        winners = out["masks"].argmax(1)
+        left, right = winners[:, :, :4], winners[:, :, 12:]  # inside each box
+        # each box is (mostly) one part, and the two boxes are different parts
+        left_part = torch.mode(left.flatten()).values
+        right_part = torch.mode(right.flatten()).values
+        assert left_part != right_part
+        assert (left == left_part).float().mean() > 0.7 and (
+            right == right_part
+        ).float().mean() > 0.7
+
+
+def test_normalized_loss_by_hand():
+    flow = torch.zeros(1, 3, 1, 2)
+    target = torch.zeros(1, 3, 1, 2)
+    target[0, 0, 0, 0] = 0.1  # one moving point of 10 cm
+    flow[0, 0, 0, 1] = 0.01  # a static point predicted to move 1 cm
+    valid = torch.ones(1, 1, 2, dtype=torch.bool)
+    # (0.1² / (0.5·0.1 + 1e-3) + 0.01² / 1e-3) / 1 moving point
+    expected = 0.01 / 0.051 + 1e-4 / 1e-3
+    assert normalized_3d_loss(flow, target, valid).item() == pytest.approx(expected)
+
+
+def test_sharpening_schedule_and_its_state():
+    sharpener = WeightSharpener(ModelConfig(gamma_every=10, sigma_every=20))
+    assert (sharpener.gamma, sharpener.sigma) == (1.0, 0.0)
+    for _ in range(45):
+        sharpener.step()
+    assert sharpener.gamma == 5.0 and sharpener.sigma == pytest.approx(0.02)
+    restored = WeightSharpener(ModelConfig(gamma_every=10, sigma_every=20))
+    restored.load_state_dict(sharpener.state_dict())
+    assert restored.gamma == 5.0
+    masks = torch.softmax(torch.randn(2, 4, 3, 3), dim=1)
+    sharper = restored.eval()(masks)
+    torch.testing.assert_close(sharper.sum(1), torch.ones(2, 3, 3))
+    assert (sharper.max(1).values >= masks.max(1).values - 1e-6).all()
+
+
+def test_wrong_shapes_and_nan_inputs_are_clear_errors():
+    model = make_model("se3net", SMALL).eval()
+    batch = rigid_boxes()
+    with pytest.raises(ValueError, match=r"cloud must be \(B, 3, H, W\)"):
+        model({**batch, "cloud": batch["cloud"][:, :2]})
+    bad = batch["cloud"].clone()
+    bad[0, 2, 0, 0] = float("nan")
+    with pytest.raises(ValueError, match="NaN"):
+        model({**batch, "cloud": bad})
+    with pytest.raises(ValueError, match="unknown model"):
+        make_model("se3posenett", SMALL)
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tiny")
+    generate_dataset(DatasetConfig(frames_per_sequence=12), out, 48, progress=False)
+    return out
+
+
+def tiny_config(**changes):
+    base = dc.replace(
+        PRESETS["cpu"],
+        width=4,
+        fc_width=32,
+        batch_size=4,
+        iterations=12,
+        log_every=4,
+        eval_every=6,
+        checkpoint_every=6,
+        val_pairs=8,
+        loader_workers=0,
+    )
+    return dc.replace(base, **changes)
+
+
+def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
+    import learned_systems.training as training
+
+    straight = tmp_path / "straight"
+    train(tiny_config(), tiny_data, straight, progress=False)
+    interrupted = tmp_path / "interrupted"
+    original = training.BatchStream.indices
+
+    def killed_at_seven(self, iteration):
+        if iteration == 7:
+            raise KeyboardInterrupt  # after the checkpoint of iteration 6
+        return original(self, iteration)
+
+    monkeypatch.setattr(training.BatchStream, "indices", killed_at_seven)
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_config(), tiny_data, interrupted, progress=False)
+    monkeypatch.setattr(training.BatchStream, "indices", original)
+    train(tiny_config(), tiny_data, interrupted, resume=True, progress=False)
+    a = torch.load(straight / "checkpoints" / "last.pt", weights_only=False)["model_state"]
+    b = torch.load(interrupted / "checkpoints" / "last.pt", weights_only=False)["model_state"]
+    assert a.keys() == b.keys()
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    rows = (interrupted / "metrics.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["4", "8", "12"]
+    assert (straight / "loss.png").exists() and (straight / "config.json").exists()
+    with pytest.raises(FileExistsError, match="resume"):
+        train(tiny_config(), tiny_data, straight, progress=False)
+
+
+def test_checkpoints_of_another_model_or_version_are_refused(tiny_data, tmp_path):
+    model = make_model("flow", SMALL)
+    path = tmp_path / "flow.pt"
+    save_checkpoint(path, model, None, 3, tiny_config(model="flow"), SMALL)
+    loaded, checkpoint = load_checkpoint(path, "flow")
+    assert checkpoint["iteration"] == 3 and not loaded.training
+    with pytest.raises(CheckpointError, match="holds a flow, not a se3net"):
+        load_checkpoint(path, "se3net")
+    data = torch.load(path, weights_only=False)
+    data["format_version"] = 0
+    torch.save(data, path)
+    with pytest.raises(CheckpointError, match="format version 0"):
+        load_checkpoint(path)
+    path.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot read"):
+        load_checkpoint(path)

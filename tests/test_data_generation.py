@@ -215,3 +215,31 @@ def test_box_sequences_push_boxes():
     assert np.linalg.norm(positions[-1] - positions[0]) > 0.05  # the box was pushed
     quaternions = s["commands"][:, 3:7]
     np.testing.assert_allclose(np.linalg.norm(quaternions, axis=1), 1.0, atol=1e-9)
+
+
+def test_generate_data_script_reports_throughput_and_motion(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "generate_data.py"
+    command = [
+        sys.executable,
+        str(script),
+        "--scenario",
+        "boxes_single",
+        "--frames",
+        "20",
+        "--sequence-frames",
+        "10",
+        "--out",
+        str(tmp_path / "boxes"),
+        "--quiet",
+        "--stats-pairs",
+        "5",
+    ]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "frames/s" in result.stdout and "mean_moving_flow_cm" in result.stdout
+    again = subprocess.run([*command, "--k", "3"], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 2 and "other settings" in again.stderr

@@ -210,3 +210,53 @@ def test_checkpoints_of_another_model_or_version_are_refused(tiny_data, tmp_path
     path.write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="cannot read"):
         load_checkpoint(path)
+
+
+def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    run = tmp_path / "run"
+    train(tiny_config(model="se3posenet", iterations=4), tiny_data, run, progress=False)
+    (run / "result.json").write_text(json.dumps({"train_seconds": 1.0}))
+    still = tmp_path / "still"
+    train(tiny_config(model="nomotion", iterations=1), tiny_data, still, progress=False)
+    script = Path(__file__).resolve().parent.parent / "scripts" / "evaluate_flow.py"
+    out = tmp_path / "eval"
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(script),
+            "--checkpoint",
+            str(run / "checkpoints" / "last.pt"),
+            str(still / "checkpoints" / "last.pt"),
+            "--data",
+            str(tiny_data),
+            "--split",
+            "train",
+            "--horizon",
+            "3",
+            "--out",
+            str(out),
+            "--json",
+            str(out / "flow.json"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "| flow MSE (cm², ours) |" in result.stdout and "SE3-Pose-Nets" in result.stdout
+    report = json.loads((out / "flow.json").read_text())
+    still_error = report["flow"]["nomotion"]
+    assert still_error["flow_mse_cm2"] > 0 and still_error["moving_points"] > 0
+    assert len(report["rollouts"]["se3posenet"]["pose"]) == 3
+    for name in [
+        "table.md",
+        "rollout.png",
+        "pose_consistency_se3posenet.png",
+        "masks_se3posenet.png",
+    ]:
+        assert (out / name).stat().st_size > 0

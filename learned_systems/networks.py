@@ -145,6 +145,19 @@ class PoseHead(nn.Module):
         return se3_from_params(self.params(x), self.kind)
 
 
+def control_encoder(config: ModelConfig, use_joints: bool) -> nn.Sequential:
+    """2 FC layers on the control (and, for "+JA", the joint angles)."""
+    size = config.control_dim + (config.joint_dim if use_joints else 0)
+    half = config.fc_width // 2
+    return nn.Sequential(fc_block(size, half), fc_block(half, half))
+
+
+def control_input(batch: dict, use_joints: bool) -> torch.Tensor:
+    if use_joints:
+        return torch.cat([batch["control"], batch["joint_angles"]], dim=1)
+    return batch["control"]
+
+
 def pooled(features: torch.Tensor) -> torch.Tensor:
     return F.adaptive_avg_pool2d(features, (3, 4)).flatten(1)
 
@@ -166,12 +179,8 @@ class SE3Net(nn.Module):
     def __init__(self, config: ModelConfig, use_joints: bool = False):
         super().__init__()
         self.config, self.use_joints = config, use_joints
-        control = config.control_dim + (config.joint_dim if use_joints else 0)
         self.encoder = ConvEncoder(3, config.width)
-        self.control = nn.Sequential(
-            fc_block(control, config.fc_width // 2),
-            fc_block(config.fc_width // 2, config.fc_width // 2),
-        )
+        self.control = control_encoder(config, use_joints)
         bottleneck = self.encoder.channels[-1]
         self.decoder = SkipDecoder(self.encoder.channels, config.num_masks, config.fc_width // 2)
         self.se3 = PoseHead(
@@ -185,9 +194,7 @@ class SE3Net(nn.Module):
 
     def forward(self, batch: dict) -> dict:
         cloud = _check_input(batch)
-        control = batch["control"]
-        if self.use_joints:
-            control = torch.cat([control, batch["joint_angles"]], dim=1)
+        control = control_input(batch, self.use_joints)
         features = self.encoder(cloud)
         u = self.control(control)
         masks = torch.softmax(self.decoder(features, cloud.shape[-2:], u), dim=1)
@@ -280,21 +287,15 @@ class FlowNet(nn.Module):
     def __init__(self, config: ModelConfig, use_joints: bool = False):
         super().__init__()
         self.config, self.use_joints = config, use_joints
-        control = config.control_dim + (config.joint_dim if use_joints else 0)
         self.encoder = ConvEncoder(3, config.width)
-        self.control = nn.Sequential(
-            fc_block(control, config.fc_width // 2),
-            fc_block(config.fc_width // 2, config.fc_width // 2),
-        )
+        self.control = control_encoder(config, use_joints)
         self.decoder = SkipDecoder(self.encoder.channels, 3, config.fc_width // 2)
         nn.init.zeros_(self.decoder.head.weight)
         nn.init.zeros_(self.decoder.head.bias)
 
     def forward(self, batch: dict) -> dict:
         cloud = _check_input(batch)
-        control = batch["control"]
-        if self.use_joints:
-            control = torch.cat([control, batch["joint_angles"]], dim=1)
+        control = control_input(batch, self.use_joints)
         flow = self.decoder(self.encoder(cloud), cloud.shape[-2:], self.control(control))
         return {"flow": flow * (cloud[:, 2:3] > 0)}
 

@@ -141,12 +141,14 @@ def load_checkpoint(path: str | Path, model_name: str | None = None, device: str
     return model.to(device).eval(), checkpoint
 
 
-def preload_pairs(data: FlowPairs, limit: int = 0, workers: int = 2, desc: str = "loading") -> dict:
+def preload_pairs(
+    data: FlowPairs, limit: int = 0, workers: int = 2, desc: str = "loading", progress: bool = True
+) -> dict:
     """Every pair (or the first `limit`) as stacked tensors."""
     subset = torch.utils.data.Subset(data, range(min(limit, len(data)) if limit else len(data)))
     loader = torch.utils.data.DataLoader(subset, batch_size=64, num_workers=workers)
     parts = {key: [] for key in BATCH_KEYS}
-    for batch in tqdm(loader, desc=desc, unit="batch", leave=False):
+    for batch in tqdm(loader, desc=desc, unit="batch", leave=False, disable=not progress):
         for key in BATCH_KEYS:
             parts[key].append(batch[key])
     return {key: torch.cat(value) for key, value in parts.items()}
@@ -214,7 +216,7 @@ def train(
     )
     train_data = FlowPairs(data_dir, "train", **options)
     val_data = FlowPairs(data_dir, "val", resolution=config.resolution)
-    val = preload_pairs(val_data, config.val_pairs, config.loader_workers, "loading val")
+    val = preload_pairs(val_data, config.val_pairs, config.loader_workers, "loading val", progress)
     model = make_model(config.model, mcfg)
     trainable = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.Adam(trainable, lr=config.learning_rate) if trainable else None

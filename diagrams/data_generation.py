@@ -203,6 +203,14 @@ class ArmMotion:
         return self._velocity.copy()
 
 
+def full_positions(hold: np.ndarray, arm_joints: list, q_arm: np.ndarray) -> np.ndarray:
+    """The plant's positions: `hold` with the arm joints set to q_arm."""
+    q = hold.copy()
+    for joint, value in zip(arm_joints, q_arm, strict=True):
+        q[joint.position_start()] = value
+    return q
+
+
 class ArmIk:
     """Position IK for the Baxter right gripper point: the joints that put it where a
     random reachable configuration puts it, starting from the current joints."""
@@ -213,10 +221,7 @@ class ArmIk:
         self.gripper = plant.GetFrameByName("right_gripper")
 
     def _full(self, q_arm: np.ndarray) -> np.ndarray:
-        q = self.hold.copy()
-        for joint, value in zip(self.arm, q_arm, strict=True):
-            q[joint.position_start()] = value
-        return q
+        return full_positions(self.hold, self.arm, q_arm)
 
     def solve(self, q_now, q_sample, lower, upper) -> np.ndarray:
         self.plant.SetPositions(self.context, self._full(q_sample))
@@ -271,10 +276,7 @@ class BaxterGenerator:
         )
 
     def _full(self, q_arm):
-        q = self.hold.copy()
-        for joint, value in zip(self.arm, q_arm, strict=True):
-            q[joint.position_start()] = value
-        return q
+        return full_positions(self.hold, self.arm, q_arm)
 
     def sequence(self, index: int) -> dict[str, np.ndarray]:
         c = self.config

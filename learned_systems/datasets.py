@@ -90,7 +90,8 @@ class FlowPairs(torch.utils.data.Dataset):
     def __len__(self) -> int:
         return len(self.index)
 
-    def _shard(self, i: int) -> dict:
+    def shard(self, i: int) -> dict:
+        """The arrays of sequence i of this split (cached, checked against meta.json)."""
         if i not in self._cache:
             entry = self.sequences[i]
             self._cache[i] = read_shard(self.directory / entry.file, self.meta, entry)
@@ -103,7 +104,7 @@ class FlowPairs(torch.utils.data.Dataset):
         if not 0 <= item < len(self):
             raise IndexError(item)
         shard_index, t = self.index[item]
-        shard = self._shard(shard_index)
+        shard = self.shard(shard_index)
         tk = t + self.k
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, shard_index, t]))
         s = self.stride

@@ -103,7 +103,7 @@ def rollout_errors(model, data: FlowPairs, horizon: int, starts: int = 32, seed:
     model.eval()
     for _ in range(starts):
         i = int(rng.choice(usable))
-        shard = data._shard(i)
+        shard = data.shard(i)
         t0 = int(rng.integers(0, data.sequences[i].frames - horizon * k))
         depth = depth_from_storage(shard["depth"][t0])
         cloud0 = depth_to_organized_cloud(depth, data.full_info)[:, ::s, ::s]
@@ -161,7 +161,7 @@ def pose_consistency(
     with torch.no_grad():
         for _ in range(pairs):
             i = int(rng.integers(len(data.sequences)))
-            shard = data._shard(i)
+            shard = data.shard(i)
             a, b = rng.integers(0, data.sequences[i].frames, 2)
             clouds = [
                 depth_to_organized_cloud(depth_from_storage(shard["depth"][f]), data.full_info)[

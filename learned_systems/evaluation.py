@@ -15,22 +15,49 @@ from learned_systems.se3 import blend_transforms, compose, inverse
 from learned_systems.training import evaluate_pairs, preload_pairs
 
 THESIS = {
-    # Table 3.1 (flow RMSE, cm, simulated) and Table 2.1 (flow MSE, Baxter row)
-    "table_3_1_rmse_cm": {
-        "se3posenet": 0.027,
-        "se3posenet_ja": 0.017,
-        "se3net": 0.022,
-        "se3net_ja": 0.012,
-        "flow": 0.037,
-        "flow_ja": 0.021,
-    },
-    "table_2_1_baxter_mse": {
-        "se3net": 0.074,
-        "nopenalty": 0.074,
-        "flow": 0.11,
-        "flow_large": 0.063,
-        "nomotion": 0.33,
-    },
+    # data set kind -> [(row label, {model: value})]: thesis Table 2.1 (flow MSE) and, for
+    # the Baxter, Table 3.1 (flow RMSE, cm, simulated)
+    "baxter": [
+        (
+            "thesis Table 2.1 MSE (Baxter)",
+            {
+                "se3net": 0.074,
+                "nopenalty": 0.074,
+                "flow": 0.11,
+                "flow_large": 0.063,
+                "nomotion": 0.33,
+            },
+        ),
+        (
+            "thesis Table 3.1 RMSE (simulated)",
+            {
+                "se3posenet": 0.027,
+                "se3posenet_ja": 0.017,
+                "se3net": 0.022,
+                "se3net_ja": 0.012,
+                "flow": 0.037,
+                "flow_ja": 0.021,
+            },
+        ),
+    ],
+    "boxes_single": [
+        (
+            "thesis Table 2.1 MSE (single box)",
+            {
+                "se3net": 3.73,
+                "nopenalty": 4.39,
+                "flow": 10.1,
+                "flow_large": 2.48,
+                "nomotion": 23.24,
+            },
+        ),
+    ],
+    "boxes_multiple": [
+        (
+            "thesis Table 2.1 MSE (multiple boxes)",
+            {"se3net": 3.22, "nopenalty": 2.83, "flow": 6.2, "flow_large": 1.69, "nomotion": 21.84},
+        ),
+    ],
 }
 NAMES = {
     "se3posenet": "SE3-Pose-Nets",
@@ -53,39 +80,36 @@ def flow_table(models: dict, data_dir, resolution, split: str = "test", pairs: i
     return {name: evaluate_pairs(model, data) for name, model in models.items()}
 
 
-def markdown_table(results: dict, timing: dict | None = None) -> str:
-    """Layout of thesis Tables 2.1/3.1: models side by side, ours beside the thesis's."""
+def markdown_table(results: dict, timing: dict | None = None, kind: str = "baxter") -> str:
+    """Layout of thesis Tables 2.1/3.1: models side by side, ours beside the thesis's
+    numbers for the same kind of data set."""
     names = list(results)
-    header = "| | " + " | ".join(NAMES.get(n, n) for n in names) + " |"
-    rule = "|---" * (len(names) + 1) + "|"
+
+    def row(label: str, cell) -> str:
+        return f"| {label} | " + " | ".join(cell(n) for n in names) + " |"
+
     rows = [
-        "| flow MSE (cm², ours) | "
-        + " | ".join(f"{results[n]['flow_mse_cm2']:.4f}" for n in names)
-        + " |",
-        "| flow RMSE (cm, ours) | "
-        + " | ".join(f"{results[n]['flow_rmse_cm']:.4f}" for n in names)
-        + " |",
-        "| thesis Table 2.1 MSE | "
-        + " | ".join(str(THESIS["table_2_1_baxter_mse"].get(n, "–")) for n in names)
-        + " |",
-        "| thesis Table 3.1 RMSE | "
-        + " | ".join(str(THESIS["table_3_1_rmse_cm"].get(n, "–")) for n in names)
-        + " |",
+        "| | " + " | ".join(NAMES.get(n, n) for n in names) + " |",
+        "|---" * (len(names) + 1) + "|",
+        row("flow MSE (cm², ours)", lambda n: f"{results[n]['flow_mse_cm2']:.4f}"),
+        row("flow RMSE (cm, ours)", lambda n: f"{results[n]['flow_rmse_cm']:.4f}"),
     ]
+    for label, values in THESIS.get(kind, []):
+        rows.append(row(label, lambda n, values=values: str(values.get(n, "–"))))
     if timing:
         rows.append(
-            "| training time (min) | "
-            + " | ".join(
-                f"{timing[n]['train_seconds'] / 60:.1f}" if n in timing else "–" for n in names
+            row(
+                "training time (min)",
+                lambda n: f"{timing[n]['train_seconds'] / 60:.1f}" if n in timing else "–",
             )
-            + " |"
         )
         rows.append(
-            "| training samples/s | "
-            + " | ".join(f"{timing[n]['samples_per_s']:.0f}" if n in timing else "–" for n in names)
-            + " |"
+            row(
+                "training samples/s",
+                lambda n: f"{timing[n]['samples_per_s']:.0f}" if n in timing else "–",
+            )
         )
-    return "\n".join([header, rule, *rows])
+    return "\n".join(rows)
 
 
 def rollout_errors(model, data: FlowPairs, horizon: int, starts: int = 32, seed: int = 0) -> dict:

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import (
     NAMES,
@@ -68,7 +69,7 @@ def main(argv=None) -> int:
                 "train_seconds": json.loads(result_file.read_text())["train_seconds"],
                 "samples_per_s": float(np.median(rates)) if rates else 0.0,
             }
-    table = markdown_table(results, timing)
+    table = markdown_table(results, timing, read_meta(args.data).kind)
     print(table)
     report = {"split": args.split, "resolution": resolution, "flow": results, "timing": timing}
     if args.out is not None:

@@ -62,6 +62,8 @@ class TrainConfig:
     """Load every training pair into memory once (fast steps on small images)."""
     loader_workers: int = 2
     seed: int = 0
+    device: str = "auto"
+    """'auto' (CUDA when available, else the CPU), 'cpu' or 'cuda'."""
 
 
 PRESETS = {
@@ -119,7 +121,7 @@ class CheckpointError(ValueError):
     """A checkpoint of another kind, model or format version."""
 
 
-def load_checkpoint(path: str | Path, model_name: str | None = None, device: str = "cpu"):
+def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu"):
     """(model in eval mode, checkpoint dict); CheckpointError on a wrong file."""
     try:
         checkpoint = torch.load(path, map_location=device, weights_only=False)
@@ -168,13 +170,21 @@ class BatchStream:
         return permutation[step * self.batch_size : (step + 1) * self.batch_size]
 
 
+def resolve_device(device: str) -> torch.device:
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
 def evaluate_pairs(model, pairs: dict, batch_size: int = 32) -> dict:
-    """Flow MSE (cm², over points moving > 1 mm) and RMSE of a model on stacked pairs."""
+    """Flow MSE (cm², over points moving > 1 mm) and RMSE of a model on stacked pairs
+    (on the model's device)."""
     model.eval()
+    device = next(model.parameters()).device
     total, count = 0.0, 0
     with torch.no_grad():
         for start in range(0, len(pairs["cloud"]), batch_size):
-            batch = {k: v[start : start + batch_size] for k, v in pairs.items()}
+            batch = {k: v[start : start + batch_size].to(device) for k, v in pairs.items()}
             out = model(batch)
             s, n = flow_errors(out["flow"], batch["true_flow"], batch["cloud"][:, 2] > 0)
             total += float(s.sum())
@@ -217,12 +227,13 @@ def train(
     train_data = FlowPairs(data_dir, "train", **options)
     val_data = FlowPairs(data_dir, "val", resolution=config.resolution)
     val = preload_pairs(val_data, config.val_pairs, config.loader_workers, "loading val", progress)
-    model = make_model(config.model, mcfg)
+    device = resolve_device(config.device)
+    model = make_model(config.model, mcfg).to(device)
     trainable = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.Adam(trainable, lr=config.learning_rate) if trainable else None
     start, rng_state = 0, None
     if resume and checkpoint_path.exists():
-        _, checkpoint = load_checkpoint(checkpoint_path, config.model)
+        _, checkpoint = load_checkpoint(checkpoint_path, config.model, device)
         model.load_state_dict(checkpoint["model_state"])
         if optimizer and checkpoint["optimizer_state"]:
             optimizer.load_state_dict(checkpoint["optimizer_state"])
@@ -242,7 +253,7 @@ def train(
 
     stream = BatchStream(size, config.batch_size, config.seed)
     if rng_state is not None:  # restored last: loading data draws from the torch RNG
-        torch.set_rng_state(rng_state)
+        torch.set_rng_state(rng_state.cpu())
     metrics_file = out / "metrics.csv"
     new_file = not metrics_file.exists() or start == 0
     metrics = open(metrics_file, "w" if start == 0 else "a", newline="")  # noqa: SIM115
@@ -262,7 +273,7 @@ def train(
     try:
         for iteration in range(start, config.iterations):
             model.train()
-            batch = fetch(stream.indices(iteration))
+            batch = {k: v.to(device) for k, v in fetch(stream.indices(iteration)).items()}
             out_dict = model(batch)
             terms = training_loss(out_dict, batch, config.consistency_weight)
             if optimizer:

@@ -35,6 +35,7 @@ def main(argv=None) -> int:
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     changes = {

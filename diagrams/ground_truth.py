@@ -95,6 +95,19 @@ def poses_in_camera(X_WC: RigidTransform, body_poses: list[RigidTransform]) -> n
     return np.array([X_CW @ X.GetAsMatrix4() for X in body_poses])
 
 
+def _declare_scene_inputs(system: LeafSystem, info: CameraInfo) -> tuple:
+    """Declares the inputs point_cloud, label_image, body_poses and X_WC; returns them."""
+    h, w = info.height(), info.width()
+    return (
+        system.DeclareAbstractInputPort(
+            "point_cloud", AbstractValue.Make(np.zeros((3, h, w), np.float32))
+        ),
+        system.DeclareAbstractInputPort("label_image", AbstractValue.Make(ImageLabel16I(w, h))),
+        system.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()])),
+        system.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform())),
+    )
+
+
 class FlowGroundTruth(LeafSystem):
     """The ground-truth flow from k frames ago to now, as a system.
 
@@ -114,19 +127,10 @@ class FlowGroundTruth(LeafSystem):
         self._info, self._k = info, k
         self._label_bodies = np.asarray(label_bodies, dtype=np.int64)
         h, w = info.height(), info.width()
-        self._cloud = self.DeclareAbstractInputPort(
-            "point_cloud", AbstractValue.Make(np.zeros((3, h, w), np.float32))
-        )
-        self._labels = self.DeclareAbstractInputPort(
-            "label_image", AbstractValue.Make(ImageLabel16I(w, h))
-        )
+        self._cloud, self._labels, self._poses, self._X_WC = _declare_scene_inputs(self, info)
         self._depth = self.DeclareAbstractInputPort(
             "depth_image", AbstractValue.Make(ImageDepth32F(w, h))
         )
-        self._poses = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()])
-        )
-        self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
         self._history = self.DeclareAbstractState(AbstractValue.Make([]))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._store)
         self.DeclareAbstractOutputPort(
@@ -164,22 +168,88 @@ class FlowGroundTruth(LeafSystem):
         return flow, visibility(cloud, bodies, flow, depth_tk, bodies_tk, self._info)
 
 
+class GoalAssociation(LeafSystem):
+    """The simulator's data association between the current cloud and a goal scene
+    (thesis Algorithm 1 needs it; a real robot would not have it).
+
+    Output `target_points` (3, H, W), camera frame, m: where each current point is when the
+    robot is at the goal, x_goal = X_CL(goal) · X_CL(now)⁻¹ · x for a pixel of link label
+    l (background and invalid pixels: unchanged). The goal's link poses live in the
+    context (`set_goal`); until set, the goal is the current scene.
+
+    Inputs: point_cloud, label_image (link labels), body_poses (world), X_WC.
+    """
+
+    def __init__(self, info: CameraInfo, label_bodies: list[int]):
+        super().__init__()
+        self._label_bodies = np.asarray(label_bodies, dtype=np.int64)
+        h, w = info.height(), info.width()
+        self._cloud, self._labels, self._poses, self._X_WC = _declare_scene_inputs(self, info)
+        self._goal = self.DeclareAbstractState(AbstractValue.Make(np.zeros((0, 4, 4))))
+        self.DeclareAbstractOutputPort(
+            "target_points",
+            lambda: AbstractValue.Make(np.zeros((3, h, w), np.float32)),
+            self._calc_target,
+        )
+
+    def link_poses(self, X_WC: RigidTransform, body_poses: list[RigidTransform]) -> np.ndarray:
+        """(L, 4, 4) X_CL of the body each label follows (label 0: the world)."""
+        return poses_in_camera(X_WC, body_poses)[self._label_bodies]
+
+    def set_goal(self, context, X_CL_goal: np.ndarray) -> None:
+        """Sets the goal's link poses in the camera frame, (L, 4, 4) (see link_poses)."""
+        goal = np.asarray(X_CL_goal, float)
+        if goal.shape != (len(self._label_bodies), 4, 4):
+            raise ValueError(f"goal link poses must be {(len(self._label_bodies), 4, 4)}")
+        context.get_mutable_abstract_state(self._goal).set_value(goal)
+
+    def _calc_target(self, context, output):
+        cloud = self._cloud.Eval(context)
+        now = self.link_poses(self._X_WC.Eval(context), self._poses.Eval(context))
+        goal = context.get_abstract_state(self._goal).get_value()
+        if len(goal) == 0:
+            goal = now
+        labels = np.asarray(self._labels.Eval(context).data[..., 0], dtype=np.int64)
+        output.set_value(cloud + rigid_flow(cloud, labels, now, goal))
+
+
+def label_bodies(plant, labelled_joints: list[str]) -> list[int]:
+    """The body index each link label follows: 0 (the world) for label 0, the child body
+    of labelled_joints[l-1] for label l."""
+    return [0] + [int(plant.GetJointByName(name).child_body().index()) for name in labelled_joints]
+
+
+def _connect_camera_inputs(builder, station, system, camera: str, ports: list[str]) -> None:
+    sources = {
+        "point_cloud": f"{camera}.point_cloud",
+        "label_image": f"{camera}.label_image",
+        "depth_image": f"{camera}.depth_image",
+        "body_poses": "body_poses",
+        "X_WC": f"{camera}.X_WC",
+    }
+    for port in ports:
+        builder.Connect(station.GetOutputPort(sources[port]), system.GetInputPort(port))
+
+
 def add_flow_ground_truth(builder, station, scenario, camera: str, k: int, period: float):
     """Adds a FlowGroundTruth named `<camera>.flow_ground_truth` fed by the station's
     camera and body poses; label l follows the child body of scenario.labelled_joints[l-1]."""
     plant = station.GetSubsystemByName("plant")
-    label_bodies = [0] + [
-        int(plant.GetJointByName(name).child_body().index()) for name in scenario.labelled_joints
-    ]
     info = station.GetSubsystemByName(f"{camera}.point_cloud").camera_info
-    system = builder.AddSystem(FlowGroundTruth(info, k, period, label_bodies))
+    bodies = label_bodies(plant, scenario.labelled_joints)
+    system = builder.AddSystem(FlowGroundTruth(info, k, period, bodies))
     system.set_name(f"{camera}.flow_ground_truth")
-    for port, source in [
-        ("point_cloud", f"{camera}.point_cloud"),
-        ("label_image", f"{camera}.label_image"),
-        ("depth_image", f"{camera}.depth_image"),
-        ("body_poses", "body_poses"),
-        ("X_WC", f"{camera}.X_WC"),
-    ]:
-        builder.Connect(station.GetOutputPort(source), system.GetInputPort(port))
+    ports = ["point_cloud", "label_image", "depth_image", "body_poses", "X_WC"]
+    _connect_camera_inputs(builder, station, system, camera, ports)
+    return system
+
+
+def add_goal_association(builder, station, scenario, camera: str) -> GoalAssociation:
+    """Adds a GoalAssociation named `<camera>.goal_association` fed by the station."""
+    plant = station.GetSubsystemByName("plant")
+    info = station.GetSubsystemByName(f"{camera}.point_cloud").camera_info
+    system = builder.AddSystem(GoalAssociation(info, label_bodies(plant, scenario.labelled_joints)))
+    system.set_name(f"{camera}.goal_association")
+    ports = ["point_cloud", "label_image", "body_poses", "X_WC"]
+    _connect_camera_inputs(builder, station, system, camera, ports)
     return system

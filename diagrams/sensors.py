@@ -27,6 +27,22 @@ FIRST_RESERVED_LABEL = min(
 )
 
 
+DEPTH_NOISE = {"scaled": ("scaled", 0.0075), "unscaled": ("unscaled", 0.015)}
+"""Thesis Table 2.2: σ = 0.75 cm times the depth in metres, or a flat σ = 1.5 cm."""
+
+
+def noisy_depth(depth: np.ndarray, kind: str, rng: np.random.Generator) -> np.ndarray:
+    """`depth` (m) plus Gaussian noise of DEPTH_NOISE[kind]; invalid pixels (<= 0) stay 0
+    and valid ones stay >= 1 mm."""
+    if kind not in DEPTH_NOISE:
+        raise ValueError(f"depth noise must be one of {sorted(DEPTH_NOISE)}, not {kind!r}")
+    law, sigma = DEPTH_NOISE[kind]
+    valid = depth > 0
+    scale = sigma * depth if law == "scaled" else sigma
+    noisy = depth + rng.normal(size=depth.shape).astype(np.float32) * scale
+    return np.where(valid, np.maximum(noisy, 1e-3), 0).astype(np.float32)
+
+
 def pixel_rays(info: CameraInfo) -> np.ndarray:
     """Ray directions (2, H, W) float64: (x/z, y/z) of each pixel centre, camera frame."""
     u = (np.arange(info.width()) + 0.5 - info.center_x()) / info.focal_x()
@@ -90,3 +106,29 @@ class LinkLabelImage(LeafSystem):
         raw = self._labels.Eval(context).data
         image = output.get_mutable_value()
         image.mutable_data[:] = np.where(raw >= FIRST_RESERVED_LABEL, 0, raw)
+
+
+class DepthNoise(LeafSystem):
+    """depth_image -> noisy_depth_image (ImageDepth32F, m) with the noise of
+    DEPTH_NOISE[kind] (thesis Table 2.2), drawn afresh at every time, reproducibly: the
+    noise at time t is seeded by (seed, t in µs)."""
+
+    def __init__(self, width: int, height: int, kind: str, seed: int = 0):
+        super().__init__()
+        if kind not in DEPTH_NOISE:
+            raise ValueError(f"depth noise must be one of {sorted(DEPTH_NOISE)}, not {kind!r}")
+        self._kind, self._seed = kind, seed
+        self._depth = self.DeclareAbstractInputPort(
+            "depth_image", AbstractValue.Make(ImageDepth32F(width, height))
+        )
+        self.DeclareAbstractOutputPort(
+            "noisy_depth_image",
+            lambda: AbstractValue.Make(ImageDepth32F(width, height)),
+            self._calc_noisy,
+            prerequisites_of_calc={self._depth.ticket(), self.time_ticket()},
+        )
+
+    def _calc_noisy(self, context, output):
+        rng = np.random.default_rng([self._seed, round(context.get_time() * 1e6)])
+        depth = self._depth.Eval(context).data
+        output.get_mutable_value().mutable_data[:] = noisy_depth(depth, self._kind, rng)

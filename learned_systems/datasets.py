@@ -29,10 +29,8 @@ from pydrake.systems.sensors import CameraInfo
 
 from diagrams.data_format import DatasetError, depth_from_storage, read_meta, read_shard
 from diagrams.ground_truth import rigid_flow, visibility
-from diagrams.sensors import depth_to_organized_cloud
+from diagrams.sensors import DEPTH_NOISE, depth_to_organized_cloud, noisy_depth
 
-DEPTH_NOISE = {"scaled": ("scaled", 0.0075), "unscaled": ("unscaled", 0.015)}
-"""Thesis Table 2.2: σ = 0.75 cm times the depth in metres, or a flat σ = 1.5 cm."""
 ASSOCIATION_NOISE = {"9x9": (9, 0.10), "15x15": (15, 0.20)}
 """Thesis Table 2.3: re-associate within an m x m window if depths differ by <= gate (m)."""
 
@@ -138,11 +136,7 @@ class FlowPairs(torch.utils.data.Dataset):
     def _noisy(self, depth: np.ndarray, rng) -> np.ndarray:
         """The organized cloud of `depth` with the configured depth noise (full size)."""
         if self.depth_noise is not None:
-            kind, sigma = DEPTH_NOISE[self.depth_noise]
-            valid = depth > 0
-            scale = sigma * depth if kind == "scaled" else sigma
-            noisy = depth + rng.normal(size=depth.shape).astype(np.float32) * scale
-            depth = np.where(valid, np.maximum(noisy, 1e-3), 0).astype(np.float32)
+            depth = noisy_depth(depth, self.depth_noise, rng)
         return depth_to_organized_cloud(depth, self.full_info)
 
     def _associate(self, flow: np.ndarray, depth: np.ndarray, rng) -> np.ndarray:

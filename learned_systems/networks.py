@@ -240,6 +240,7 @@ class PoseTransition(nn.Module):
 
     def __init__(self, config: ModelConfig):
         super().__init__()
+        self.config = config
         k, w = config.num_masks, config.fc_width
         self.pose = nn.Sequential(fc_block(12 * k, w), fc_block(w, w))
         self.control = nn.Sequential(fc_block(config.control_dim, w // 2), fc_block(w // 2, w // 2))

@@ -143,6 +143,21 @@ def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu
     return model.to(device).eval(), checkpoint
 
 
+def export_checkpoint(source: str | Path, target: str | Path) -> Path:
+    """Writes `source` without its optimizer state (a deployable, smaller checkpoint that
+    loads as the original but cannot resume training)."""
+    model, checkpoint = load_checkpoint(source)
+    config = TrainConfig(
+        **{
+            **checkpoint["train_config"],
+            "resolution": tuple(checkpoint["train_config"]["resolution"]),
+        }
+    )
+    mcfg = ModelConfig(**checkpoint["model_config"])
+    save_checkpoint(Path(target), model, None, checkpoint["iteration"], config, mcfg)
+    return Path(target)
+
+
 def preload_pairs(
     data: FlowPairs, limit: int = 0, workers: int = 2, desc: str = "loading", progress: bool = True
 ) -> dict:

@@ -4,16 +4,20 @@
 Prints: depth+label render time per 320x240 frame for each visual variant (and the ratio
 to the primitive one), the realistic meshes' silhouette agreement with the undecimated
 meshes, and the Baxter station's real-time factor plain, with the 30 Hz camera, and with
-MCAP logging (and the log's MB per simulated second), and data-generation throughput
-with one and two worker processes.
+MCAP logging (and the log's MB per simulated second), data-generation throughput
+with one and two worker processes, and the visuomotor control loop's rate for pose-space
+control (SE3-Pose-Nets, Algorithm 2) against observation-space control (SE3-Nets,
+Algorithm 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -113,12 +117,68 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
         return meta.num_frames / (time.perf_counter() - start)
 
 
+def servo_rates(steps: int, work: Path) -> dict[str, dict]:
+    """Per controller: the closed loop's control steps per wall second (physics included)
+    and the perception + control milliseconds per step (render, network, control law).
+    gn and bp use the shipped SE3-Pose-Net; obs an SE3-Net of the same `cpu` size with
+    untrained weights (the time does not depend on the weights)."""
+    import dataclasses as dc
+
+    from learned_systems.networks import make_model
+    from learned_systems.training import PRESETS, model_config, save_checkpoint
+    from learned_systems.visuomotor import ServoLoop, benchmark_tasks
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from servo import SHIPPED_CHECKPOINT
+
+    config = dc.replace(PRESETS["cpu"], model="se3net")
+
+    names = [f"joint{i}" for i in range(7)]
+    meta = SimpleNamespace(control_names=names, joint_names=names)
+    se3net_config = model_config(config, meta)
+    se3net = work / "se3net_cpu_untrained.pt"
+    save_checkpoint(se3net, make_model("se3net", se3net_config), None, 0, config, se3net_config)
+    (task,) = benchmark_tasks(1, seed=0)
+    rates = {}
+    for controller, checkpoint in [
+        ("oracle", None),
+        ("gn", SHIPPED_CHECKPOINT),
+        ("bp", SHIPPED_CHECKPOINT),
+        ("obs", se3net),
+    ]:
+        loop = ServoLoop(controller, checkpoint)
+        loop.run(task, 5)  # warm up the renderer and torch
+        rates[controller] = loop.run(task, steps).summary()
+    return rates
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, default=30, help="renders per variant")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds for RTF")
     parser.add_argument("--gen-frames", type=int, default=600, help="frames per generation run")
+    parser.add_argument("--servo-steps", type=int, default=90, help="control steps per servo run")
     args = parser.parse_args()
+
+    print(f"visuomotor loop, Baxter, 320x240 camera, {args.servo_steps} control steps of 1/30 s")
+    with tempfile.TemporaryDirectory() as work:
+        rates = servo_rates(args.servo_steps, Path(work))
+    print(f"{'controller':<44}{'loop Hz':>9}{'perception+control ms':>23}{'control-only Hz':>17}")
+    labels = {
+        "oracle": "oracle (true poses, no rendering)",
+        "gn": "SE3-Pose-Nets, Gauss-Newton (Algorithm 2)",
+        "bp": "SE3-Pose-Nets, backprop (Algorithm 2)",
+        "obs": "SE3-Nets, Gauss-Newton (Algorithm 1)",
+    }
+    for controller, r in rates.items():
+        ms = r["controller_ms"]
+        print(f"{labels[controller]:<44}{r['loop_hz']:>9.1f}{ms:>23.1f}{1000 / ms:>17.1f}")
+    compute = rates["obs"]["controller_ms"] / rates["gn"]["controller_ms"]
+    loop = rates["gn"]["loop_hz"] / rates["obs"]["loop_hz"]
+    print(
+        f"Algorithm 2 (GN) vs Algorithm 1: {compute:.1f}x faster perception + control, "
+        f"{loop:.1f}x faster closed loop\n"
+    )
 
     print(f"Baxter camera0, 320x240 depth+label, median of {args.frames} poses")
     results = {key: render_times(*key, args.frames) for key in VARIANTS}

@@ -32,6 +32,11 @@ def main(argv=None) -> int:
     parser.add_argument("--iterations", type=int, help="override the preset's iterations")
     parser.add_argument("--train-pairs", type=int, help="use only the first N training pairs")
     parser.add_argument("--num-masks", type=int, help="K (8 for the Baxter, 3 for boxes)")
+    parser.add_argument(
+        "--schedule-iterations",
+        type=int,
+        help="the run length the sharpening schedule is stretched to (see TrainConfig)",
+    )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
@@ -44,7 +49,7 @@ def main(argv=None) -> int:
         "depth_noise": args.depth_noise,
         "association_noise": args.association_noise,
     }
-    for name in ("iterations", "train_pairs", "num_masks"):
+    for name in ("iterations", "train_pairs", "num_masks", "schedule_iterations"):
         if getattr(args, name) is not None:
             changes[name] = getattr(args, name)
     config = dc.replace(PRESETS[args.config], **changes)

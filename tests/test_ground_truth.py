@@ -8,7 +8,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo
 
-from diagrams.ground_truth import add_flow_ground_truth, rigid_flow, visibility
+from diagrams.ground_truth import (
+    add_flow_ground_truth,
+    add_goal_association,
+    rigid_flow,
+    visibility,
+)
 from diagrams.motions import SinusoidalJointVelocity
 from diagrams.scenarios import load_scenario
 from diagrams.sensors import depth_to_organized_cloud
@@ -114,3 +119,30 @@ def test_static_scene_is_fully_visible_with_zero_flow(window):
     flow = rigid_flow(cloud, bodies, X, X)
     np.testing.assert_array_equal(flow, 0.0)
     assert visibility(cloud, bodies, flow, depth, bodies, INFO, window=window).all()
+
+
+def test_goal_association_moves_each_link_s_points_with_its_goal_pose():
+    scenario = load_scenario("baxter")
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario))
+    association = add_goal_association(builder, station, scenario, "camera0")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    station_context = station.GetMyContextFromRoot(context)
+    cloud = station.GetOutputPort("camera0.point_cloud").Eval(station_context)
+    labels = station.GetOutputPort("camera0.label_image").Eval(station_context).data[..., 0]
+    target = association.get_output_port()
+    np.testing.assert_array_equal(target.Eval(association.GetMyContextFromRoot(context)), cloud)
+    now = association.link_poses(
+        station.GetOutputPort("camera0.X_WC").Eval(station_context),
+        station.GetOutputPort("body_poses").Eval(station_context),
+    )
+    goal = now.copy()
+    shift = np.array([0.01, -0.02, 0.03])
+    goal[7, :3, 3] += shift  # the hand, 1 / -2 / 3 cm further in the camera frame
+    association.set_goal(association.GetMyMutableContextFromRoot(context), goal)
+    moved = target.Eval(association.GetMyContextFromRoot(context)) - cloud
+    hand = labels == 7
+    assert hand.sum() > 100
+    np.testing.assert_allclose(moved[:, hand], np.tile(shift[:, None], hand.sum()), atol=1e-5)
+    np.testing.assert_array_equal(moved[:, ~hand], 0.0)

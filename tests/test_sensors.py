@@ -10,10 +10,10 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.sensors import CameraConfig, CameraInfo
+from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F
 
 from diagrams.scenarios import load_scenario
-from diagrams.sensors import depth_to_organized_cloud, pixel_rays
+from diagrams.sensors import DepthNoise, depth_to_organized_cloud, pixel_rays
 from diagrams.station import add_rgbd_camera, camera_info, link_label_table
 
 
@@ -142,3 +142,24 @@ def test_pixel_centres_follow_the_renderer():
     rendered = np.isfinite(depth)
     assert expected.sum() > 600
     assert (expected != rendered).sum() <= 0.02 * expected.sum()
+
+
+def test_depth_noise_has_the_thesis_statistics_and_keeps_invalid_pixels():
+    depth = ImageDepth32F(200, 100)
+    depth.mutable_data[:] = 2.0
+    depth.mutable_data[:10] = 0.0  # no return
+    system = DepthNoise(200, 100, "scaled", seed=1)
+    context = system.CreateDefaultContext()
+    system.get_input_port().FixValue(context, depth)
+    noisy = np.array(system.get_output_port().Eval(context).data[..., 0])
+    assert np.all(noisy[:10] == 0.0)
+    error = noisy[10:] - 2.0
+    assert abs(error.mean()) < 5e-4
+    assert error.std() == pytest.approx(0.0075 * 2.0, rel=0.03)  # σ = 0.75 cm per metre
+    again = np.array(system.get_output_port().Eval(context).data[..., 0])
+    np.testing.assert_array_equal(noisy, again)  # the same time, the same noise
+    context.SetTime(1 / 30)
+    later = np.array(system.get_output_port().Eval(context).data[..., 0])
+    assert not np.array_equal(noisy, later)
+    with pytest.raises(ValueError, match="depth noise"):
+        DepthNoise(2, 2, "loud")

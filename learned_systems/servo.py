@@ -1,0 +1,154 @@
+"""Reactive visuomotor control by gradient descent through a learned model (thesis 3.4).
+
+Both of the thesis's controllers minimise the squared error between what a model predicts
+for a control u and a target, E(u) = ‖f(u) − y_T‖², one step ahead, from u = 0:
+
+- Algorithm 2 (SE3-Pose-Nets, pose space): f(u) = p_t ⊕ h_trans(p_t, u), the predicted
+  next poses (K·12 numbers), y_T = h_enc(x_T), the encoded target cloud. No data
+  association is needed.
+- Algorithm 1 (SE3-Nets, observation space): f(u) = the predicted next cloud, y_T = where
+  each current point is in the target scene: this needs data association between the
+  current and the target clouds.
+
+The direction g is the gradient dE/du (method "bp", by backprop) or the Gauss-Newton step
+(JᵀJ + λI)⁻¹ Jᵀ r with r = f(0) − y_T and J = ∂f/∂u by batched forward differences
+(method "gn": one batch of U + 1 predictions). The command is u = −s · g/‖g‖ with the
+speed s = u_max while the error is large, decaying linearly once ‖r‖ falls below
+`decay_fraction` times the task's initial ‖r‖ (the authors' slow-down near convergence, so
+the arm settles instead of chattering at u_max).
+
+Pure torch, no Drake: `learned_systems.systems` wraps it as LeafSystems.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from learned_systems.se3 import compose
+
+Predictor = Callable[[torch.Tensor], torch.Tensor]
+"""controls (N, U) -> flattened predictions (N, D) for one current observation."""
+
+METHODS = ("gn", "bp")
+
+
+@dc.dataclass
+class ServoConfig:
+    """The controller's settings; defaults are the thesis's (3.4) and the authors' code."""
+
+    method: str = "gn"
+    """'gn' (Gauss-Newton, finite-difference Jacobian) or 'bp' (gradient by backprop)."""
+    max_speed: float = 1.0
+    """u_max, rad/s: the norm of the commanded joint-velocity vector."""
+    damping: float = 1e-4
+    """λ of the Gauss-Newton step."""
+    fd_step: float = 1e-3
+    """ε of the forward differences, in control units (rad/s)."""
+    decay_fraction: float = 0.25
+    """Below this fraction of the initial residual norm the speed decays linearly to 0."""
+    period: float = 1 / 30
+    """Control period, s (the thesis's 30 Hz)."""
+
+    def validate(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
+        for name in ("max_speed", "damping", "fd_step", "decay_fraction", "period"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, not {getattr(self, name)!r}")
+
+
+def residual(predict: Predictor, target: torch.Tensor, num_controls: int) -> torch.Tensor:
+    """r = f(0) − y_T, (D,)."""
+    with torch.no_grad():
+        zero = torch.zeros(1, num_controls, dtype=target.dtype, device=target.device)
+        return predict(zero)[0] - target
+
+
+def finite_difference_jacobian(
+    predict: Predictor, num_controls: int, step: float, like: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(f(0) (D,), J (D, U)) from one batch of U + 1 predictions at u = 0 and u = ε e_i."""
+    controls = torch.cat(
+        [
+            torch.zeros(1, num_controls, dtype=like.dtype, device=like.device),
+            step * torch.eye(num_controls, dtype=like.dtype, device=like.device),
+        ]
+    )
+    with torch.no_grad():
+        predictions = predict(controls)
+    return predictions[0], ((predictions[1:] - predictions[0]) / step).T
+
+
+def gauss_newton_direction(
+    predict: Predictor, target: torch.Tensor, num_controls: int, config: ServoConfig
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(g = (JᵀJ + λI)⁻¹ Jᵀ r, r): −g is the damped least-squares step towards the target."""
+    prediction, J = finite_difference_jacobian(predict, num_controls, config.fd_step, target)
+    r = prediction - target
+    eye = torch.eye(num_controls, dtype=J.dtype, device=J.device)
+    g = torch.linalg.solve(J.T @ J + config.damping * eye, J.T @ r)
+    return g, r
+
+
+def backprop_direction(
+    predict: Predictor, target: torch.Tensor, num_controls: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(g = dE/du at u = 0, r) with E = ‖f(u) − y_T‖², by autograd."""
+    u = torch.zeros(1, num_controls, dtype=target.dtype, device=target.device)
+    u.requires_grad_(True)
+    with torch.enable_grad():
+        r = predict(u)[0] - target
+        (g,) = torch.autograd.grad((r * r).sum(), u)
+    return g[0], r.detach()
+
+
+def servo_command(
+    predict: Predictor,
+    target: torch.Tensor,
+    num_controls: int,
+    config: ServoConfig,
+    initial_residual_norm: float | None = None,
+) -> tuple[np.ndarray, float]:
+    """(u (U,) float64 rad/s, ‖r‖) for one control step; u = 0 if any number is not finite.
+
+    `initial_residual_norm` is ‖r‖ at the task's first step (sets the decay); None means
+    this is the first step."""
+    if config.method == "gn":
+        g, r = gauss_newton_direction(predict, target, num_controls, config)
+    else:
+        g, r = backprop_direction(predict, target, num_controls)
+    error = float(torch.linalg.vector_norm(r))
+    norm = float(torch.linalg.vector_norm(g))
+    if not (np.isfinite(error) and np.isfinite(norm)) or norm == 0.0:
+        return np.zeros(num_controls), error
+    reference = error if initial_residual_norm is None else initial_residual_norm
+    speed = config.max_speed * min(1.0, error / max(config.decay_fraction * reference, 1e-12))
+    u = (-speed / norm) * g.detach().double().cpu().numpy()
+    return u, error
+
+
+def pose_predictor(transition: torch.nn.Module, poses: torch.Tensor) -> Predictor:
+    """Algorithm 2's f(u) = p ⊕ h_trans(p, u) = Δp ∘ p for one pose set p (K, 3, 4),
+    flattened to (N, 12K)."""
+
+    def predict(controls: torch.Tensor) -> torch.Tensor:
+        p = poses.expand(len(controls), *poses.shape)
+        return compose(transition(p, controls), p).flatten(1)
+
+    return predict
+
+
+def cloud_predictor(se3net: torch.nn.Module, cloud: torch.Tensor, valid: torch.Tensor) -> Predictor:
+    """Algorithm 1's f(u) = the SE3-Net's predicted next cloud (x + flow) at the `valid`
+    pixels of one cloud (3, h, w), flattened to (N, 3·n_valid)."""
+
+    def predict(controls: torch.Tensor) -> torch.Tensor:
+        batch = {"cloud": cloud.expand(len(controls), *cloud.shape), "control": controls}
+        moved = batch["cloud"] + se3net(batch)["flow"]
+        return moved[:, :, valid].flatten(1)
+
+    return predict

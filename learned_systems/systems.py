@@ -1,0 +1,529 @@
+"""Learned models and controllers as Drake LeafSystems (thesis 3.4, Algorithms 1 and 2).
+
+Each system owns one torch module (in eval mode, on its `device`), runs it in a periodic
+update at a fixed rate, and keeps the result in its state; output ports only read state.
+Clouds arrive at the camera's resolution (3, H, W) and are subsampled by an integer
+`stride` to the resolution the network was trained at (pixels are dropped, so the points
+stay exact, as in `learned_systems.datasets`).
+
+  PoseEncoderSystem      point_cloud -> estimate (PoseEstimate), poses (K, 3, 4), masks
+  OraclePoseEncoder      body_poses, X_WC, joint_state -> estimate with the true link poses
+  PoseTransitionSystem   estimate, control -> next_poses (K, 3, 4)
+  FlowPredictorSystem    point_cloud, control -> flow (3, h, w) (an SE3-Net or Flow model)
+  PoseSpaceServo         estimate -> velocity_command (Algorithm 2)
+  ObservationSpaceServo  point_cloud, target_points -> velocity_command (Algorithm 1)
+
+Controllers update SERVO_DELAY after the encoder's tick, so they act on the frame that was
+just encoded (Drake evaluates simultaneous updates from the state before them).
+
+Safety: a lost camera frame (too few valid points, or non-finite values) or a non-finite
+network output gives a zero velocity command and a logged warning, never an exception; the
+station's JointVelocityDriver clamps every position target to the joint limits.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import logging
+import time
+
+import numpy as np
+import torch
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import LeafSystem
+
+from learned_systems.servo import (
+    ServoConfig,
+    cloud_predictor,
+    pose_predictor,
+    servo_command,
+)
+
+log = logging.getLogger(__name__)
+
+SERVO_DELAY = 1e-4
+"""s between an encoder's update and the controller's that reads it."""
+MIN_VALID_FRACTION = 0.05
+"""A frame with fewer valid depth pixels than this counts as lost."""
+
+
+@dc.dataclass
+class PoseEstimate:
+    """What an encoder made of one frame. `poses` (K, 3, 4), `masks` (K, h, w) and
+    `cloud` (3, h, w, the subsampled input, camera frame, m) are None when not `ok`;
+    `joint_positions` (rad) only comes from the oracle."""
+
+    time: float = float("nan")
+    ok: bool = False
+    reason: str = "no frame yet"
+    poses: np.ndarray | None = None
+    masks: np.ndarray | None = None
+    cloud: np.ndarray | None = None
+    joint_positions: np.ndarray | None = None
+
+
+def frame_problem(cloud: np.ndarray) -> str | None:
+    """Why a (3, h, w) cloud cannot be used, or None."""
+    if not np.all(np.isfinite(cloud)):
+        return "camera frame holds non-finite values"
+    if np.mean(cloud[2] > 0) < MIN_VALID_FRACTION:
+        return "camera frame lost (too few valid depth pixels)"
+    return None
+
+
+def subsample(cloud: np.ndarray, stride: int) -> np.ndarray:
+    """Every `stride`-th pixel of a (3, H, W) cloud, contiguous float32."""
+    return np.ascontiguousarray(np.asarray(cloud, np.float32)[:, ::stride, ::stride])
+
+
+class _Warner:
+    """Logs the first fault, then every 30th, with a count."""
+
+    def __init__(self, name: str):
+        self.name, self.count = name, 0
+
+    def __call__(self, reason: str) -> None:
+        self.count += 1
+        if self.count == 1 or self.count % 30 == 0:
+            log.warning("%s: %s (fault %d)", self.name, reason, self.count)
+
+
+class _Profiled(LeafSystem):
+    """Keeps the wall-clock seconds and count of its updates (`update_seconds`, `updates`),
+    a profile of the run, not part of the simulated state."""
+
+    def __init__(self):
+        super().__init__()
+        self.update_seconds, self.updates = 0.0, 0
+
+    def _timed(self, function, *args):
+        start = time.perf_counter()
+        result = function(*args)
+        self.update_seconds += time.perf_counter() - start
+        self.updates += 1
+        return result
+
+
+class _CloudNetworkSystem(_Profiled):
+    """A system running `network` (in eval mode, on `device`) on its `point_cloud` input
+    (3, H, W), subsampled by `stride`."""
+
+    def __init__(
+        self,
+        network: torch.nn.Module,
+        camera_shape: tuple[int, int],
+        stride: int,
+        device: str | torch.device,
+    ):
+        super().__init__()
+        self.device = torch.device(device)
+        self.network = network.to(self.device).eval()
+        self.stride = stride
+        h, w = camera_shape
+        self._cloud = self.DeclareAbstractInputPort(
+            "point_cloud", AbstractValue.Make(np.zeros((3, h, w), np.float32))
+        )
+
+
+class PoseEncoderSystem(_CloudNetworkSystem):
+    """point_cloud (3, H, W) -> estimate (PoseEstimate), poses (K, 3, 4), masks (K, h, w),
+    by an SE3-Pose-Net encoder every `period` s."""
+
+    def __init__(
+        self,
+        encoder: torch.nn.Module,
+        camera_shape: tuple[int, int],
+        stride: int,
+        period: float = 1 / 30,
+        offset: float = 0.0,
+        device: str | torch.device = "cpu",
+    ):
+        super().__init__(encoder, camera_shape, stride, device)
+        h, w = camera_shape
+        k = encoder.config.num_masks
+        self._estimate = self.DeclareAbstractState(AbstractValue.Make(PoseEstimate()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
+        ticket = {self.abstract_state_ticket(self._estimate)}
+        self.DeclareAbstractOutputPort(
+            "estimate",
+            lambda: AbstractValue.Make(PoseEstimate()),
+            lambda c, o: o.set_value(self._read(c)),
+            prerequisites_of_calc=ticket,
+        )
+        nan_poses = np.full((k, 3, 4), np.nan, np.float32)
+        self.DeclareAbstractOutputPort(
+            "poses",
+            lambda: AbstractValue.Make(nan_poses.copy()),
+            lambda c, o: o.set_value(
+                nan_poses if self._read(c).poses is None else self._read(c).poses
+            ),
+            prerequisites_of_calc=ticket,
+        )
+        no_masks = np.zeros((k, h // stride, w // stride), np.float32)
+        self.DeclareAbstractOutputPort(
+            "masks",
+            lambda: AbstractValue.Make(no_masks.copy()),
+            lambda c, o: o.set_value(
+                no_masks if self._read(c).masks is None else self._read(c).masks
+            ),
+            prerequisites_of_calc=ticket,
+        )
+        self._warn = _Warner("PoseEncoderSystem")
+
+    def _read(self, context) -> PoseEstimate:
+        return context.get_abstract_state(self._estimate).get_value()
+
+    def encode(self, cloud: np.ndarray, t: float = float("nan")) -> PoseEstimate:
+        """The estimate of one full-resolution cloud (3, H, W); also encodes targets."""
+        small = subsample(cloud, self.stride)
+        problem = frame_problem(small)
+        if problem is not None:
+            return PoseEstimate(time=t, reason=problem)
+        with torch.no_grad():
+            poses, masks = self.network(torch.from_numpy(small)[None].to(self.device))
+        poses, masks = poses[0].cpu().numpy(), masks[0].cpu().numpy()
+        if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(masks))):
+            return PoseEstimate(time=t, reason="encoder output is not finite")
+        return PoseEstimate(t, True, "", poses, masks, small)
+
+    def _update(self, context, state):
+        estimate = self._timed(
+            lambda: self.encode(self._cloud.Eval(context), context.get_time())
+        )  # timed with the rendering that the cloud's evaluation triggers
+        if not estimate.ok:
+            self._warn(estimate.reason)
+        state.get_mutable_abstract_state(self._estimate).set_value(estimate)
+
+
+class KinematicPoseModel:
+    """The oracle's pose dynamics: true link poses X_CL (camera frame) from forward
+    kinematics, and predictions p(q + u·horizon) for controls u (rad/s). For tests and as
+    the controller's upper bound; it needs the joint positions, which a learned model never
+    sees. Gauss-Newton only (no autograd through the kinematics)."""
+
+    def __init__(self, plant, arm_joints: list[str], label_bodies: list[int], horizon: float):
+        self.plant = plant
+        self.context = plant.CreateDefaultContext()
+        self.joints = [plant.GetJointByName(name) for name in arm_joints]
+        self.bodies = [plant.get_body(BodyIndex(b)) for b in label_bodies]
+        self.horizon = horizon
+        self.X_CW = np.eye(4)
+
+    def set_camera(self, X_WC: RigidTransform) -> None:
+        self.X_CW = X_WC.inverse().GetAsMatrix4()
+
+    def poses_at(self, q_arm: np.ndarray) -> np.ndarray:
+        """(L, 3, 4) X_CL of the labels' bodies at arm positions q_arm (label 0: the world)."""
+        for joint, value in zip(self.joints, q_arm, strict=True):
+            joint.set_angle(self.context, float(value))
+        poses = [
+            self.X_CW @ self.plant.EvalBodyPoseInWorld(self.context, body).GetAsMatrix4()
+            for body in self.bodies
+        ]
+        return np.array(poses)[:, :3]
+
+    def predictor(self, estimate: PoseEstimate):
+        q = estimate.joint_positions
+
+        def predict(controls: torch.Tensor) -> torch.Tensor:
+            u = controls.detach().double().cpu().numpy()
+            poses = [self.poses_at(q + self.horizon * row) for row in u]
+            return torch.from_numpy(np.array(poses).reshape(len(u), -1))
+
+        return predict
+
+
+class LearnedPoseModel:
+    """Algorithm 2's dynamics: a trained SE3-Pose-Net transition h_trans."""
+
+    def __init__(self, transition: torch.nn.Module, device: str | torch.device = "cpu"):
+        self.device = torch.device(device)
+        self.transition = transition.to(self.device).eval()
+
+    def predictor(self, estimate: PoseEstimate):
+        poses = torch.from_numpy(np.asarray(estimate.poses, np.float32)).to(self.device)
+        return pose_predictor(self.transition, poses)
+
+
+class OraclePoseEncoder(_Profiled):
+    """body_poses, X_WC, joint_state -> estimate with the true link poses X_CL (L, 3, 4)
+    and the arm's joint positions, every `period` s: a perfect encoder."""
+
+    def __init__(self, model: KinematicPoseModel, period: float = 1 / 30, offset: float = 0.0):
+        super().__init__()
+        self.model = model
+        n = len(model.joints)
+        self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
+        self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
+        self._estimate = self.DeclareAbstractState(AbstractValue.Make(PoseEstimate()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
+        self.DeclareAbstractOutputPort(
+            "estimate",
+            lambda: AbstractValue.Make(PoseEstimate()),
+            lambda c, o: o.set_value(c.get_abstract_state(self._estimate).get_value()),
+            prerequisites_of_calc={self.abstract_state_ticket(self._estimate)},
+        )
+
+    def _update(self, context, state):
+        self.model.set_camera(self._X_WC.Eval(context))
+        q = np.array(self._joint_state.Eval(context)[: len(self.model.joints)])
+        poses = self._timed(self.model.poses_at, q)
+        estimate = PoseEstimate(context.get_time(), True, "", poses, joint_positions=q)
+        state.get_mutable_abstract_state(self._estimate).set_value(estimate)
+
+
+class PoseTransitionSystem(_Profiled):
+    """estimate (PoseEstimate), control (U, rad/s) -> next_poses = p ⊕ h_trans(p, u)
+    (K, 3, 4; NaN while the estimate is not ok), every `period` s."""
+
+    def __init__(
+        self,
+        transition: torch.nn.Module,
+        period: float = 1 / 30,
+        offset: float = SERVO_DELAY,
+        device: str | torch.device = "cpu",
+    ):
+        super().__init__()
+        self.model = LearnedPoseModel(transition, device)
+        k, u = transition.config.num_masks, transition.config.control_dim
+        self._estimate = self.DeclareAbstractInputPort(
+            "estimate", AbstractValue.Make(PoseEstimate())
+        )
+        self._control = self.DeclareVectorInputPort("control", u)
+        nan_poses = np.full((k, 3, 4), np.nan, np.float32)
+        self._next = self.DeclareAbstractState(AbstractValue.Make(nan_poses))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
+        self.DeclareAbstractOutputPort(
+            "next_poses",
+            lambda: AbstractValue.Make(nan_poses.copy()),
+            lambda c, o: o.set_value(c.get_abstract_state(self._next).get_value()),
+            prerequisites_of_calc={self.abstract_state_ticket(self._next)},
+        )
+        self._nan = nan_poses
+
+    def _predict(self, estimate: PoseEstimate, control: np.ndarray) -> np.ndarray:
+        if not estimate.ok:
+            return self._nan
+        u = torch.as_tensor(control, dtype=torch.float32, device=self.model.device)[None]
+        with torch.no_grad():
+            flat = self.model.predictor(estimate)(u)[0]
+        return flat.reshape(self._nan.shape).cpu().numpy()
+
+    def _update(self, context, state):
+        next_poses = self._timed(
+            self._predict, self._estimate.Eval(context), np.asarray(self._control.Eval(context))
+        )
+        state.get_mutable_abstract_state(self._next).set_value(next_poses)
+
+
+class FlowPredictorSystem(_CloudNetworkSystem):
+    """point_cloud (3, H, W), control (U) -> flow (3, h, w), m, camera frame: the motion a
+    flow model (SE3-Net, Flow) predicts for the subsampled cloud, every `period` s."""
+
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        camera_shape: tuple[int, int],
+        stride: int,
+        period: float = 1 / 30,
+        offset: float = 0.0,
+        device: str | torch.device = "cpu",
+    ):
+        super().__init__(model, camera_shape, stride, device)
+        h, w = camera_shape
+        self._control = self.DeclareVectorInputPort("control", model.config.control_dim)
+        zero = np.zeros((3, h // stride, w // stride), np.float32)
+        self._flow = self.DeclareAbstractState(AbstractValue.Make(zero))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
+        self.DeclareAbstractOutputPort(
+            "flow",
+            lambda: AbstractValue.Make(zero.copy()),
+            lambda c, o: o.set_value(c.get_abstract_state(self._flow).get_value()),
+            prerequisites_of_calc={self.abstract_state_ticket(self._flow)},
+        )
+        self._zero = zero
+        self._warn = _Warner("FlowPredictorSystem")
+
+    def _predict(self, cloud: np.ndarray, control: np.ndarray) -> np.ndarray:
+        small = subsample(cloud, self.stride)
+        problem = frame_problem(small)
+        if problem is not None:
+            self._warn(problem)
+            return self._zero
+        batch = {
+            "cloud": torch.from_numpy(small)[None].to(self.device),
+            "control": torch.as_tensor(control, dtype=torch.float32, device=self.device)[None],
+        }
+        with torch.no_grad():
+            flow = self.network(batch)["flow"][0].cpu().numpy()
+        if not np.all(np.isfinite(flow)):
+            self._warn("flow model output is not finite")
+            return self._zero
+        return flow
+
+    def _update(self, context, state):
+        flow = self._timed(
+            lambda: self._predict(
+                self._cloud.Eval(context), np.asarray(self._control.Eval(context))
+            )
+        )
+        state.get_mutable_abstract_state(self._flow).set_value(flow)
+
+
+class _GradientServo(_Profiled):
+    """The shared loop of both controllers: every period, (predict, target) from the
+    inputs, then u = servo_command(...). State: [u (U), ‖r‖, initial ‖r‖ (NaN until the
+    first step)]. Outputs: velocity_command (U, rad/s), residual_norm (1)."""
+
+    def __init__(self, num_controls: int, config: ServoConfig, offset: float):
+        super().__init__()
+        config.validate()
+        self.config, self.num_controls = config, num_controls
+        initial = np.concatenate([np.zeros(num_controls), [np.nan, np.nan]])
+        self._state = self.DeclareDiscreteState(initial)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period, offset, self._update)
+        ticket = {self.xd_ticket()}
+        self.DeclareVectorOutputPort(
+            "velocity_command",
+            num_controls,
+            lambda c, o: o.SetFromVector(self._values(c)[:num_controls]),
+            prerequisites_of_calc=ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "residual_norm",
+            1,
+            lambda c, o: o.SetFromVector(self._values(c)[num_controls : num_controls + 1]),
+            prerequisites_of_calc=ticket,
+        )
+        self._warn = _Warner(type(self).__name__)
+
+    def _values(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state).value()
+
+    @property
+    def faults(self) -> int:
+        """Steps so far that commanded zero because of a lost frame or a bad output."""
+        return self._warn.count
+
+    def reset(self, context) -> None:
+        """Starts a new task: zero command, the decay reference forgotten."""
+        value = np.concatenate([np.zeros(self.num_controls), [np.nan, np.nan]])
+        context.get_mutable_discrete_state(self._state).SetFromVector(value)
+
+    def _problem(self, context):
+        """(predict, target) for this step, or a string saying why there is none."""
+        raise NotImplementedError
+
+    def _command(self, context) -> np.ndarray:
+        n = self.num_controls
+        value = self._values(context).copy()
+        problem = self._problem(context)
+        if isinstance(problem, str):
+            self._warn(problem)
+            value[:n] = 0.0
+            return value
+        predict, target = problem
+        initial = value[n + 1]
+        try:
+            u, error = servo_command(
+                predict, target, n, self.config, None if np.isnan(initial) else float(initial)
+            )
+        except (RuntimeError, ValueError) as failure:  # e.g. a singular system
+            self._warn(f"no command: {failure}")
+            u, error = np.zeros(n), float("nan")
+        if not np.isfinite(error) or not np.all(np.isfinite(u)):
+            self._warn("network output is not finite")
+            u = np.zeros(n)
+        value[:n] = u
+        value[n] = error
+        if np.isnan(initial) and np.isfinite(error):
+            value[n + 1] = error
+        return value
+
+    def _update(self, context, discrete_state):
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            self._timed(self._command, context)
+        )
+
+
+class PoseSpaceServo(_GradientServo):
+    """Algorithm 2: estimate (PoseEstimate) -> velocity_command driving the predicted next
+    poses to the target poses (set once per task from the encoded target cloud,
+    `set_target`). `model` is a LearnedPoseModel (or the oracle's KinematicPoseModel)."""
+
+    def __init__(
+        self,
+        model,
+        num_controls: int,
+        num_poses: int,
+        config: ServoConfig | None = None,
+        offset: float = SERVO_DELAY,
+    ):
+        super().__init__(num_controls, config or ServoConfig(), offset)
+        self.model, self.num_poses = model, num_poses
+        self._estimate = self.DeclareAbstractInputPort(
+            "estimate", AbstractValue.Make(PoseEstimate())
+        )
+        self._target = self.DeclareAbstractState(AbstractValue.Make(np.zeros(0)))
+        self.DeclareAbstractOutputPort(
+            "target_poses",
+            lambda: AbstractValue.Make(np.zeros(0)),
+            lambda c, o: o.set_value(c.get_abstract_state(self._target).get_value()),
+            prerequisites_of_calc={self.abstract_state_ticket(self._target)},
+        )
+
+    def set_target(self, context, poses: np.ndarray) -> None:
+        """The target poses p_T (K, 3, 4), e.g. the encoding of the target cloud."""
+        poses = np.asarray(poses)
+        if poses.shape != (self.num_poses, 3, 4) or not np.all(np.isfinite(poses)):
+            raise ValueError(f"target poses must be finite, shape {(self.num_poses, 3, 4)}")
+        context.get_mutable_abstract_state(self._target).set_value(poses.reshape(-1).copy())
+
+    def _problem(self, context):
+        target = context.get_abstract_state(self._target).get_value()
+        if target.size == 0:
+            return "no target poses set"
+        estimate = self._estimate.Eval(context)
+        if not estimate.ok:
+            return estimate.reason
+        predict = self.model.predictor(estimate)
+        device = getattr(self.model, "device", "cpu")
+        dtype = torch.float32 if isinstance(self.model, LearnedPoseModel) else torch.float64
+        return predict, torch.as_tensor(target, dtype=dtype, device=device)
+
+
+class ObservationSpaceServo(_GradientServo):
+    """Algorithm 1: point_cloud (3, H, W) and target_points (3, H, W; where each point is at
+    the goal — the simulator's data association, see diagrams.ground_truth.GoalAssociation)
+    -> velocity_command driving the SE3-Net's predicted next cloud to the target points."""
+
+    def __init__(
+        self,
+        se3net: torch.nn.Module,
+        camera_shape: tuple[int, int],
+        stride: int,
+        config: ServoConfig | None = None,
+        offset: float = 0.0,
+        device: str | torch.device = "cpu",
+    ):
+        super().__init__(se3net.config.control_dim, config or ServoConfig(), offset)
+        self.device = torch.device(device)
+        self.model = se3net.to(self.device).eval()
+        self.stride = stride
+        h, w = camera_shape
+        empty = AbstractValue.Make(np.zeros((3, h, w), np.float32))
+        self._cloud = self.DeclareAbstractInputPort("point_cloud", empty)
+        self._target = self.DeclareAbstractInputPort("target_points", empty.Clone())
+
+    def _problem(self, context):
+        cloud = subsample(self._cloud.Eval(context), self.stride)
+        problem = frame_problem(cloud)
+        if problem is not None:
+            return problem
+        target = subsample(self._target.Eval(context), self.stride)
+        valid = torch.from_numpy(cloud[2] > 0).to(self.device)
+        x = torch.from_numpy(cloud).to(self.device)
+        target = torch.from_numpy(target).to(self.device)[:, valid].flatten()
+        return cloud_predictor(self.model, x, valid), target

@@ -1,0 +1,549 @@
+"""Closed-loop visuomotor servoing of the Baxter's right arm (thesis 3.4 and 3.5.6).
+
+`ServoLoop` builds one diagram — station → camera → point cloud → encoder → controller →
+velocity command, with the MCAP logger and Meshcat optional — and runs servo tasks in it,
+one after another (simulated time runs on; each task resets the arm and the target):
+
+  gn, bp   Algorithm 2 with a trained SE3-Pose-Net (Gauss-Newton or backprop direction)
+  obs      Algorithm 1 with a trained SE3-Net, given the simulator's data association
+  oracle   Algorithm 2 on the true link poses and kinematics (the upper bound)
+
+A task is a start and a goal configuration of the 7 right-arm joints; the target cloud is
+rendered with the arm at the goal through the same camera path (noise included). The
+thesis's benchmark (`benchmark_tasks`): 11 goals, each started 25° away on 6 joints.
+Perturbations (thesis Table 3.2) change the scenario or the camera path (`PERTURBATIONS`).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses as dc
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from diagrams.ground_truth import add_goal_association, label_bodies
+from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud
+from diagrams.scenarios import Scenario, load_scenario
+from diagrams.sensors import DepthNoise, OrganizedPointCloud
+from diagrams.station import make_station
+from diagrams.tasks import JointGoalError
+from learned_systems.servo import ServoConfig
+from learned_systems.systems import (
+    KinematicPoseModel,
+    LearnedPoseModel,
+    ObservationSpaceServo,
+    OraclePoseEncoder,
+    PoseEncoderSystem,
+    PoseSpaceServo,
+)
+from learned_systems.training import load_checkpoint
+
+CONTROLLERS = ("gn", "bp", "obs", "oracle")
+CAMERA = "camera0"
+SUCCESS_DEG = 2.5
+"""A task succeeds when every joint ends within this many degrees of the goal."""
+THESIS_RATES_HZ = {"pose space": 30.0, "observation space": 10.0}
+"""Thesis 3.5.6: control-loop rates on a GPU, including perception."""
+
+
+@dc.dataclass
+class Perturbation:
+    """Changes to the scene or the camera path for one servoing condition (Table 3.2)."""
+
+    camera_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """m, added to the camera's position (world frame) after the targets are encoded."""
+    camera_rotation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Roll-pitch-yaw (deg) composed onto the camera's orientation, likewise."""
+    occluder: bool = False
+    """A 12 x 12 x 30 cm block between the camera and the arm."""
+    distractor: bool = False
+    """A 10 cm ball swinging through the view on a 50 cm rod."""
+    depth_noise: str | None = None
+    """'scaled' or 'unscaled' Gaussian depth noise (thesis Table 2.2) on every frame."""
+
+
+PERTURBATIONS = {
+    "none": Perturbation(),
+    "camera_moved": Perturbation(
+        camera_translation=(0.0, 0.05, 0.03), camera_rotation_deg=(0.0, 0.0, 3.0)
+    ),
+    "occlusion": Perturbation(occluder=True),
+    "distractor": Perturbation(distractor=True),
+    "depth_noise": Perturbation(depth_noise="scaled"),
+}
+OCCLUDER_POSITION = (0.71, -0.32, 1.64)
+"""m, world: 45% of the way from the benchmark goals' mean elbow and hand position to the
+camera, so it hides part of the arm in most tasks."""
+DISTRACTOR_PIVOT = (0.60, -0.38, 2.09)
+"""m, world: 50 cm above a point 30% of the way from the arm's mean position to the camera,
+so the ball swings across the view in front of the arm (±28 cm)."""
+DISTRACTOR_START = 0.6  # rad
+
+
+def _add_model(scenario: Scenario, name: str, file: str, position) -> None:
+    scenario.directives += [
+        ModelDirective(add_model=AddModel(name=name, file=file)),
+        ModelDirective(
+            add_weld=AddWeld(
+                parent="world",
+                child=f"{name}::{'occluder' if name == 'occluder' else 'pivot'}",
+                X_PC=Transform(translation=list(position)),
+            )
+        ),
+    ]
+
+
+def perturbed_scenario(scenario: Scenario, perturbation: Perturbation) -> Scenario:
+    """A copy of `scenario` with the perturbation's objects added (the camera is moved
+    later, by ServoLoop, so that targets are seen from the original camera)."""
+    scenario = copy.deepcopy(scenario)
+    if perturbation.occluder:
+        _add_model(
+            scenario, "occluder", "package://structdyn/objects/occluder.sdf", OCCLUDER_POSITION
+        )
+    if perturbation.distractor:
+        _add_model(
+            scenario,
+            "swinging_ball",
+            "package://structdyn/objects/swinging_ball.sdf",
+            DISTRACTOR_PIVOT,
+        )
+        scenario.initial_positions["distractor_swing"] = DISTRACTOR_START
+    return scenario
+
+
+def moved_camera_pose(X_WC: RigidTransform, perturbation: Perturbation) -> RigidTransform:
+    R = RollPitchYaw(np.radians(perturbation.camera_rotation_deg)).ToRotationMatrix()
+    return RigidTransform(
+        R @ X_WC.rotation(), X_WC.translation() + np.asarray(perturbation.camera_translation)
+    )
+
+
+@dc.dataclass
+class ServoTask:
+    """Start and goal positions of the 7 right-arm joints (rad)."""
+
+    start: list[float]
+    goal: list[float]
+
+
+def benchmark_tasks(
+    count: int = 11,
+    seed: int = 0,
+    error_deg: float = 25.0,
+    perturbed_joints: int = 6,
+    lower=None,
+    upper=None,
+    margin: float = 0.5,
+) -> list[ServoTask]:
+    """The thesis's servo benchmark: `count` goals drawn uniformly inside the joint limits
+    shrunk by `margin` + `error_deg` (the training data's range: the generator keeps
+    0.5 rad clear of the limits), each started `error_deg` away, with random signs, on the
+    first `perturbed_joints` joints (the last, the wrist roll, barely changes the cloud)."""
+    if lower is None or upper is None:
+        lower, upper = baxter_arm_limits()
+    rng = np.random.default_rng(seed)
+    offset = np.radians(error_deg)
+    low, high = np.asarray(lower) + margin + offset, np.asarray(upper) - margin - offset
+    tasks = []
+    for _ in range(count):
+        goal = rng.uniform(low, high)
+        start = goal.copy()
+        start[:perturbed_joints] += offset * rng.choice([-1.0, 1.0], perturbed_joints)
+        tasks.append(ServoTask(start.tolist(), goal.tolist()))
+    return tasks
+
+
+def baxter_arm_limits(scenario: str = "baxter") -> tuple[np.ndarray, np.ndarray]:
+    """Position limits (rad) of the scenario's driven joints."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from diagrams.station import add_plant
+
+    builder = DiagramBuilder()
+    loaded = load_scenario(scenario)
+    plant: MultibodyPlant = add_plant(builder, loaded)[0]
+    joints = [plant.GetJointByName(name) for name in loaded.driver.joints]
+    return (
+        np.array([j.position_lower_limits()[0] for j in joints]),
+        np.array([j.position_upper_limits()[0] for j in joints]),
+    )
+
+
+@dc.dataclass
+class ServoResult:
+    """One task's run. errors_deg: (steps + 1, 7), q − q_goal at each control step;
+    residuals: (steps + 1,) the controller's ‖r‖ (NaN before its first update)."""
+
+    task: ServoTask
+    errors_deg: np.ndarray
+    residuals: np.ndarray
+    commanded_positions: np.ndarray
+    """(steps + 1, 7) rad: the driver's position targets (always within the joint limits)."""
+    wall_seconds: float
+    controller_seconds: float
+    faults: int
+
+    @property
+    def steps(self) -> int:
+        return len(self.errors_deg) - 1
+
+    @property
+    def final_error_deg(self) -> np.ndarray:
+        return np.abs(self.errors_deg[-1])
+
+    @property
+    def success(self) -> bool:
+        return bool(np.all(self.final_error_deg < SUCCESS_DEG))
+
+    @property
+    def diverged(self) -> bool:
+        """The arm ended further from the goal (largest joint error) than it started."""
+        return bool(self.final_error_deg.max() > np.abs(self.errors_deg[0]).max())
+
+    def summary(self) -> dict:
+        return {
+            "start": self.task.start,
+            "goal": self.task.goal,
+            "final_error_deg": self.final_error_deg.tolist(),
+            "mean_final_error_deg": float(self.final_error_deg.mean()),
+            "success": self.success,
+            "diverged": self.diverged,
+            "faults": self.faults,
+            "steps": self.steps,
+            "loop_hz": self.steps / self.wall_seconds,
+            "controller_ms": 1e3 * self.controller_seconds / max(self.steps, 1),
+        }
+
+
+def _json_stream(topic: str, source, title: str, encode, period: float) -> Stream:
+    return Stream(
+        topic,
+        [source],
+        lambda values, t_ns: json.dumps(encode(values[0])).encode(),
+        {"title": title, "type": "object"},
+        period,
+    )
+
+
+class ServoLoop:
+    """A closed-loop servoing diagram (see the module doc), built once and reused by `run`.
+
+    `checkpoint`: an SE3-Pose-Net (gn, bp) or SE3-Net (obs) checkpoint; unused by oracle.
+    With `log_path`, the station's standard topics and the servo's (/servo/joint_error,
+    /servo/command, /servo/residual, /servo/poses, /servo/masks) go to an MCAP file;
+    images, clouds and masks every `log_image_period` s, the rest every control period.
+    """
+
+    def __init__(
+        self,
+        controller: str,
+        checkpoint: str | Path | None = None,
+        *,
+        scenario: str | Scenario = "baxter",
+        perturbation: Perturbation | None = None,
+        config: ServoConfig | None = None,
+        device: str = "cpu",
+        meshcat=None,
+        log_path: str | Path | None = None,
+        log_image_period: float = 1 / 30,
+    ):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, not {controller!r}")
+        if controller != "oracle" and checkpoint is None:
+            raise ValueError(f"controller {controller!r} needs a checkpoint")
+        self.controller = controller
+        self.perturbation = perturbation or Perturbation()
+        base = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        self.scenario = perturbed_scenario(base, self.perturbation)
+        self.config = dc.replace(
+            config or ServoConfig(), method="bp" if controller == "bp" else "gn"
+        )
+        camera = self.scenario.cameras[CAMERA]
+        shape = (camera.height, camera.width)
+        period = self.config.period
+
+        builder = DiagramBuilder()
+        station = builder.AddSystem(make_station(self.scenario, meshcat))
+        self.station = station
+        self.plant = station.GetSubsystemByName("plant")
+        self._sensor = station.GetSubsystemByName(CAMERA)
+        robot = station.robot_name
+        cloud = station.GetOutputPort(f"{CAMERA}.point_cloud")
+        cloud_system = station
+        if self.perturbation.depth_noise:
+            noise = builder.AddSystem(
+                DepthNoise(camera.width, camera.height, self.perturbation.depth_noise)
+            )
+            noise.set_name("depth_noise")
+            to_cloud = builder.AddSystem(
+                OrganizedPointCloud(station.GetSubsystemByName(f"{CAMERA}.point_cloud").camera_info)
+            )
+            to_cloud.set_name("noisy_point_cloud")
+            builder.Connect(station.GetOutputPort(f"{CAMERA}.depth_image"), noise.get_input_port())
+            builder.Connect(noise.get_output_port(), to_cloud.get_input_port())
+            cloud, cloud_system = to_cloud.get_output_port(), to_cloud
+        self._cloud, self._cloud_system = cloud, cloud_system
+        joints = list(self.scenario.driver.joints)
+        self.joint_error = builder.AddSystem(JointGoalError(len(joints)))
+        self.joint_error.set_name("joint_error")
+        builder.Connect(
+            station.GetOutputPort(f"{robot}.joint_state"), self.joint_error.get_input_port()
+        )
+
+        self.encoder = None
+        self.association = None
+        streams: list[Stream] = []
+        if controller in ("gn", "bp"):
+            model, loaded = load_checkpoint(checkpoint, "se3posenet", device)
+            stride = self._stride(loaded, shape)
+            self.encoder = builder.AddSystem(
+                PoseEncoderSystem(model.encoder, shape, stride, period, 0.0, device)
+            )
+            self.encoder.set_name("pose_encoder")
+            builder.Connect(cloud, self.encoder.get_input_port())
+            self.servo = builder.AddSystem(
+                PoseSpaceServo(
+                    LearnedPoseModel(model.transition, device),
+                    model.config.control_dim,
+                    model.config.num_masks,
+                    self.config,
+                )
+            )
+            builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
+            streams.append(self._mask_stream(log_image_period))
+        elif controller == "oracle":
+            bodies = label_bodies(self.plant, self.scenario.labelled_joints)
+            self.kinematics = KinematicPoseModel(self.plant, joints, bodies, 2 * period)
+            self.encoder = builder.AddSystem(OraclePoseEncoder(self.kinematics, period))
+            self.encoder.set_name("oracle_encoder")
+            builder.Connect(
+                station.GetOutputPort(f"{robot}.joint_state"),
+                self.encoder.GetInputPort("joint_state"),
+            )
+            builder.Connect(
+                station.GetOutputPort(f"{CAMERA}.X_WC"), self.encoder.GetInputPort("X_WC")
+            )
+            self.servo = builder.AddSystem(
+                PoseSpaceServo(self.kinematics, len(joints), len(bodies), self.config)
+            )
+            builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
+        else:
+            model, loaded = load_checkpoint(checkpoint, "se3net", device)
+            stride = self._stride(loaded, shape)
+            self.association = add_goal_association(builder, station, self.scenario, CAMERA)
+            self.servo = builder.AddSystem(
+                ObservationSpaceServo(model, shape, stride, self.config, device=device)
+            )
+            builder.Connect(cloud, self.servo.GetInputPort("point_cloud"))
+            builder.Connect(
+                self.association.get_output_port(), self.servo.GetInputPort("target_points")
+            )
+        self.servo.set_name("servo")
+        builder.Connect(
+            self.servo.GetOutputPort("velocity_command"),
+            station.GetInputPort(f"{robot}.velocity_command"),
+        )
+        self.logger = None
+        if log_path is not None:
+            streams += self._servo_streams(joints)
+            self.logger = add_mcap_logger(
+                builder,
+                station,
+                log_path,
+                self.scenario,
+                extra_streams=streams,
+                image_period=log_image_period,
+                state_period=period,
+            )
+        self.diagram = builder.Build()
+        self.diagram.set_name(f"servo_{controller}")
+        if self.logger is not None:
+            self.logger.record_diagram(self.diagram)
+        self.simulator = Simulator(self.diagram)
+        self.simulator.Initialize()
+        self._target_context = self.diagram.CreateDefaultContext()
+        self._hold = self.plant.GetDefaultPositions()
+        self._arm = [self.plant.GetJointByName(name) for name in joints]
+        self._camera_moved = False
+
+    @staticmethod
+    def _stride(checkpoint: dict, shape: tuple[int, int]) -> int:
+        """The pixel stride from the camera's image to the model's training resolution."""
+        trained = checkpoint["train_config"]["resolution"]
+        if shape[0] % trained[0] or shape[0] // trained[0] != shape[1] // trained[1]:
+            raise ValueError(f"the camera's {shape} is not a multiple of the model's {trained}")
+        return shape[0] // trained[0]
+
+    def _mask_stream(self, period: float) -> Stream:
+        def encode(values, t_ns):
+            estimate = values[0]
+            if not estimate.ok:
+                cloud, labels = np.zeros((3, 1, 1), np.float32), np.zeros((1, 1))
+            else:
+                cloud, labels = estimate.cloud, np.argmax(estimate.masks, axis=0)
+            return encode_point_cloud(cloud, labels, CAMERA, t_ns)
+
+        from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
+
+        return Stream(
+            "/servo/masks",
+            [self.encoder.GetOutputPort("estimate")],
+            encode,
+            PointCloud,
+            period,
+        )
+
+    def _servo_streams(self, joints: list[str]) -> list[Stream]:
+        period = self.config.period
+        streams = [
+            _json_stream(topic, port, title, encode, period)
+            for topic, port, title, encode in [
+                (
+                    "/servo/joint_error",
+                    self.joint_error.get_output_port(),
+                    "structdyn.JointError",
+                    lambda v: {"name": joints, "error_deg": np.asarray(v).tolist()},
+                ),
+                (
+                    "/servo/command",
+                    self.servo.GetOutputPort("velocity_command"),
+                    "structdyn.VelocityCommand",
+                    lambda v: {"name": joints, "velocity": np.asarray(v).tolist()},
+                ),
+                (
+                    "/servo/residual",
+                    self.servo.GetOutputPort("residual_norm"),
+                    "structdyn.Residual",
+                    lambda v: {"residual_norm": float(np.asarray(v)[0])},
+                ),
+            ]
+        ]
+        if isinstance(self.servo, PoseSpaceServo):
+
+            def poses(values, t_ns):
+                estimate, target = values
+                current = estimate.poses if estimate.ok else []
+                return json.dumps(
+                    {
+                        "ok": estimate.ok,
+                        "current": np.asarray(current, float).reshape(-1).tolist(),
+                        "target": np.asarray(target, float).reshape(-1).tolist(),
+                    }
+                ).encode()
+
+            streams.append(
+                Stream(
+                    "/servo/poses",
+                    [
+                        self.encoder.GetOutputPort("estimate"),
+                        self.servo.GetOutputPort("target_poses"),
+                    ],
+                    poses,
+                    {"title": "structdyn.ServoPoses", "type": "object"},
+                    period,
+                )
+            )
+        return streams
+
+    # ------------------------------------------------------------------ running tasks
+
+    def _full(self, q_arm) -> np.ndarray:
+        q = self._hold.copy()
+        for joint, value in zip(self._arm, q_arm, strict=True):
+            q[joint.position_start()] = value
+        return q
+
+    def _set_target(self, context, goal: np.ndarray) -> None:
+        """Shows the scene with the arm at the goal to the controller's perception."""
+        target = self._target_context
+        self.plant.SetPositions(self.plant.GetMyMutableContextFromRoot(target), self._full(goal))
+        servo_context = self.servo.GetMyMutableContextFromRoot(context)
+        if self.controller in ("gn", "bp"):
+            cloud = self._cloud.Eval(self._cloud_system.GetMyContextFromRoot(target))
+            estimate = self.encoder.encode(cloud)
+            if not estimate.ok:
+                raise RuntimeError(f"cannot encode the target: {estimate.reason}")
+            self.servo.set_target(servo_context, estimate.poses)
+        elif self.controller == "oracle":
+            X_WC = self.station.GetOutputPort(f"{CAMERA}.X_WC").Eval(
+                self.station.GetMyContextFromRoot(target)
+            )
+            self.kinematics.set_camera(X_WC)
+            self.servo.set_target(servo_context, self.kinematics.poses_at(goal))
+        else:
+            station_target = self.station.GetMyContextFromRoot(target)
+            X_CL = self.association.link_poses(
+                self.station.GetOutputPort(f"{CAMERA}.X_WC").Eval(station_target),
+                self.station.GetOutputPort("body_poses").Eval(station_target),
+            )
+            self.association.set_goal(self.association.GetMyMutableContextFromRoot(context), X_CL)
+
+    def _move_camera(self) -> None:
+        """Applies the perturbation's camera motion (once; targets were seen before it)."""
+        if self._camera_moved:
+            return
+        p = self.perturbation
+        if any(p.camera_translation) or any(p.camera_rotation_deg):
+            context = self.simulator.get_mutable_context()
+            X_PB = self._sensor.GetX_PB(self._sensor.GetMyContextFromRoot(context))
+            self._sensor.SetX_PB(
+                self._sensor.GetMyMutableContextFromRoot(context), moved_camera_pose(X_PB, p)
+            )
+        self._camera_moved = True
+
+    def run(self, task: ServoTask, steps: int = 200, realtime: float = 0.0) -> ServoResult:
+        """Servos from task.start to task.goal for `steps` control periods."""
+        start, goal = np.asarray(task.start, float), np.asarray(task.goal, float)
+        if start.shape != (len(self._arm),) or goal.shape != start.shape:
+            raise ValueError(f"start and goal must hold {len(self._arm)} joint positions")
+        context = self.simulator.get_mutable_context()
+        self._set_target(context, goal)
+        self._move_camera()
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        self.plant.SetPositions(plant_context, self._full(start))
+        self.plant.SetVelocities(plant_context, np.zeros(self.plant.num_velocities()))
+        driver = self.station.GetSubsystemByName("driver")
+        driver.set_commanded_positions(driver.GetMyMutableContextFromRoot(context), start)
+        self.joint_error.set_goal(self.joint_error.GetMyMutableContextFromRoot(context), goal)
+        self.servo.reset(self.servo.GetMyMutableContextFromRoot(context))
+        self.simulator.set_target_realtime_rate(realtime)
+        error_port = self.joint_error.get_output_port()
+        residual_port = self.servo.GetOutputPort("residual_norm")
+        commanded_port = self.station.GetOutputPort(f"{self.station.robot_name}.commanded_position")
+        errors, residuals, commanded = [], [], []
+        systems = [s for s in (self.encoder, self.servo) if s is not None]
+        compute_before = sum(s.update_seconds for s in systems)
+        faults_before = self.servo.faults
+        t0, period = context.get_time(), self.config.period
+        wall = time.perf_counter()
+        for i in range(steps + 1):
+            if i:
+                self.simulator.AdvanceTo(t0 + i * period)
+            errors.append(np.array(error_port.Eval(self.joint_error.GetMyContextFromRoot(context))))
+            residuals.append(float(residual_port.Eval(self.servo.GetMyContextFromRoot(context))[0]))
+            commanded.append(
+                np.array(commanded_port.Eval(self.station.GetMyContextFromRoot(context)))
+            )
+        wall = time.perf_counter() - wall
+        return ServoResult(
+            task,
+            np.array(errors),
+            np.array(residuals),
+            np.array(commanded),
+            wall,
+            sum(s.update_seconds for s in systems) - compute_before,
+            self.servo.faults - faults_before,
+        )
+
+    def close(self) -> None:
+        if self.logger is not None:
+            self.logger.log.close()

@@ -1,0 +1,241 @@
+#!/usr/bin/env python3
+"""Servo the Baxter's right arm to a goal seen only as a depth image (thesis 3.4-3.5.6):
+one task from explicit joint configurations, or the thesis's benchmark of 11 tasks, for
+one or more controllers and perturbations.
+
+Examples:
+  python scripts/servo.py --start-q 0.3,-0.2,0.4,1.0,-0.4,1.0,0 --goal-q 0,-0.5,0,1.2,0,0.8,0 \\
+      --meshcat --realtime 1 --log runs/servo_one
+  python scripts/servo.py --tasks 11 --seed 0 --controller gn bp obs \\
+      --se3net-checkpoint runs/se3net/checkpoints/last.pt \\
+      --perturbation none camera_moved occlusion distractor depth_noise --log runs/servo_bench
+
+The run folder (--log DIR) holds config.json, results.json, metrics.csv (joint errors of
+every step), table.md, convergence.png and one MCAP log per condition.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses as dc
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from diagrams.meshcat_tools import save_recording, start_meshcat
+from learned_systems.servo import ServoConfig
+from learned_systems.training import CheckpointError
+from learned_systems.visuomotor import (
+    CONTROLLERS,
+    PERTURBATIONS,
+    SUCCESS_DEG,
+    ServoLoop,
+    ServoTask,
+    benchmark_tasks,
+)
+
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "models/checkpoints/se3posenet_cpu.pt"
+THESIS = {
+    # thesis 3.5.6 (simulation) and Table 3.2 (real robot): final joint error (deg), failures
+    ("gn", "none"): "≈0 / 0 (sim.)",
+    ("bp", "none"): "≈0 / 0 (sim.)",
+    ("gn", "camera_moved"): "1.4 / 1 (real)",
+    ("gn", "occlusion"): "1.9 / 1 (real)",
+    ("gn", "distractor"): "2.5 / 2 (real)",
+}
+LABELS = {
+    "gn": "SE3-Pose-Nets, Gauss-Newton",
+    "bp": "SE3-Pose-Nets, backprop",
+    "obs": "SE3-Nets, Algorithm 1 (true association)",
+    "oracle": "true poses and kinematics (oracle)",
+}
+
+
+JOINT_NAMES = ["s0", "s1", "e0", "e1", "w0", "w1", "w2"]
+
+
+def joint_vector(text: str) -> list[float]:
+    values = [float(x) for x in text.replace(" ", "").split(",") if x]
+    if len(values) != 7:
+        raise argparse.ArgumentTypeError(f"expected 7 comma-separated radians, got {len(values)}")
+    return values
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--checkpoint", type=Path, default=SHIPPED_CHECKPOINT, help="SE3-Pose-Net (gn, bp)"
+    )
+    parser.add_argument("--se3net-checkpoint", type=Path, help="SE3-Net for --controller obs")
+    parser.add_argument("--start-q", type=joint_vector, help="7 right-arm joint angles, rad")
+    parser.add_argument("--goal-q", type=joint_vector, help="7 right-arm joint angles, rad")
+    parser.add_argument("--tasks", type=int, help="run the benchmark: N tasks (thesis: 11)")
+    parser.add_argument("--seed", type=int, default=0, help="benchmark task seed")
+    parser.add_argument("--error-deg", type=float, default=25.0, help="benchmark initial error")
+    parser.add_argument("--controller", nargs="+", choices=CONTROLLERS, default=["gn"])
+    parser.add_argument(
+        "--perturbation", nargs="+", choices=sorted(PERTURBATIONS), default=["none"]
+    )
+    parser.add_argument("--steps", type=int, default=200, help="control steps per task")
+    parser.add_argument("--max-speed", type=float, default=1.0, help="u_max, rad/s")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    parser.add_argument("--json", type=Path, help="write the results here too")
+    parser.add_argument(
+        "--log-image-period",
+        type=float,
+        help="s between logged images and clouds (default: every frame for one task, 1 s "
+        "for the benchmark)",
+    )
+    parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
+    args = parser.parse_args(argv)
+    if args.tasks is None and (args.start_q is None or args.goal_q is None):
+        parser.error("give --start-q and --goal-q, or --tasks N")
+    if "obs" in args.controller and args.se3net_checkpoint is None:
+        parser.error("--controller obs needs --se3net-checkpoint")
+    return args
+
+
+def mean_std(values) -> str:
+    values = np.asarray(values, float)
+    return f"{values.mean():.2f} ± {values.std():.2f}"
+
+
+def table(results: dict) -> str:
+    lines = [
+        "| controller | perturbation | final joint error (deg, mean ± sd) | max joint error "
+        f"(deg) | success (all < {SUCCESS_DEG}°) | diverged | loop (Hz) | perception + control "
+        "(ms/step) | thesis (error / failures) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (controller, perturbation), runs in results.items():
+        final = [r["mean_final_error_deg"] for r in runs]
+        worst = [max(r["final_error_deg"]) for r in runs]
+        lines.append(
+            f"| {LABELS[controller]} | {perturbation} | {mean_std(final)} | {max(worst):.2f} | "
+            f"{sum(r['success'] for r in runs)}/{len(runs)} | "
+            f"{sum(r['diverged'] for r in runs)} | "
+            f"{np.mean([r['loop_hz'] for r in runs]):.1f} | "
+            f"{np.mean([r['controller_ms'] for r in runs]):.1f} | "
+            f"{THESIS.get((controller, perturbation), '')} |"
+        )
+    return "\n".join(lines)
+
+
+def plot(curves: dict, path: Path) -> None:
+    """convergence.png: per condition, each joint's |error| averaged over the tasks (top)
+    and each task's largest joint error (bottom), against control steps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(curves)
+    fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6.4), squeeze=False, sharex=True)
+    for column, ((controller, perturbation), errors) in enumerate(curves.items()):
+        errors = np.abs(np.array(errors))  # (tasks, steps + 1, 7)
+        top, bottom = axes[0, column], axes[1, column]
+        for joint in range(errors.shape[2]):
+            top.semilogy(errors[:, :, joint].mean(axis=0) + 1e-3, lw=1, label=JOINT_NAMES[joint])
+        for task in errors:
+            bottom.semilogy(task.max(axis=1) + 1e-3, lw=1)
+        for ax in (top, bottom):
+            ax.axhline(SUCCESS_DEG, color="k", ls="--", lw=0.8)
+        top.set(title=f"{controller}, {perturbation}", ylabel="mean |joint error| (deg)")
+        bottom.set(xlabel="control step (1/30 s)", ylabel="largest joint error (deg)")
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    if args.tasks is not None:
+        tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg)
+    else:
+        tasks = [ServoTask(args.start_q, args.goal_q)]
+    meshcat = start_meshcat() if args.meshcat else None
+    if meshcat is not None:
+        print(f"Meshcat: {meshcat.web_url()}")
+        meshcat.StartRecording()
+    if args.log is not None:
+        args.log.mkdir(parents=True, exist_ok=True)
+        config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+        config["tasks_list"] = [dc.asdict(t) for t in tasks]
+        (args.log / "config.json").write_text(json.dumps(config, indent=2))
+    image_period = args.log_image_period or (1 / 30 if args.tasks is None else 1.0)
+    results, curves = {}, {}
+    rows = []
+    conditions = [(c, p) for c in args.controller for p in args.perturbation]
+    bar = tqdm(total=len(conditions) * len(tasks), desc="servo", unit="task")
+    for controller, perturbation in conditions:
+        checkpoint = args.se3net_checkpoint if controller == "obs" else args.checkpoint
+        log_path = None if args.log is None else args.log / f"{controller}_{perturbation}.mcap"
+        try:
+            loop = ServoLoop(
+                controller,
+                checkpoint,
+                perturbation=PERTURBATIONS[perturbation],
+                config=ServoConfig(max_speed=args.max_speed),
+                device=args.device,
+                meshcat=meshcat,
+                log_path=log_path,
+                log_image_period=image_period,
+            )
+        except (CheckpointError, ValueError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        runs, errors = [], []
+        try:
+            for i, task in enumerate(tasks):
+                result = loop.run(task, args.steps, args.realtime)
+                runs.append(result.summary())
+                errors.append(result.errors_deg)
+                rows += [
+                    [controller, perturbation, i, step, *map(float, e), float(r)]
+                    for step, (e, r) in enumerate(
+                        zip(result.errors_deg, result.residuals, strict=True)
+                    )
+                ]
+                bar.update(1)
+        finally:
+            loop.close()
+        results[(controller, perturbation)] = runs
+        curves[(controller, perturbation)] = errors
+    bar.close()
+    report = table(results)
+    print(report)
+    for (controller, perturbation), runs in results.items():
+        for i, r in enumerate(runs):
+            print(
+                f"{controller}/{perturbation} task {i}: final error (deg) "
+                + " ".join(f"{e:.2f}" for e in r["final_error_deg"])
+                + (" ok" if r["success"] else " FAILED")
+            )
+    output = {f"{c}/{p}": runs for (c, p), runs in results.items()}
+    if args.log is not None:
+        (args.log / "results.json").write_text(json.dumps(output, indent=2))
+        (args.log / "table.md").write_text(report + "\n")
+        with open(args.log / "metrics.csv", "w", newline="") as f:
+            writer = csv.writer(f)
+            names = [f"error_deg_{j}" for j in range(7)]
+            writer.writerow(["controller", "perturbation", "task", "step", *names, "residual"])
+            writer.writerows(rows)
+        plot(curves, args.log / "convergence.png")
+        if meshcat is not None:
+            save_recording(meshcat, args.log / "meshcat.html")
+        print(f"run folder: {args.log}")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(output, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

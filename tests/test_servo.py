@@ -1,0 +1,275 @@
+"""Visuomotor servoing (thesis 3.4): the control law on problems with known answers, the
+systems' safety behaviour, and closed loops in the Baxter station."""
+
+import logging
+
+import numpy as np
+import pytest
+import torch
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from torch import nn
+
+from diagrams.mcap_reader import LogReader
+from learned_systems.networks import ModelConfig, PoseTransition, make_model
+from learned_systems.se3 import compose, se3_from_params
+from learned_systems.servo import (
+    ServoConfig,
+    finite_difference_jacobian,
+    gauss_newton_direction,
+    pose_predictor,
+    servo_command,
+)
+from learned_systems.systems import (
+    FlowPredictorSystem,
+    LearnedPoseModel,
+    PoseEncoderSystem,
+    PoseEstimate,
+    PoseSpaceServo,
+    PoseTransitionSystem,
+)
+from learned_systems.training import TrainConfig, save_checkpoint
+from learned_systems.visuomotor import ServoLoop, ServoTask, baxter_arm_limits, benchmark_tasks
+
+
+def linear_predictor(A: torch.Tensor, b: torch.Tensor):
+    return lambda u: u @ A.T + b
+
+
+def test_gauss_newton_step_is_the_damped_least_squares_solution():
+    g = torch.Generator().manual_seed(0)
+    A = torch.randn(12, 7, generator=g, dtype=torch.float64)
+    b = torch.randn(12, generator=g, dtype=torch.float64)
+    y = torch.randn(12, generator=g, dtype=torch.float64)
+    config = ServoConfig(damping=1e-4)
+    direction, residual = gauss_newton_direction(linear_predictor(A, b), y, 7, config)
+    expected = torch.linalg.solve(A.T @ A + 1e-4 * torch.eye(7, dtype=A.dtype), A.T @ (b - y))
+    torch.testing.assert_close(residual, b - y)
+    torch.testing.assert_close(direction, expected, rtol=1e-6, atol=1e-8)
+
+
+def random_transition(seed: int = 0) -> tuple[PoseTransition, torch.Tensor]:
+    torch.manual_seed(seed)
+    transition = PoseTransition(ModelConfig(num_masks=3, fc_width=16, control_dim=7)).double()
+    for parameter in transition.parameters():  # the delta head starts at zero: randomise
+        parameter.data.normal_(0.0, 0.3)
+    poses = se3_from_params(0.5 * torch.randn(3, 6, dtype=torch.float64))
+    return transition.eval(), poses
+
+
+def test_finite_difference_jacobian_matches_autograd():
+    transition, poses = random_transition()
+    predict = pose_predictor(transition, poses)
+    _, jacobian = finite_difference_jacobian(predict, 7, 1e-6, poses)
+    exact = torch.autograd.functional.jacobian(
+        lambda u: predict(u[None])[0], torch.zeros(7, dtype=torch.float64)
+    )
+    assert jacobian.shape == (36, 7)
+    torch.testing.assert_close(jacobian, exact, rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("method", ["gn", "bp"])
+def test_zero_error_gives_zero_command(method):
+    A = torch.randn(12, 7, dtype=torch.float64)
+    predict = linear_predictor(A, torch.ones(12, dtype=torch.float64))
+    u, error = servo_command(
+        predict, predict(torch.zeros(1, 7, dtype=torch.float64))[0], 7, ServoConfig(method=method)
+    )
+    assert error == 0.0
+    np.testing.assert_array_equal(u, np.zeros(7))
+
+
+@pytest.mark.parametrize("method", ["gn", "bp"])
+def test_speed_is_u_max_far_from_the_goal_and_decays_near_it(method):
+    A = torch.eye(7, dtype=torch.float64)
+    config = ServoConfig(method=method, max_speed=1.0, decay_fraction=0.25)
+    predict = linear_predictor(A, torch.zeros(7, dtype=torch.float64))
+    far = torch.full((7,), 1.0, dtype=torch.float64)
+    u, error = servo_command(predict, far, 7, config)
+    assert np.linalg.norm(u) == pytest.approx(1.0)
+    assert u == pytest.approx(np.full(7, 1 / np.sqrt(7)), rel=1e-3)  # towards the target
+    u, _ = servo_command(predict, 0.1 * far, 7, config, initial_residual_norm=error)
+    assert np.linalg.norm(u) == pytest.approx(0.1 / 0.25, rel=1e-6)  # ‖r‖ = 0.1 ‖r0‖
+
+
+def true_next_poses(poses: torch.Tensor, u: torch.Tensor, horizon: float = 0.1) -> torch.Tensor:
+    """Part 1 turns about z at u0 rad/s and slides at (u1, u2) m/s; part 0 is still."""
+    params = torch.zeros(len(u), 2, 6, dtype=poses.dtype)
+    params[:, 1, 0:2] = horizon * u[:, 1:3]
+    params[:, 1, 5] = horizon * u[:, 0]
+    return compose(se3_from_params(params), poses)
+
+
+def test_gn_and_bp_descend_on_a_trained_tiny_model():
+    torch.manual_seed(0)
+    transition = PoseTransition(ModelConfig(num_masks=2, fc_width=32, control_dim=3)).double()
+    optimizer = torch.optim.Adam(transition.parameters(), lr=3e-3)
+    for _ in range(400):
+        poses = se3_from_params(0.3 * torch.randn(64, 2, 6, dtype=torch.float64))
+        u = torch.randn(64, 3, dtype=torch.float64)
+        predicted = compose(transition(poses, u), poses)
+        loss = ((predicted - true_next_poses(poses, u)) ** 2).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert loss.item() < 1e-4
+    transition.eval()
+    for seed in range(5):
+        g = torch.Generator().manual_seed(seed)
+        poses = se3_from_params(0.3 * torch.randn(2, 6, generator=g, dtype=torch.float64))
+        goal_control = torch.randn(1, 3, generator=g, dtype=torch.float64)
+        target = true_next_poses(poses[None], goal_control)[0].flatten()
+        predict = pose_predictor(transition, poses)
+        for method in ("gn", "bp"):
+            u, error = servo_command(predict, target, 3, ServoConfig(method=method))
+            step = torch.as_tensor(0.05 * u)[None]
+            with torch.no_grad():
+                moved = torch.linalg.vector_norm(predict(step)[0] - target).item()
+                truly = torch.linalg.vector_norm(
+                    true_next_poses(poses[None], step)[0].flatten() - target
+                )
+                start = torch.linalg.vector_norm(poses.flatten() - target)
+            assert moved < error, method
+            assert truly < start, method  # the trained model's direction also helps in truth
+
+
+class NanEncoder(nn.Module):
+    """An encoder whose every output is NaN."""
+
+    def __init__(self):
+        super().__init__()
+        self.config = ModelConfig(num_masks=2)
+
+    def forward(self, cloud, joint_angles=None):
+        b, _, h, w = cloud.shape
+        return torch.full((b, 2, 3, 4), float("nan")), torch.full((b, 2, h, w), float("nan"))
+
+
+def encoder_servo_diagram(cloud: np.ndarray):
+    """A PoseEncoderSystem (NaN encoder) and a PoseSpaceServo fed a fixed cloud."""
+    transition = PoseTransition(ModelConfig(num_masks=2, fc_width=8, control_dim=7))
+    builder = DiagramBuilder()
+    encoder = builder.AddSystem(PoseEncoderSystem(NanEncoder(), cloud.shape[1:], 1))
+    servo = builder.AddSystem(PoseSpaceServo(LearnedPoseModel(transition), 7, 2))
+    builder.Connect(encoder.GetOutputPort("estimate"), servo.get_input_port())
+    builder.ExportInput(encoder.get_input_port(), "cloud")
+    builder.ExportOutput(servo.GetOutputPort("velocity_command"), "velocity")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    diagram.get_input_port().FixValue(context, cloud)
+    servo.set_target(servo.GetMyMutableContextFromRoot(context), np.tile(np.eye(3, 4), (2, 1, 1)))
+    return diagram, context, servo
+
+
+@pytest.mark.parametrize(
+    "cloud, reason",
+    [
+        (np.stack([np.zeros((8, 8)), np.zeros((8, 8)), np.ones((8, 8))]), "not finite"),
+        (np.zeros((3, 8, 8)), "camera frame lost"),
+    ],
+)
+def test_bad_encoder_output_or_lost_frame_gives_zero_velocity(cloud, reason, caplog):
+    diagram, context, servo = encoder_servo_diagram(cloud.astype(np.float32))
+    simulator = Simulator(diagram, context)
+    with caplog.at_level(logging.WARNING):
+        simulator.AdvanceTo(0.2)
+    np.testing.assert_array_equal(diagram.get_output_port().Eval(context), np.zeros(7))
+    assert servo.faults >= 6
+    assert any(reason in record.getMessage() for record in caplog.records)
+
+
+@pytest.fixture(scope="module")
+def oracle_loop():
+    return ServoLoop("oracle")
+
+
+def test_oracle_servo_converges_from_25_degrees(oracle_loop):
+    (task,) = benchmark_tasks(1, seed=3)
+    result = oracle_loop.run(task, steps=100)
+    assert np.abs(result.errors_deg[0]).max() == pytest.approx(25.0)
+    assert result.success and not result.diverged
+    assert result.final_error_deg.max() < 0.1
+
+
+def test_oracle_at_the_goal_commands_nothing(oracle_loop):
+    (task,) = benchmark_tasks(1, seed=4)
+    result = oracle_loop.run(ServoTask(task.goal, task.goal), steps=20)
+    np.testing.assert_allclose(result.commanded_positions, np.tile(task.goal, (21, 1)), atol=1e-12)
+
+
+def test_commands_never_leave_the_joint_limits(oracle_loop):
+    lower, upper = baxter_arm_limits()
+    start = (lower + upper) / 2
+    start[3] = upper[3] - 0.05
+    goal = start.copy()
+    goal[3] = upper[3] + 0.4  # beyond the limit: the controller pushes into it
+    result = oracle_loop.run(ServoTask(start.tolist(), goal.tolist()), steps=40)
+    assert np.all(result.commanded_positions >= lower - 1e-12)
+    assert np.all(result.commanded_positions <= upper + 1e-12)
+    assert result.commanded_positions[-1, 3] == pytest.approx(upper[3])
+
+
+def tiny_checkpoint(path, model: str):
+    config = TrainConfig(model=model, resolution=(60, 80), width=4, fc_width=16, iterations=1)
+    mcfg = ModelConfig(width=4, fc_width=16)
+    network = make_model(model, mcfg)
+    save_checkpoint(path, network, None, 0, config, mcfg)
+    return path
+
+
+@pytest.mark.parametrize("controller", ["gn", "bp", "obs"])
+def test_learned_loops_run_and_log(controller, tmp_path):
+    model = "se3net" if controller == "obs" else "se3posenet"
+    checkpoint = tiny_checkpoint(tmp_path / "model.pt", model)
+    loop = ServoLoop(controller, checkpoint, log_path=tmp_path / "log.mcap")
+    (task,) = benchmark_tasks(1, seed=0)
+    result = loop.run(task, steps=4)
+    loop.close()
+    assert result.errors_deg.shape == (5, 7) and np.all(np.isfinite(result.errors_deg))
+    assert np.isfinite(result.residuals[1:]).all()
+    assert result.faults == 0
+    topics = LogReader(tmp_path / "log.mcap").topics()
+    assert {"/servo/joint_error", "/servo/command", "/servo/residual"} <= set(topics)
+    if controller != "obs":
+        assert {"/servo/masks", "/servo/poses"} <= set(topics)
+
+
+def test_pose_transition_system_outputs_the_networks_prediction():
+    transition, poses = random_transition(seed=1)
+    transition = transition.float()
+    system = PoseTransitionSystem(transition, period=0.1, offset=0.0)
+    context = system.CreateDefaultContext()
+    estimate = PoseEstimate(0.0, True, "", poses.float().numpy())
+    system.GetInputPort("estimate").FixValue(context, estimate)
+    control = np.linspace(-1, 1, 7)
+    system.GetInputPort("control").FixValue(context, control)
+    Simulator(system, context).AdvanceTo(0.05)
+    with torch.no_grad():
+        p = poses.float()[None]
+        expected = compose(transition(p, torch.tensor(control, dtype=torch.float32)[None]), p)
+    np.testing.assert_allclose(
+        system.get_output_port().Eval(context), expected[0].numpy(), rtol=1e-5, atol=1e-6
+    )
+
+
+def test_flow_predictor_system_outputs_the_networks_flow_at_its_resolution():
+    torch.manual_seed(0)
+    model = make_model("se3net", ModelConfig(num_masks=3, width=4, fc_width=16)).eval()
+    system = FlowPredictorSystem(model, (32, 48), stride=2, period=0.1)
+    context = system.CreateDefaultContext()
+    z = np.full((32, 48), 1.5, np.float32)
+    v, u = np.mgrid[0:32, 0:48].astype(np.float32)
+    cloud = np.stack([(u - 24) / 40 * z, (v - 16) / 40 * z, z])
+    control = np.full(7, 0.3)
+    system.GetInputPort("point_cloud").FixValue(context, cloud)
+    system.GetInputPort("control").FixValue(context, control)
+    Simulator(system, context).AdvanceTo(0.05)
+    flow = system.get_output_port().Eval(context)
+    batch = {
+        "cloud": torch.from_numpy(np.ascontiguousarray(cloud[:, ::2, ::2]))[None],
+        "control": torch.tensor(control, dtype=torch.float32)[None],
+    }
+    with torch.no_grad():
+        expected = model(batch)["flow"][0].numpy()
+    assert flow.shape == (3, 16, 24)
+    np.testing.assert_allclose(flow, expected, rtol=1e-5, atol=1e-7)

@@ -61,13 +61,6 @@ class ServoConfig:
                 raise ValueError(f"{name} must be positive, not {getattr(self, name)!r}")
 
 
-def residual(predict: Predictor, target: torch.Tensor, num_controls: int) -> torch.Tensor:
-    """r = f(0) − y_T, (D,)."""
-    with torch.no_grad():
-        zero = torch.zeros(1, num_controls, dtype=target.dtype, device=target.device)
-        return predict(zero)[0] - target
-
-
 def finite_difference_jacobian(
     predict: Predictor, num_controls: int, step: float, like: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:

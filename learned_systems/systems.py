@@ -209,6 +209,7 @@ class KinematicPoseModel:
         self.joints = [plant.GetJointByName(name) for name in arm_joints]
         self.bodies = [plant.get_body(BodyIndex(b)) for b in label_bodies]
         self.horizon = horizon
+        self.device, self.dtype = torch.device("cpu"), torch.float64
         self.X_CW = np.eye(4)
 
     def set_camera(self, X_WC: RigidTransform) -> None:
@@ -239,7 +240,7 @@ class LearnedPoseModel:
     """Algorithm 2's dynamics: a trained SE3-Pose-Net transition h_trans."""
 
     def __init__(self, transition: torch.nn.Module, device: str | torch.device = "cpu"):
-        self.device = torch.device(device)
+        self.device, self.dtype = torch.device(device), torch.float32
         self.transition = transition.to(self.device).eval()
 
     def predictor(self, estimate: PoseEstimate):
@@ -488,10 +489,8 @@ class PoseSpaceServo(_GradientServo):
         estimate = self._estimate.Eval(context)
         if not estimate.ok:
             return estimate.reason
-        predict = self.model.predictor(estimate)
-        device = getattr(self.model, "device", "cpu")
-        dtype = torch.float32 if isinstance(self.model, LearnedPoseModel) else torch.float64
-        return predict, torch.as_tensor(target, dtype=dtype, device=device)
+        target = torch.as_tensor(target, dtype=self.model.dtype, device=self.model.device)
+        return self.model.predictor(estimate), target
 
 
 class ObservationSpaceServo(_GradientServo):

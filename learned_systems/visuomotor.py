@@ -31,6 +31,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.ground_truth import add_goal_association, label_bodies
 from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud
+from diagrams.model_assets import MODELS_DIR
 from diagrams.scenarios import Scenario, load_scenario
 from diagrams.sensors import DepthNoise, OrganizedPointCloud
 from diagrams.station import make_station
@@ -47,6 +48,8 @@ from learned_systems.systems import (
 from learned_systems.training import load_checkpoint
 
 CONTROLLERS = ("gn", "bp", "obs", "oracle")
+SHIPPED_CHECKPOINT = MODELS_DIR / "checkpoints" / "se3posenet_cpu.pt"
+"""The SE3-Pose-Net trained with the cpu configuration (see its README)."""
 CAMERA = "camera0"
 SUCCESS_DEG = 2.5
 """A task succeeds when every joint ends within this many degrees of the goal."""
@@ -88,14 +91,13 @@ so the ball swings across the view in front of the arm (±28 cm)."""
 DISTRACTOR_START = 0.6  # rad
 
 
-def _add_model(scenario: Scenario, name: str, file: str, position) -> None:
+def _add_welded_model(scenario: Scenario, name: str, file: str, link: str, position) -> None:
+    """Adds model `name` from `file` with its `link` welded to the world at `position`."""
     scenario.directives += [
         ModelDirective(add_model=AddModel(name=name, file=file)),
         ModelDirective(
             add_weld=AddWeld(
-                parent="world",
-                child=f"{name}::{'occluder' if name == 'occluder' else 'pivot'}",
-                X_PC=Transform(translation=list(position)),
+                parent="world", child=f"{name}::{link}", X_PC=Transform(translation=list(position))
             )
         ),
     ]
@@ -106,16 +108,11 @@ def perturbed_scenario(scenario: Scenario, perturbation: Perturbation) -> Scenar
     later, by ServoLoop, so that targets are seen from the original camera)."""
     scenario = copy.deepcopy(scenario)
     if perturbation.occluder:
-        _add_model(
-            scenario, "occluder", "package://structdyn/objects/occluder.sdf", OCCLUDER_POSITION
-        )
+        file = "package://structdyn/objects/occluder.sdf"
+        _add_welded_model(scenario, "occluder", file, "occluder", OCCLUDER_POSITION)
     if perturbation.distractor:
-        _add_model(
-            scenario,
-            "swinging_ball",
-            "package://structdyn/objects/swinging_ball.sdf",
-            DISTRACTOR_PIVOT,
-        )
+        file = "package://structdyn/objects/swinging_ball.sdf"
+        _add_welded_model(scenario, "swinging_ball", file, "pivot", DISTRACTOR_PIVOT)
         scenario.initial_positions["distractor_swing"] = DISTRACTOR_START
     return scenario
 

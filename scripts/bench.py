@@ -13,7 +13,6 @@ Algorithm 1).
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -126,10 +125,7 @@ def servo_rates(steps: int, work: Path) -> dict[str, dict]:
 
     from learned_systems.networks import make_model
     from learned_systems.training import PRESETS, model_config, save_checkpoint
-    from learned_systems.visuomotor import ServoLoop, benchmark_tasks
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from servo import SHIPPED_CHECKPOINT
+    from learned_systems.visuomotor import SHIPPED_CHECKPOINT, ServoLoop, benchmark_tasks
 
     config = dc.replace(PRESETS["cpu"], model="se3net")
 

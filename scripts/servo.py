@@ -32,13 +32,13 @@ from learned_systems.training import CheckpointError
 from learned_systems.visuomotor import (
     CONTROLLERS,
     PERTURBATIONS,
+    SHIPPED_CHECKPOINT,
     SUCCESS_DEG,
     ServoLoop,
     ServoTask,
     benchmark_tasks,
 )
 
-SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "models/checkpoints/se3posenet_cpu.pt"
 THESIS = {
     # thesis 3.5.6 (simulation) and Table 3.2 (real robot): final joint error (deg), failures
     ("gn", "none"): "≈0 / 0 (sim.)",

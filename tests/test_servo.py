@@ -1,7 +1,11 @@
 """Visuomotor servoing (thesis 3.4): the control law on problems with known answers, the
 systems' safety behaviour, and closed loops in the Baxter station."""
 
+import json
 import logging
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,7 +33,13 @@ from learned_systems.systems import (
     PoseTransitionSystem,
 )
 from learned_systems.training import TrainConfig, save_checkpoint
-from learned_systems.visuomotor import ServoLoop, ServoTask, baxter_arm_limits, benchmark_tasks
+from learned_systems.visuomotor import (
+    SUCCESS_DEG,
+    ServoLoop,
+    ServoTask,
+    baxter_arm_limits,
+    benchmark_tasks,
+)
 
 
 def linear_predictor(A: torch.Tensor, b: torch.Tensor):
@@ -273,3 +283,40 @@ def test_flow_predictor_system_outputs_the_networks_flow_at_its_resolution():
         expected = model(batch)["flow"][0].numpy()
     assert flow.shape == (3, 16, 24)
     np.testing.assert_allclose(flow, expected, rtol=1e-5, atol=1e-7)
+
+
+SERVO_SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "servo.py"
+
+
+def run_servo(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(SERVO_SCRIPT), *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_servo_script_runs_one_task_and_writes_its_run_folder(tmp_path):
+    (task,) = benchmark_tasks(1, seed=5)
+    result = run_servo(
+        "--controller", "oracle",
+        "--start-q", ",".join(map(str, task.start)),
+        "--goal-q", ",".join(map(str, task.goal)),
+        "--steps", "120",
+        "--log", str(tmp_path / "run"),
+        "--json", str(tmp_path / "out.json"),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "oracle/none task 0: final error (deg)" in result.stdout and " ok" in result.stdout
+    (run,) = json.loads((tmp_path / "out.json").read_text())["oracle/none"]
+    assert run["success"] and max(run["final_error_deg"]) < SUCCESS_DEG
+    for name in ["config.json", "results.json", "metrics.csv", "table.md", "convergence.png"]:
+        assert (tmp_path / "run" / name).exists(), name
+    assert "/servo/joint_error" in LogReader(tmp_path / "run" / "oracle_none.mcap").topics()
+
+
+def test_servo_script_rejects_bad_input(tmp_path):
+    result = run_servo("--start-q", "0,0,0", "--goal-q", "0,0,0,0,0,0,0")
+    assert result.returncode == 2 and "expected 7 comma-separated radians" in result.stderr
+    result = run_servo("--tasks", "1", "--controller", "obs")
+    assert result.returncode == 2 and "--se3net-checkpoint" in result.stderr
+    result = run_servo("--tasks", "1", "--checkpoint", str(tmp_path / "missing.pt"))
+    assert result.returncode == 2 and "cannot read checkpoint" in result.stderr

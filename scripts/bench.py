@@ -116,12 +116,14 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
         return meta.num_frames / (time.perf_counter() - start)
 
 
-def servo_rates(steps: int, work: Path) -> dict[str, dict]:
+def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     """Per controller: the closed loop's control steps per wall second (physics included)
-    and the perception + control milliseconds per step (render, network, control law).
-    gn and bp use the shipped SE3-Pose-Net; obs an SE3-Net of the same `cpu` size with
-    untrained weights (the time does not depend on the weights)."""
+    and the perception + control milliseconds per step (render, network, control law),
+    with `threads` torch threads. gn and bp use the shipped SE3-Pose-Net; obs an SE3-Net of
+    the same `cpu` size with untrained weights (the time does not depend on the weights)."""
     import dataclasses as dc
+
+    import torch
 
     from learned_systems.networks import make_model
     from learned_systems.training import PRESETS, model_config, save_checkpoint
@@ -136,6 +138,8 @@ def servo_rates(steps: int, work: Path) -> dict[str, dict]:
     save_checkpoint(se3net, make_model("se3net", se3net_config), None, 0, config, se3net_config)
     (task,) = benchmark_tasks(1, seed=0)
     rates = {}
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads)
     for controller, checkpoint in [
         ("oracle", None),
         ("gn", SHIPPED_CHECKPOINT),
@@ -145,6 +149,7 @@ def servo_rates(steps: int, work: Path) -> dict[str, dict]:
         loop = ServoLoop(controller, checkpoint)
         loop.run(task, 5)  # warm up the renderer and torch
         rates[controller] = loop.run(task, steps).summary()
+    torch.set_num_threads(previous)
     return rates
 
 
@@ -158,7 +163,11 @@ def main() -> None:
 
     print(f"visuomotor loop, Baxter, 320x240 camera, {args.servo_steps} control steps of 1/30 s")
     with tempfile.TemporaryDirectory() as work:
-        rates = servo_rates(args.servo_steps, Path(work))
+        for threads in (2, 1):
+            rates = servo_rates(args.servo_steps, Path(work), threads)
+            gn_ms = rates["gn"]["controller_ms"]
+            print(f"  {threads} torch thread(s): GN perception + control {gn_ms:.1f} ms")
+    print("with 1 torch thread (scripts/servo.py's default):")
     print(f"{'controller':<44}{'loop Hz':>9}{'perception+control ms':>23}{'control-only Hz':>17}")
     labels = {
         "oracle": "oracle (true poses, no rendering)",

@@ -24,11 +24,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from diagrams.meshcat_tools import save_recording, start_meshcat
 from learned_systems.servo import ServoConfig
-from learned_systems.training import CheckpointError
+from learned_systems.training import CheckpointError, resolve_device
 from learned_systems.visuomotor import (
     CONTROLLERS,
     PERTURBATIONS,
@@ -82,7 +83,18 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument("--steps", type=int, default=200, help="control steps per task")
     parser.add_argument("--max-speed", type=float, default=1.0, help="u_max, rad/s")
-    parser.add_argument("--device", default="cpu")
+    parser.add_argument(
+        "--device",
+        default="auto",
+        help="where the networks run: auto (CUDA if available), cpu, cuda",
+    )
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch CPU threads (1: the small networks gain nothing from more, and a second "
+        "thread makes the loop 10x slower whenever another job shares the cores)",
+    )
     parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
     parser.add_argument("--json", type=Path, help="write the results here too")
     parser.add_argument(
@@ -156,6 +168,7 @@ def plot(curves: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    torch.set_num_threads(args.threads)
     if args.tasks is not None:
         tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg)
     else:
@@ -183,7 +196,7 @@ def main(argv=None) -> int:
                 checkpoint,
                 perturbation=PERTURBATIONS[perturbation],
                 config=ServoConfig(max_speed=args.max_speed),
-                device=args.device,
+                device=resolve_device(args.device),
                 meshcat=meshcat,
                 log_path=log_path,
                 log_image_period=image_period,

@@ -32,15 +32,17 @@ DEPTH_NOISE = {"scaled": ("scaled", 0.0075), "unscaled": ("unscaled", 0.015)}
 
 
 def noisy_depth(depth: np.ndarray, kind: str, rng: np.random.Generator) -> np.ndarray:
-    """`depth` (m) plus Gaussian noise of DEPTH_NOISE[kind]; invalid pixels (<= 0) stay 0
-    and valid ones stay >= 1 mm."""
+    """`depth` (m) plus Gaussian noise of DEPTH_NOISE[kind]; invalid pixels (no return: 0
+    or inf) stay as they are and valid ones stay >= 1 mm."""
     if kind not in DEPTH_NOISE:
         raise ValueError(f"depth noise must be one of {sorted(DEPTH_NOISE)}, not {kind!r}")
     law, sigma = DEPTH_NOISE[kind]
-    valid = depth > 0
-    scale = sigma * depth if law == "scaled" else sigma
-    noisy = depth + rng.normal(size=depth.shape).astype(np.float32) * scale
-    return np.where(valid, np.maximum(noisy, 1e-3), 0).astype(np.float32)
+    valid = np.isfinite(depth) & (depth > 0)
+    scale = sigma * np.where(valid, depth, 0.0) if law == "scaled" else sigma
+    noise = rng.normal(size=depth.shape).astype(np.float32) * scale
+    return np.where(valid, np.maximum(np.where(valid, depth, 0.0) + noise, 1e-3), depth).astype(
+        np.float32
+    )
 
 
 def pixel_rays(info: CameraInfo) -> np.ndarray:

@@ -264,100 +264,34 @@ class ServoLoop:
         self.config = dc.replace(
             config or ServoConfig(), method="bp" if controller == "bp" else "gn"
         )
-        camera = self.scenario.cameras[CAMERA]
-        shape = (camera.height, camera.width)
         period = self.config.period
-
         builder = DiagramBuilder()
-        station = builder.AddSystem(make_station(self.scenario, meshcat))
-        self.station = station
-        self.plant = station.GetSubsystemByName("plant")
-        self._sensor = station.GetSubsystemByName(CAMERA)
-        robot = station.robot_name
-        cloud = station.GetOutputPort(f"{CAMERA}.point_cloud")
-        cloud_system = station
-        if self.perturbation.depth_noise:
-            noise = builder.AddSystem(
-                DepthNoise(camera.width, camera.height, self.perturbation.depth_noise)
-            )
-            noise.set_name("depth_noise")
-            to_cloud = builder.AddSystem(
-                OrganizedPointCloud(station.GetSubsystemByName(f"{CAMERA}.point_cloud").camera_info)
-            )
-            to_cloud.set_name("noisy_point_cloud")
-            builder.Connect(station.GetOutputPort(f"{CAMERA}.depth_image"), noise.get_input_port())
-            builder.Connect(noise.get_output_port(), to_cloud.get_input_port())
-            cloud, cloud_system = to_cloud.get_output_port(), to_cloud
-        self._cloud, self._cloud_system = cloud, cloud_system
+        self.station = builder.AddSystem(make_station(self.scenario, meshcat))
+        self.plant = self.station.GetSubsystemByName("plant")
+        self._sensor = self.station.GetSubsystemByName(CAMERA)
+        robot = self.station.robot_name
         joints = list(self.scenario.driver.joints)
+        self._cloud, self._cloud_system = self._add_cloud_path(builder)
         self.joint_error = builder.AddSystem(JointGoalError(len(joints)))
         self.joint_error.set_name("joint_error")
         builder.Connect(
-            station.GetOutputPort(f"{robot}.joint_state"), self.joint_error.get_input_port()
+            self.station.GetOutputPort(f"{robot}.joint_state"), self.joint_error.get_input_port()
         )
-
-        self.encoder = None
-        self.association = None
-        streams: list[Stream] = []
-        if controller in ("gn", "bp"):
-            model, loaded = load_checkpoint(checkpoint, "se3posenet", device)
-            stride = self._stride(loaded, shape)
-            self.encoder = builder.AddSystem(
-                PoseEncoderSystem(model.encoder, shape, stride, period, 0.0, device)
-            )
-            self.encoder.set_name("pose_encoder")
-            builder.Connect(cloud, self.encoder.get_input_port())
-            self.servo = builder.AddSystem(
-                PoseSpaceServo(
-                    LearnedPoseModel(model.transition, device),
-                    model.config.control_dim,
-                    model.config.num_masks,
-                    self.config,
-                )
-            )
-            builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
-            streams.append(self._mask_stream(log_image_period))
-        elif controller == "oracle":
-            bodies = label_bodies(self.plant, self.scenario.labelled_joints)
-            self.kinematics = KinematicPoseModel(self.plant, joints, bodies, 2 * period)
-            self.encoder = builder.AddSystem(OraclePoseEncoder(self.kinematics, period))
-            self.encoder.set_name("oracle_encoder")
-            builder.Connect(
-                station.GetOutputPort(f"{robot}.joint_state"),
-                self.encoder.GetInputPort("joint_state"),
-            )
-            builder.Connect(
-                station.GetOutputPort(f"{CAMERA}.X_WC"), self.encoder.GetInputPort("X_WC")
-            )
-            self.servo = builder.AddSystem(
-                PoseSpaceServo(self.kinematics, len(joints), len(bodies), self.config)
-            )
-            builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
-        else:
-            model, loaded = load_checkpoint(checkpoint, "se3net", device)
-            stride = self._stride(loaded, shape)
-            self.association = add_goal_association(builder, station, self.scenario, CAMERA)
-            self.servo = builder.AddSystem(
-                ObservationSpaceServo(model, shape, stride, self.config, device=device)
-            )
-            builder.Connect(cloud, self.servo.GetInputPort("point_cloud"))
-            builder.Connect(
-                self.association.get_output_port(), self.servo.GetInputPort("target_points")
-            )
+        self.encoder = self.association = None
+        self._add_controller(builder, checkpoint, device)
         self.servo.set_name("servo")
         builder.Connect(
             self.servo.GetOutputPort("velocity_command"),
-            station.GetInputPort(f"{robot}.velocity_command"),
+            self.station.GetInputPort(f"{robot}.velocity_command"),
         )
         self.logger = None
         if log_path is not None:
-            streams += self._servo_streams(joints)
             self.logger = add_mcap_logger(
                 builder,
-                station,
+                self.station,
                 log_path,
                 self.scenario,
-                extra_streams=streams,
+                extra_streams=self._servo_streams(joints, log_image_period),
                 image_period=log_image_period,
                 state_period=period,
             )
@@ -371,6 +305,66 @@ class ServoLoop:
         self._hold = self.plant.GetDefaultPositions()
         self._arm = [self.plant.GetJointByName(name) for name in joints]
         self._camera_moved = False
+
+    def _add_cloud_path(self, builder: DiagramBuilder):
+        """(the point-cloud port the controllers see, the system that owns it): the
+        station's, or with depth noise a DepthNoise -> OrganizedPointCloud pair."""
+        station = self.station
+        if not self.perturbation.depth_noise:
+            return station.GetOutputPort(f"{CAMERA}.point_cloud"), station
+        camera = self.scenario.cameras[CAMERA]
+        noise = builder.AddSystem(
+            DepthNoise(camera.width, camera.height, self.perturbation.depth_noise)
+        )
+        noise.set_name("depth_noise")
+        info = station.GetSubsystemByName(f"{CAMERA}.point_cloud").camera_info
+        to_cloud = builder.AddSystem(OrganizedPointCloud(info))
+        to_cloud.set_name("noisy_point_cloud")
+        builder.Connect(station.GetOutputPort(f"{CAMERA}.depth_image"), noise.get_input_port())
+        builder.Connect(noise.get_output_port(), to_cloud.get_input_port())
+        return to_cloud.get_output_port(), to_cloud
+
+    def _add_controller(self, builder: DiagramBuilder, checkpoint, device) -> None:
+        """Adds self.encoder (gn, bp, oracle), self.association (obs) and self.servo."""
+        station, period = self.station, self.config.period
+        camera = self.scenario.cameras[CAMERA]
+        shape = (camera.height, camera.width)
+        if self.controller in ("gn", "bp"):
+            model, loaded = load_checkpoint(checkpoint, "se3posenet", device)
+            stride = self._stride(loaded, shape)
+            self.encoder = builder.AddSystem(
+                PoseEncoderSystem(model.encoder, shape, stride, period, 0.0, device)
+            )
+            self.encoder.set_name("pose_encoder")
+            builder.Connect(self._cloud, self.encoder.get_input_port())
+            dynamics = LearnedPoseModel(model.transition, device)
+            sizes = (model.config.control_dim, model.config.num_masks)
+        elif self.controller == "oracle":
+            joints = list(self.scenario.driver.joints)
+            bodies = label_bodies(self.plant, self.scenario.labelled_joints)
+            self.kinematics = dynamics = KinematicPoseModel(self.plant, joints, bodies, 2 * period)
+            self.encoder = builder.AddSystem(OraclePoseEncoder(self.kinematics, period))
+            self.encoder.set_name("oracle_encoder")
+            for port, source in [
+                ("joint_state", f"{station.robot_name}.joint_state"),
+                ("X_WC", f"{CAMERA}.X_WC"),
+            ]:
+                builder.Connect(station.GetOutputPort(source), self.encoder.GetInputPort(port))
+            sizes = (len(joints), len(bodies))
+        else:
+            model, loaded = load_checkpoint(checkpoint, "se3net", device)
+            stride = self._stride(loaded, shape)
+            self.association = add_goal_association(builder, station, self.scenario, CAMERA)
+            self.servo = builder.AddSystem(
+                ObservationSpaceServo(model, shape, stride, self.config, device=device)
+            )
+            builder.Connect(self._cloud, self.servo.GetInputPort("point_cloud"))
+            builder.Connect(
+                self.association.get_output_port(), self.servo.GetInputPort("target_points")
+            )
+            return
+        self.servo = builder.AddSystem(PoseSpaceServo(dynamics, *sizes, self.config))
+        builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
 
     @staticmethod
     def _stride(checkpoint: dict, shape: tuple[int, int]) -> int:
@@ -399,7 +393,7 @@ class ServoLoop:
             period,
         )
 
-    def _servo_streams(self, joints: list[str]) -> list[Stream]:
+    def _servo_streams(self, joints: list[str], image_period: float) -> list[Stream]:
         period = self.config.period
         streams = [
             _json_stream(topic, port, title, encode, period)
@@ -424,6 +418,8 @@ class ServoLoop:
                 ),
             ]
         ]
+        if isinstance(self.encoder, PoseEncoderSystem):
+            streams.append(self._mask_stream(image_period))
         if isinstance(self.servo, PoseSpaceServo):
 
             def poses(values, t_ns):

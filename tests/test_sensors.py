@@ -147,13 +147,14 @@ def test_pixel_centres_follow_the_renderer():
 def test_depth_noise_has_the_thesis_statistics_and_keeps_invalid_pixels():
     depth = ImageDepth32F(200, 100)
     depth.mutable_data[:] = 2.0
-    depth.mutable_data[:10] = 0.0  # no return
+    depth.mutable_data[:10] = 0.0  # too near
+    depth.mutable_data[10:20] = np.inf  # no return
     system = DepthNoise(200, 100, "scaled", seed=1)
     context = system.CreateDefaultContext()
     system.get_input_port().FixValue(context, depth)
     noisy = np.array(system.get_output_port().Eval(context).data[..., 0])
-    assert np.all(noisy[:10] == 0.0)
-    error = noisy[10:] - 2.0
+    assert np.all(noisy[:10] == 0.0) and np.all(noisy[10:20] == np.inf)
+    error = noisy[20:] - 2.0
     assert abs(error.mean()) < 5e-4
     assert error.std() == pytest.approx(0.0075 * 2.0, rel=0.03)  # σ = 0.75 cm per metre
     again = np.array(system.get_output_port().Eval(context).data[..., 0])

@@ -34,6 +34,7 @@ from learned_systems.systems import (
 )
 from learned_systems.training import TrainConfig, save_checkpoint
 from learned_systems.visuomotor import (
+    PERTURBATIONS,
     SUCCESS_DEG,
     ServoLoop,
     ServoTask,
@@ -320,3 +321,21 @@ def test_servo_script_rejects_bad_input(tmp_path):
     assert result.returncode == 2 and "--se3net-checkpoint" in result.stderr
     result = run_servo("--tasks", "1", "--checkpoint", str(tmp_path / "missing.pt"))
     assert result.returncode == 2 and "cannot read checkpoint" in result.stderr
+
+
+@pytest.mark.parametrize("name", ["camera_moved", "occlusion", "distractor", "depth_noise"])
+def test_perturbations_change_what_the_camera_sees(name, tmp_path):
+    checkpoint = tiny_checkpoint(tmp_path / "model.pt", "se3posenet")
+    plain, perturbed = (
+        ServoLoop("gn", checkpoint),
+        ServoLoop("gn", checkpoint, perturbation=PERTURBATIONS[name]),
+    )
+    (task,) = benchmark_tasks(1, seed=0)
+    clouds = []
+    for loop in (plain, perturbed):
+        result = loop.run(task, steps=3)
+        assert np.all(np.isfinite(result.errors_deg)) and result.faults == 0
+        context = loop._cloud_system.GetMyContextFromRoot(loop.simulator.get_context())
+        clouds.append(loop._cloud.Eval(context))
+    moved = np.abs(clouds[0][2] - clouds[1][2]) > 0.01
+    assert moved.mean() > 0.005, f"{name} changed only {moved.mean():.2%} of the depth pixels"

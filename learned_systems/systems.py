@@ -7,7 +7,7 @@ Clouds arrive at the camera's resolution (3, H, W) and are subsampled by an inte
 stay exact, as in `learned_systems.datasets`).
 
   PoseEncoderSystem      point_cloud -> estimate (PoseEstimate), poses (K, 3, 4), masks
-  OraclePoseEncoder      body_poses, X_WC, joint_state -> estimate with the true link poses
+  OraclePoseEncoder      joint_state, X_WC -> estimate with the true link poses
   PoseTransitionSystem   estimate, control -> next_poses (K, 3, 4)
   FlowPredictorSystem    point_cloud, control -> flow (3, h, w) (an SE3-Net or Flow model)
   PoseSpaceServo         estimate -> velocity_command (Algorithm 2)

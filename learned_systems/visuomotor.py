@@ -29,6 +29,7 @@ from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.data_generation import full_positions
 from diagrams.ground_truth import add_goal_association, label_bodies
 from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud
 from diagrams.model_assets import MODELS_DIR
@@ -449,16 +450,13 @@ class ServoLoop:
 
     # ------------------------------------------------------------------ running tasks
 
-    def _full(self, q_arm) -> np.ndarray:
-        q = self._hold.copy()
-        for joint, value in zip(self._arm, q_arm, strict=True):
-            q[joint.position_start()] = value
-        return q
-
     def _set_target(self, context, goal: np.ndarray) -> None:
         """Shows the scene with the arm at the goal to the controller's perception."""
         target = self._target_context
-        self.plant.SetPositions(self.plant.GetMyMutableContextFromRoot(target), self._full(goal))
+        self.plant.SetPositions(
+            self.plant.GetMyMutableContextFromRoot(target),
+            full_positions(self._hold, self._arm, goal),
+        )
         servo_context = self.servo.GetMyMutableContextFromRoot(context)
         if self.controller in ("gn", "bp"):
             cloud = self._cloud.Eval(self._cloud_system.GetMyContextFromRoot(target))
@@ -502,7 +500,7 @@ class ServoLoop:
         self._set_target(context, goal)
         self._move_camera()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
-        self.plant.SetPositions(plant_context, self._full(start))
+        self.plant.SetPositions(plant_context, full_positions(self._hold, self._arm, start))
         self.plant.SetVelocities(plant_context, np.zeros(self.plant.num_velocities()))
         driver = self.station.GetSubsystemByName("driver")
         driver.set_commanded_positions(driver.GetMyMutableContextFromRoot(context), start)

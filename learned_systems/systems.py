@@ -23,6 +23,7 @@ station's JointVelocityDriver clamps every position target to the joint limits.
 
 from __future__ import annotations
 
+import copy
 import dataclasses as dc
 import logging
 import time
@@ -105,6 +106,23 @@ class _Profiled(LeafSystem):
         self.updates += 1
         return result
 
+    def _declare_periodic_result(self, name: str, initial, period: float, offset: float, compute):
+        """An abstract state holding `compute(context)` (timed), updated every `period` s from
+        `offset`, and an output port `name` that reads it; returns the state's index."""
+        index = self.DeclareAbstractState(AbstractValue.Make(initial))
+
+        def update(context, state):
+            state.get_mutable_abstract_state(index).set_value(self._timed(compute, context))
+
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, update)
+        self.DeclareAbstractOutputPort(
+            name,
+            lambda: AbstractValue.Make(copy.deepcopy(initial)),
+            lambda c, o: o.set_value(c.get_abstract_state(index).get_value()),
+            prerequisites_of_calc={self.abstract_state_ticket(index)},
+        )
+        return index
+
 
 class _CloudNetworkSystem(_Profiled):
     """A system running `network` (in eval mode, on `device`) on its `point_cloud` input
@@ -143,15 +161,10 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         super().__init__(encoder, camera_shape, stride, device)
         h, w = camera_shape
         k = encoder.config.num_masks
-        self._estimate = self.DeclareAbstractState(AbstractValue.Make(PoseEstimate()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
-        ticket = {self.abstract_state_ticket(self._estimate)}
-        self.DeclareAbstractOutputPort(
-            "estimate",
-            lambda: AbstractValue.Make(PoseEstimate()),
-            lambda c, o: o.set_value(self._read(c)),
-            prerequisites_of_calc=ticket,
+        self._estimate = self._declare_periodic_result(
+            "estimate", PoseEstimate(), period, offset, self._encode_input
         )
+        ticket = {self.abstract_state_ticket(self._estimate)}
         nan_poses = np.full((k, 3, 4), np.nan, np.float32)
         self.DeclareAbstractOutputPort(
             "poses",
@@ -188,13 +201,12 @@ class PoseEncoderSystem(_CloudNetworkSystem):
             return PoseEstimate(time=t, reason="encoder output is not finite")
         return PoseEstimate(t, True, "", poses, masks, small)
 
-    def _update(self, context, state):
-        estimate = self._timed(
-            lambda: self.encode(self._cloud.Eval(context), context.get_time())
-        )  # timed with the rendering that the cloud's evaluation triggers
+    def _encode_input(self, context) -> PoseEstimate:
+        # timed with the rendering that the cloud's evaluation triggers
+        estimate = self.encode(self._cloud.Eval(context), context.get_time())
         if not estimate.ok:
             self._warn(estimate.reason)
-        state.get_mutable_abstract_state(self._estimate).set_value(estimate)
+        return estimate
 
 
 class KinematicPoseModel:
@@ -249,7 +261,7 @@ class LearnedPoseModel:
 
 
 class OraclePoseEncoder(_Profiled):
-    """body_poses, X_WC, joint_state -> estimate with the true link poses X_CL (L, 3, 4)
+    """joint_state, X_WC -> estimate with the true link poses X_CL (L, 3, 4)
     and the arm's joint positions, every `period` s: a perfect encoder."""
 
     def __init__(self, model: KinematicPoseModel, period: float = 1 / 30, offset: float = 0.0):
@@ -258,21 +270,15 @@ class OraclePoseEncoder(_Profiled):
         n = len(model.joints)
         self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
         self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
-        self._estimate = self.DeclareAbstractState(AbstractValue.Make(PoseEstimate()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
-        self.DeclareAbstractOutputPort(
-            "estimate",
-            lambda: AbstractValue.Make(PoseEstimate()),
-            lambda c, o: o.set_value(c.get_abstract_state(self._estimate).get_value()),
-            prerequisites_of_calc={self.abstract_state_ticket(self._estimate)},
+        self._declare_periodic_result(
+            "estimate", PoseEstimate(), period, offset, self._true_estimate
         )
 
-    def _update(self, context, state):
+    def _true_estimate(self, context) -> PoseEstimate:
         self.model.set_camera(self._X_WC.Eval(context))
         q = np.array(self._joint_state.Eval(context)[: len(self.model.joints)])
-        poses = self._timed(self.model.poses_at, q)
-        estimate = PoseEstimate(context.get_time(), True, "", poses, joint_positions=q)
-        state.get_mutable_abstract_state(self._estimate).set_value(estimate)
+        poses = self.model.poses_at(q)
+        return PoseEstimate(context.get_time(), True, "", poses, joint_positions=q)
 
 
 class PoseTransitionSystem(_Profiled):
@@ -293,30 +299,18 @@ class PoseTransitionSystem(_Profiled):
             "estimate", AbstractValue.Make(PoseEstimate())
         )
         self._control = self.DeclareVectorInputPort("control", u)
-        nan_poses = np.full((k, 3, 4), np.nan, np.float32)
-        self._next = self.DeclareAbstractState(AbstractValue.Make(nan_poses))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
-        self.DeclareAbstractOutputPort(
-            "next_poses",
-            lambda: AbstractValue.Make(nan_poses.copy()),
-            lambda c, o: o.set_value(c.get_abstract_state(self._next).get_value()),
-            prerequisites_of_calc={self.abstract_state_ticket(self._next)},
-        )
-        self._nan = nan_poses
+        self._nan = np.full((k, 3, 4), np.nan, np.float32)
+        self._declare_periodic_result("next_poses", self._nan, period, offset, self._predict)
 
-    def _predict(self, estimate: PoseEstimate, control: np.ndarray) -> np.ndarray:
+    def _predict(self, context) -> np.ndarray:
+        estimate = self._estimate.Eval(context)
         if not estimate.ok:
             return self._nan
+        control = np.asarray(self._control.Eval(context))
         u = torch.as_tensor(control, dtype=torch.float32, device=self.model.device)[None]
         with torch.no_grad():
             flat = self.model.predictor(estimate)(u)[0]
         return flat.reshape(self._nan.shape).cpu().numpy()
-
-    def _update(self, context, state):
-        next_poses = self._timed(
-            self._predict, self._estimate.Eval(context), np.asarray(self._control.Eval(context))
-        )
-        state.get_mutable_abstract_state(self._next).set_value(next_poses)
 
 
 class FlowPredictorSystem(_CloudNetworkSystem):
@@ -335,27 +329,21 @@ class FlowPredictorSystem(_CloudNetworkSystem):
         super().__init__(model, camera_shape, stride, device)
         h, w = camera_shape
         self._control = self.DeclareVectorInputPort("control", model.config.control_dim)
-        zero = np.zeros((3, h // stride, w // stride), np.float32)
-        self._flow = self.DeclareAbstractState(AbstractValue.Make(zero))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self._update)
-        self.DeclareAbstractOutputPort(
-            "flow",
-            lambda: AbstractValue.Make(zero.copy()),
-            lambda c, o: o.set_value(c.get_abstract_state(self._flow).get_value()),
-            prerequisites_of_calc={self.abstract_state_ticket(self._flow)},
-        )
-        self._zero = zero
+        self._zero = np.zeros((3, h // stride, w // stride), np.float32)
+        self._declare_periodic_result("flow", self._zero, period, offset, self._predict)
         self._warn = _Warner("FlowPredictorSystem")
 
-    def _predict(self, cloud: np.ndarray, control: np.ndarray) -> np.ndarray:
-        small = subsample(cloud, self.stride)
+    def _predict(self, context) -> np.ndarray:
+        small = subsample(self._cloud.Eval(context), self.stride)
         problem = frame_problem(small)
         if problem is not None:
             self._warn(problem)
             return self._zero
         batch = {
             "cloud": torch.from_numpy(small)[None].to(self.device),
-            "control": torch.as_tensor(control, dtype=torch.float32, device=self.device)[None],
+            "control": torch.as_tensor(
+                np.asarray(self._control.Eval(context)), dtype=torch.float32, device=self.device
+            )[None],
         }
         with torch.no_grad():
             flow = self.network(batch)["flow"][0].cpu().numpy()
@@ -363,14 +351,6 @@ class FlowPredictorSystem(_CloudNetworkSystem):
             self._warn("flow model output is not finite")
             return self._zero
         return flow
-
-    def _update(self, context, state):
-        flow = self._timed(
-            lambda: self._predict(
-                self._cloud.Eval(context), np.asarray(self._control.Eval(context))
-            )
-        )
-        state.get_mutable_abstract_state(self._flow).set_value(flow)
 
 
 class _GradientServo(_Profiled):

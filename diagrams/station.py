@@ -9,6 +9,9 @@ every actuator, adds the joint-velocity driver and the RGB-D cameras, and export
   <robot>.commanded_position out  the driver's position targets of the commanded joints
   <robot>.commanded_velocity out  the velocities the driver applied (after clipping)
   body_poses                 out  every body's X_WB (std::vector<RigidTransform>)
+  body_spatial_velocities    out  every body's V_WB (std::vector<SpatialVelocity>)
+  plant_state                out  the whole plant's state [q; v]
+  contact_results            out  the plant's ContactResults
   query_object               out  SceneGraph's QueryObject
   <camera>.rgb_image         out  ImageRgba8U
   <camera>.depth_image       out  ImageDepth32F, metres
@@ -65,6 +68,9 @@ def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
     for name, camera in scenario.cameras.items():
         add_rgbd_camera(builder, plant, scene_graph, name, camera)
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     if meshcat is not None:
         add_meshcat_visualization(builder, scene_graph, meshcat, list(scenario.cameras))
@@ -125,15 +131,13 @@ def add_joint_velocity_driver(
     builder: DiagramBuilder, plant: MultibodyPlant, scenario: Scenario
 ) -> str:
     """Adds the JointVelocityDriver ("driver"), wires it to every desired_state input and
-    exports the robot's ports; returns the robot's model-instance name."""
+    exports the robot's ports; returns the robot's model-instance name (that of the first
+    driver joint: a gripper's joints may follow the arm's)."""
     config = scenario.driver
     if not config.joints:
         raise ScenarioError(f"scenario {scenario.name!r} names no driver joints")
     joints = [_joint(plant, name) for name in config.joints]
-    instances = {j.model_instance() for j in joints}
-    if len(instances) != 1:
-        raise ScenarioError("driver joints must belong to one model instance")
-    (instance,) = instances
+    instance = joints[0].model_instance()
     robot = plant.GetModelInstanceName(instance)
     actuated = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
     initial = np.array([j.default_positions()[0] for j in actuated])

@@ -5,9 +5,11 @@ Prints: depth+label render time per 320x240 frame for each visual variant (and t
 to the primitive one), the realistic meshes' silhouette agreement with the undecimated
 meshes, and the Baxter station's real-time factor plain, with the 30 Hz camera, and with
 MCAP logging (and the log's MB per simulated second), data-generation throughput
-with one and two worker processes, and the visuomotor control loop's rate for pose-space
+with one and two worker processes, the visuomotor control loop's rate for pose-space
 control (SE3-Pose-Nets, Algorithm 2) against observation-space control (SE3-Nets,
-Algorithm 1).
+Algorithm 1), and the Sawyer tabletop's environment steps per second (and x real time)
+without cameras, with both 64x64 cameras, and with two environment processes.
+`--sections` picks some of them.
 """
 
 from __future__ import annotations
@@ -153,14 +155,72 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     return rates
 
 
+def tabletop_rates(steps: int) -> dict[str, float]:
+    """Environment steps (50 ms of simulated time each) per wall second on Lift-R."""
+    from diagrams.tabletop_env import TabletopEnv
+    from diagrams.tabletop_gym import make_vector_env
+    from diagrams.tabletop_policies import RandomPolicy, ScriptedPolicy
+
+    def run(env, policy) -> float:
+        env.reset(seed=0)
+        policy.reset()
+        start = time.perf_counter()
+        for _ in range(steps):
+            if env.step(policy(env)).truncated:
+                env.reset(seed=1)
+        return steps / (time.perf_counter() - start)
+
+    rates = {}
+    for cameras in (False, True):
+        env = TabletopEnv("Lift-R", cameras=cameras)
+        label = "two 64x64 cameras" if cameras else "no cameras"
+        rates[f"random actions, {label}"] = run(env, RandomPolicy(0))
+        rates[f"scripted pick-and-lift, {label}"] = run(env, ScriptedPolicy(env.task))
+    for num_envs in (2,):
+        envs = make_vector_env("Lift-R", num_envs)
+        envs.reset(seed=0)
+        actions = np.random.default_rng(0).uniform(-1, 1, (steps // num_envs, num_envs, 5))
+        envs.step(actions[0].astype(np.float32))
+        start = time.perf_counter()
+        for action in actions:
+            envs.step(action.astype(np.float32))
+        elapsed = time.perf_counter() - start
+        envs.close()
+        rates[f"random actions, two cameras, {num_envs} processes"] = (
+            len(actions) * num_envs / elapsed
+        )
+    return rates
+
+
+SECTIONS = ("servo", "render", "rtf", "generation", "tabletop")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, default=30, help="renders per variant")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds for RTF")
     parser.add_argument("--gen-frames", type=int, default=600, help="frames per generation run")
     parser.add_argument("--servo-steps", type=int, default=90, help="control steps per servo run")
+    parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
+    parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=SECTIONS)
     args = parser.parse_args()
+    if "tabletop" in args.sections:
+        print(f"Sawyer tabletop (Lift-R), {args.tabletop_steps} environment steps of 50 ms")
+        print(f"{'':<50}{'steps/s':>9}{'x real time':>13}")
+        for label, rate in tabletop_rates(args.tabletop_steps).items():
+            print(f"{label:<50}{rate:>9.1f}{rate * 0.05:>13.2f}")
+        print()
+    if "servo" in args.sections:
+        servo_section(args)
+    if "render" in args.sections:
+        render_section(args)
+    if "rtf" in args.sections:
+        rtf_section(args)
+    if "generation" in args.sections:
+        generation_section(args)
 
+
+def servo_section(args) -> None:
     print(f"visuomotor loop, Baxter, 320x240 camera, {args.servo_steps} control steps of 1/30 s")
     with tempfile.TemporaryDirectory() as work:
         for threads in (2, 1):
@@ -185,6 +245,8 @@ def main() -> None:
         f"{loop:.1f}x faster closed loop\n"
     )
 
+
+def render_section(args) -> None:
     print(f"Baxter camera0, 320x240 depth+label, median of {args.frames} poses")
     results = {key: render_times(*key, args.frames) for key in VARIANTS}
     base = results[("primitive", 0.9)][0]
@@ -194,6 +256,9 @@ def main() -> None:
         name = variant if variant == "primitive" else f"realistic, {decimation:.0%} removed"
         iou = (mask & full_mask).sum() / (mask | full_mask).sum()
         print(f"{name:<28}{1000 * seconds:>10.1f}{seconds / base:>13.2f}{iou:>20.3f}")
+
+
+def rtf_section(args) -> None:
     print(f"\nBaxter station, primitive visuals, {args.duration:.0f} s of sinusoidal motion")
     with tempfile.TemporaryDirectory() as log_dir:
         rates = {m: real_time_factor(m, args.duration, Path(log_dir)) for m in MODES}
@@ -204,6 +269,8 @@ def main() -> None:
         extra = f"   {megabytes:.1f} MB per simulated second" if mode == "log" else ""
         print(f"{label:<44}{rate:>17.2f}{plain / rate:>10.2f}{extra}")
 
+
+def generation_section(args) -> None:
     print("\ndata generation, 320x240 depth + labels + poses, frames/s (x real time at 30 fps)")
     print(f"{'scenario':<20}{'1 worker':>18}{'2 workers':>18}{'ratio':>8}")
     for scenario in ("baxter", "boxes_single"):

@@ -1,7 +1,8 @@
 # Sawyer with a Robotiq 2F-85-like gripper on a stand beside a table with 5 cm red and
 # blue cubes (the Imagined Value Gradients set-up), seen by two 64x64 RGB cameras at the
-# front-left and front-right, both looking at (0.5, 0, 0.9). The arm is driven here by joint velocities; the tabletop
-# issue adds end-effector actions through differential IK.
+# front-left and front-right, both looking at (0.62, 0, 0.8) over the work area. The arm is
+# driven here by joint velocities; diagrams.tabletop adds end-effector actions through
+# differential IK.
 plant_config:
   time_step: 0.002
   discrete_contact_approximation: sap
@@ -59,8 +60,8 @@ gains:
   right_j4: {kp: 200.0, kd: 10.0}
   right_j5: {kp: 200.0, kd: 10.0}
   right_j6: {kp: 100.0, kd: 5.0}
-  left_finger_joint: {kp: 2000.0, kd: 20.0}
-  right_finger_joint: {kp: 2000.0, kd: 20.0}
+  left_finger_joint: {kp: 500.0, kd: 10.0}
+  right_finger_joint: {kp: 500.0, kd: 10.0}
 driver:
   joints: [right_j0, right_j1, right_j2, right_j3, right_j4, right_j5, right_j6]
   control_period: 0.01
@@ -78,8 +79,8 @@ cameras:
     renderer_class: RenderEngineVtk
     X_PB:
       base_frame: world
-      translation: [1.55, 0.6, 1.45]
-      rotation: !Rpy {deg: [-114.46, 0.0, 119.74]}
+      translation: [1.3, 0.5, 1.25]
+      rotation: !Rpy {deg: [-118.06, 0.0, 126.33]}
   camera_right:
     name: camera_right
     width: 64
@@ -92,5 +93,5 @@ cameras:
     renderer_class: RenderEngineVtk
     X_PB:
       base_frame: world
-      translation: [1.55, -0.6, 1.45]
-      rotation: !Rpy {deg: [-114.46, 0.0, 60.26]}
+      translation: [1.3, -0.5, 1.25]
+      rotation: !Rpy {deg: [-118.06, 0.0, 53.67]}

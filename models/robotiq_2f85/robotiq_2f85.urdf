@@ -53,6 +53,16 @@
     <collision name="left_pad_collision">
       <origin xyz="0 0.003175 0.145" rpy="0 0 0"/>
       <geometry><box size="0.022 0.00635 0.0375"/></geometry>
+      <!-- Soft pads (compliant hydroelastic, like the real gripper's rubber pads): a
+           point-contact pad sinks through a hydroelastic cube at a 10 ms step. -->
+      <drake:proximity_properties>
+        <drake:compliant_hydroelastic/>
+        <drake:hydroelastic_modulus value="1e6"/>
+        <drake:mesh_resolution_hint value="0.02"/>
+        <drake:hunt_crossley_dissipation value="5.0"/>
+        <drake:mu_dynamic value="1.0"/>
+        <drake:mu_static value="1.0"/>
+      </drake:proximity_properties>
     </collision>
   </link>
   <joint name="left_finger_joint" type="prismatic">
@@ -87,6 +97,16 @@
     <collision name="right_pad_collision">
       <origin xyz="0 -0.003175 0.145" rpy="0 0 0"/>
       <geometry><box size="0.022 0.00635 0.0375"/></geometry>
+      <!-- Soft pads (compliant hydroelastic, like the real gripper's rubber pads): a
+           point-contact pad sinks through a hydroelastic cube at a 10 ms step. -->
+      <drake:proximity_properties>
+        <drake:compliant_hydroelastic/>
+        <drake:hydroelastic_modulus value="1e6"/>
+        <drake:mesh_resolution_hint value="0.02"/>
+        <drake:hunt_crossley_dissipation value="5.0"/>
+        <drake:mu_dynamic value="1.0"/>
+        <drake:mu_static value="1.0"/>
+      </drake:proximity_properties>
     </collision>
   </link>
   <joint name="right_finger_joint" type="prismatic">

@@ -42,7 +42,7 @@
     </inertial>
     <visual name="right_l0_visual_0">
       <origin xyz="0.08 0 0.23" rpy="0 0 0"/>
-      <geometry><sphere radius="0.07"/></geometry>
+      <geometry><mesh filename="package://structdyn/scene/unit_sphere.obj" scale="0.07 0.07 0.07"/></geometry>
       <material name="sawyer_red"/>
     </visual>
     <collision name="right_l0_collision_0">
@@ -101,7 +101,7 @@
     </inertial>
     <visual name="right_l1_visual_0">
       <origin xyz="0 0 0.1225" rpy="0 0 0"/>
-      <geometry><sphere radius="0.07"/></geometry>
+      <geometry><mesh filename="package://structdyn/scene/unit_sphere.obj" scale="0.07 0.07 0.07"/></geometry>
       <material name="sawyer_red"/>
     </visual>
     <collision name="right_l1_collision_0">
@@ -148,7 +148,7 @@
     </collision>
     <visual name="right_l2_visual_1">
       <origin xyz="0 0 0.26" rpy="0 0 0"/>
-      <geometry><sphere radius="0.06"/></geometry>
+      <geometry><mesh filename="package://structdyn/scene/unit_sphere.obj" scale="0.06 0.06 0.06"/></geometry>
       <material name="sawyer_grey"/>
     </visual>
     <collision name="right_l2_collision_1">
@@ -177,7 +177,7 @@
     </inertial>
     <visual name="right_l3_visual_0">
       <origin xyz="0 -0.01 -0.12" rpy="0 0 0"/>
-      <geometry><sphere radius="0.06"/></geometry>
+      <geometry><mesh filename="package://structdyn/scene/unit_sphere.obj" scale="0.06 0.06 0.06"/></geometry>
       <material name="sawyer_red"/>
     </visual>
     <collision name="right_l3_collision_0">
@@ -224,7 +224,7 @@
     </collision>
     <visual name="right_l4_visual_1">
       <origin xyz="0 0.01 0.26" rpy="0 0 0"/>
-      <geometry><sphere radius="0.06"/></geometry>
+      <geometry><mesh filename="package://structdyn/scene/unit_sphere.obj" scale="0.06 0.06 0.06"/></geometry>
       <material name="sawyer_grey"/>
     </visual>
     <collision name="right_l4_collision_1">
@@ -253,7 +253,7 @@
     </inertial>
     <visual name="right_l5_visual_0">
       <origin xyz="0 0 0.1" rpy="0 0 0"/>
-      <geometry><sphere radius="0.06"/></geometry>
+      <geometry><mesh filename="package://structdyn/scene/unit_sphere.obj" scale="0.06 0.06 0.06"/></geometry>
       <material name="sawyer_red"/>
     </visual>
     <collision name="right_l5_collision_0">

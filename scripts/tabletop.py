@@ -1,0 +1,239 @@
+#!/usr/bin/env python3
+"""Run episodes of an IVG tabletop task (thesis 4.5) with a scripted or random policy and
+print their returns.
+
+Examples:
+  python scripts/tabletop.py --task Lift-R --policy scripted --episodes 10
+  python scripts/tabletop.py --task Stack-R --episodes 2 --meshcat --realtime 1 --log runs/stack
+  python scripts/tabletop.py --all-tasks --episodes 3 --log runs/tabletop_all
+
+The run folder (--log DIR) holds config.json (the resolved configuration), episodes.csv
+(return, final reward channels, lift height and failure per episode), steps.csv (every
+step's reward terms), rewards.png (reward per step), cameras.png (frames of the first
+episode), one MCAP log per task (images, proprioception, actions, reward terms) and
+meshcat.html with --meshcat.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses as dc
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from diagrams.meshcat_tools import save_recording, start_meshcat
+from diagrams.tabletop import TabletopConfig
+from diagrams.tabletop_env import EpisodeRecorder, TabletopEnv
+from diagrams.tabletop_policies import POLICIES, make_policy
+from diagrams.tabletop_tasks import TASKS
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--task", nargs="+", default=["Lift-R"], help=f"one or more of: {', '.join(TASKS)}"
+    )
+    parser.add_argument("--all-tasks", action="store_true", help="every task in turn")
+    parser.add_argument("--policy", choices=POLICIES, default="scripted")
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
+    parser.add_argument("--episode-steps", type=int, default=TabletopConfig.episode_steps)
+    parser.add_argument("--no-cameras", action="store_true", help="skip rendering (faster)")
+    parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
+    parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    parser.add_argument("--json", type=Path, help="write the per-episode results here too")
+    args = parser.parse_args(argv)
+    if args.all_tasks:
+        args.task = list(TASKS)
+    unknown = [t for t in args.task if t not in TASKS]
+    if unknown:
+        parser.error(f"unknown task(s) {unknown}; known tasks: {', '.join(TASKS)}")
+    if args.episodes < 1 or args.episode_steps < 1:
+        parser.error("--episodes and --episode-steps must be at least 1")
+    return args
+
+
+def run_episode(env, policy, seed, recorder=None, realtime=0.0, frames=None) -> dict:
+    """One episode; returns its summary and appends each step's terms to `steps`."""
+    observation = env.reset(seed=seed)
+    policy.reset()
+    if recorder is not None:
+        recorder.begin_episode()
+        recorder.record(observation, None, None)
+    if frames is not None and "images" in observation:
+        frames.append(observation["images"])
+    total = np.zeros(len(env.task.channels))
+    steps, failure, start = [], None, time.perf_counter()
+    while True:
+        action = policy(env)
+        result = env.step(action)
+        total += result.rewards
+        steps.append(
+            {
+                "step": env.steps,
+                **{
+                    f"reward_{c}": float(r)
+                    for c, r in zip(env.task.channels, result.rewards, strict=True)
+                },
+                **result.terms,
+            }
+        )
+        if recorder is not None:
+            recorder.record(result.observation, action, result)
+        if frames is not None and "images" in result.observation and env.steps % 40 == 0:
+            frames.append(result.observation["images"])
+        if realtime > 0:
+            lag = env.context.get_time() / realtime - (time.perf_counter() - start)
+            if lag > 0:
+                time.sleep(lag)
+        if result.terminated or result.truncated:
+            failure = result.failure
+            break
+    state = env.scene_state()
+    return {
+        "task": env.task.name,
+        "seed": seed,
+        "steps": env.steps,
+        "return": float(total[0]),
+        "returns": [float(x) for x in total],
+        "final_reward": float(result.rewards[0]),
+        "lift_height": {name: round(state.lift_height(name), 4) for name in state.positions},
+        "grasp_at_end": bool(state.grasp),
+        "failure": failure,
+        "wall_s": time.perf_counter() - start,
+        "step_terms": steps,
+    }
+
+
+def plot_rewards(episodes: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = sorted({e["task"] for e in episodes}, key=list(TASKS).index)
+    fig, axes = plt.subplots(len(tasks), 1, figsize=(7, 2.2 * len(tasks)), squeeze=False)
+    for ax, task in zip(axes[:, 0], tasks, strict=True):
+        for e in (e for e in episodes if e["task"] == task):
+            key = next(k for k in e["step_terms"][0] if k.startswith("reward_"))
+            ax.plot([s[key] for s in e["step_terms"]], lw=1, label=f"seed {e['seed']}")
+        ax.set_title(f"{task}: reward per step", fontsize=9)
+        ax.set_ylabel("reward")
+        ax.legend(fontsize=7, ncol=5)
+    axes[-1, 0].set_xlabel("control step (50 ms)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def save_frames(frames: list[np.ndarray], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [
+        np.concatenate([np.moveaxis(f[:3], 0, -1), np.moveaxis(f[3:], 0, -1)], axis=1)
+        for f in frames
+    ]
+    plt.imsave(path, np.concatenate(rows, axis=0))
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    config = TabletopConfig(episode_steps=args.episode_steps)
+    meshcat = start_meshcat() if args.meshcat else None
+    if meshcat is not None:
+        print(f"Meshcat: {meshcat.web_url()}")
+        meshcat.StartRecording()
+    if args.log is not None:
+        args.log.mkdir(parents=True, exist_ok=True)
+        resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+        resolved["tabletop_config"] = dc.asdict(config)
+        (args.log / "config.json").write_text(json.dumps(resolved, indent=2))
+    episodes, frames = [], []
+    bar = tqdm(total=len(args.task) * args.episodes, desc="episodes", unit="ep")
+    for task in args.task:
+        env = TabletopEnv(task, config, cameras=not args.no_cameras, meshcat=meshcat)
+        policy = make_policy(args.policy, env.task, args.seed)
+        recorder = None if args.log is None else EpisodeRecorder(args.log / f"{task}.mcap", env)
+        try:
+            for i in range(args.episodes):
+                keep = frames if (not frames and i == 0 and task == args.task[0]) else None
+                episodes.append(
+                    run_episode(env, policy, args.seed + i, recorder, args.realtime, keep)
+                )
+                e = episodes[-1]
+                bar.set_postfix_str(f"{task} return {e['return']:.1f}")
+                bar.update(1)
+        finally:
+            if recorder is not None:
+                recorder.close()
+    bar.close()
+    print(f"{'task':<22} {'episodes':>8} {'return (mean ± std)':>22} {'final reward':>13} failures")
+    for task in args.task:
+        mine = [e for e in episodes if e["task"] == task]
+        returns = np.array([e["return"] for e in mine])
+        finals = np.array([e["final_reward"] for e in mine])
+        failures = sum(e["failure"] is not None for e in mine)
+        print(
+            f"{task:<22} {len(mine):>8} {returns.mean():>14.1f} ± {returns.std():<6.1f} "
+            f"{finals.mean():>13.2f} {failures}"
+        )
+    summaries = [{k: v for k, v in e.items() if k != "step_terms"} for e in episodes]
+    if args.log is not None:
+        with open(args.log / "episodes.csv", "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(
+                [
+                    "task",
+                    "seed",
+                    "steps",
+                    "return",
+                    "final_reward",
+                    "lift_height",
+                    "failure",
+                    "wall_s",
+                ]
+            )
+            for e in summaries:
+                writer.writerow(
+                    [
+                        e["task"],
+                        e["seed"],
+                        e["steps"],
+                        e["return"],
+                        e["final_reward"],
+                        json.dumps(e["lift_height"]),
+                        e["failure"] or "",
+                        round(e["wall_s"], 2),
+                    ]
+                )
+        with open(args.log / "steps.csv", "w", newline="") as f:
+            keys = sorted({k for e in episodes for s in e["step_terms"] for k in s})
+            writer = csv.DictWriter(f, ["task", "seed", *keys])
+            writer.writeheader()
+            for e in episodes:
+                for s in e["step_terms"]:
+                    writer.writerow({"task": e["task"], "seed": e["seed"], **s})
+        plot_rewards(episodes, args.log / "rewards.png")
+        if frames:
+            save_frames(frames, args.log / "cameras.png")
+        if meshcat is not None:
+            save_recording(meshcat, args.log / "meshcat.html")
+        print(f"run folder: {args.log}")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(summaries, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

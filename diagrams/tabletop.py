@@ -21,8 +21,21 @@ import dataclasses as dc
 import os
 
 import numpy as np
+import trimesh
+from pydrake.common import MemoryFile
 from pydrake.common.schema import Transform
 from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    Box,
+    Cylinder,
+    GeometryInstance,
+    InMemoryMesh,
+    Mesh,
+    PerceptionProperties,
+    Rgba,
+    Role,
+    Sphere,
+)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsParameters,
@@ -299,21 +312,31 @@ class TabletopRenderer:
 
     `render(positions)` takes the physics plant's positions and returns the images,
     (cameras, H, W, 3) uint8, in the scenario's camera order (front-left, front-right).
-    With `red_looks_blue`, the red cube is drawn blue (the colour-switching task): a
-    render-only blue twin takes its place."""
+    With `colour_switch`, `red_looks_blue` draws the red cube blue (the colour-switching
+    task): a render-only blue twin takes its place. Each body's perception geometries are
+    merged into one mesh per colour (`merge_perception_geometry`)."""
 
-    def __init__(self, config: TabletopConfig, objects: list[str], physics_plant: MultibodyPlant):
+    def __init__(
+        self,
+        config: TabletopConfig,
+        objects: list[str],
+        physics_plant: MultibodyPlant,
+        colour_switch: bool = False,
+        merge_geometry: bool = True,
+    ):
         # Mesa's software rasteriser (llvmpipe) splits each frame over worker threads; for
         # 64x64 images the hand-offs cost more than they save (make bench: ~20% faster
         # without). Takes effect only if no GL context exists yet in this process.
         os.environ.setdefault("LP_NUM_THREADS", "0")
         scenario = tabletop_scenario(config, objects)
-        if "red_cube" in objects:
+        if colour_switch:
             scenario.directives.append(
                 _object_directive(COLOUR_TWIN, OBJECT_FILES["blue_cube"], len(objects), "blue_cube")
             )
         builder = DiagramBuilder()
         plant, scene_graph = add_plant(builder, scenario)
+        if merge_geometry:
+            merge_perception_geometry(plant, scene_graph)
         self.cameras = list(scenario.cameras)
         for name in self.cameras:
             add_rgbd_camera(builder, plant, scene_graph, name, scenario.cameras[name])
@@ -325,7 +348,7 @@ class TabletopRenderer:
         self._rows = _position_map(physics_plant, plant)
         self._positions = plant.GetPositions(self._plant_context)
         self._twin = None
-        if "red_cube" in objects:
+        if colour_switch:
             self._twin = plant.GetBodyByName("blue_cube", plant.GetModelInstanceByName(COLOUR_TWIN))
         self._hidden = RigidTransform([0.0, 0.0, -5.0])
 
@@ -333,6 +356,8 @@ class TabletopRenderer:
         q = self._positions
         q[self._rows] = positions
         self._plant.SetPositions(self._plant_context, q)
+        if red_looks_blue and self._twin is None:
+            raise ValueError("red_looks_blue needs a renderer made with colour_switch=True")
         if self._twin is not None:
             red = self._plant.GetBodyByName("red_cube")
             X_red = self._plant.GetFreeBodyPose(self._plant_context, red)
@@ -356,3 +381,52 @@ def _position_map(source: MultibodyPlant, target: MultibodyPlant) -> np.ndarray:
         start, size = joint.position_start(), joint.num_positions()
         rows[start : start + size] = np.arange(twin.position_start(), twin.position_start() + size)
     return rows
+
+
+def merge_perception_geometry(plant: MultibodyPlant, scene_graph) -> int:
+    """Replaces the perception geometries of each body by one mesh per colour: the images
+    are the same, but each VTK actor costs ~0.2 ms per small render whatever its size.
+    Returns the number of perception geometries left."""
+    inspector = scene_graph.model_inspector()
+    groups: dict[tuple, list] = {}
+    for geometry in inspector.GetAllGeometryIds(Role.kPerception):
+        rgba = inspector.GetPerceptionProperties(geometry).GetPropertyOrDefault(
+            "phong", "diffuse", Rgba(0.9, 0.9, 0.9, 1.0)
+        )
+        key = (inspector.GetFrameId(geometry), tuple(rgba.rgba))
+        groups.setdefault(key, []).append(geometry)
+    source = plant.get_source_id()
+    for (frame, _), members in groups.items():
+        if len(members) == 1:
+            continue
+        parts = []
+        for geometry in members:
+            part = _shape_mesh(inspector.GetShape(geometry))
+            parts.append(part.apply_transform(inspector.GetPoseInFrame(geometry).GetAsMatrix4()))
+        merged = trimesh.util.concatenate(parts)
+        merged.unmerge_vertices()  # flat shading: each vertex takes its face's normal
+        name = f"{inspector.GetName(members[0])}_merged"
+        obj = MemoryFile(
+            trimesh.exchange.obj.export_obj(merged, include_normals=True), ".obj", name
+        )
+        properties = PerceptionProperties(inspector.GetPerceptionProperties(members[0]))
+        for geometry in members:
+            scene_graph.RemoveRole(source, geometry, Role.kPerception)
+        instance = GeometryInstance(RigidTransform(), Mesh(InMemoryMesh(mesh_file=obj), 1.0), name)
+        instance.set_perception_properties(properties)
+        scene_graph.RegisterGeometry(source, frame, instance)
+    return len(inspector.GetAllGeometryIds(Role.kPerception))
+
+
+def _shape_mesh(shape) -> trimesh.Trimesh:
+    """A triangle mesh of a Box, Cylinder, Sphere or Mesh (file) shape, in its frame."""
+    if isinstance(shape, Box):
+        return trimesh.creation.box(shape.size())
+    if isinstance(shape, Cylinder):
+        return trimesh.creation.cylinder(shape.radius(), shape.length(), sections=24)
+    if isinstance(shape, Sphere):
+        return trimesh.creation.icosphere(2, shape.radius())
+    if isinstance(shape, Mesh) and shape.source().is_path():
+        mesh = trimesh.load(shape.source().path(), force="mesh")
+        return mesh.apply_scale(shape.scale3())
+    raise ValueError(f"cannot merge a {type(shape).__name__} perception geometry")

@@ -156,7 +156,9 @@ class TabletopEnv:
         self._bodies = {name: self.plant.GetBodyByName(name) for name in self.task.objects}
         self._fingers = [self.plant.GetJointByName(n).position_start() for n in FINGER_JOINTS]
         self.renderer = (
-            TabletopRenderer(self.config, self.task.objects, self.plant) if cameras else None
+            TabletopRenderer(self.config, self.task.objects, self.plant, self.task.colour_switch)
+            if cameras
+            else None
         )
         self._ports = {
             name: self.diagram.GetOutputPort(name)

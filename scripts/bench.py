@@ -155,13 +155,14 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     return rates
 
 
-def tabletop_rates(steps: int) -> dict[str, float]:
-    """Environment steps (50 ms of simulated time each) per wall second on Lift-R."""
+def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
+    """Environment steps (50 ms of simulated time each) per wall second on Lift-R, each
+    configuration measured `repeats` times, interleaved (these machines drift by ±30%)."""
     from diagrams.tabletop_env import TabletopEnv
     from diagrams.tabletop_gym import make_vector_env
     from diagrams.tabletop_policies import RandomPolicy, ScriptedPolicy
 
-    def run(env, policy) -> float:
+    def single(env, policy) -> float:
         env.reset(seed=0)
         policy.reset()
         start = time.perf_counter()
@@ -170,25 +171,32 @@ def tabletop_rates(steps: int) -> dict[str, float]:
                 env.reset(seed=1)
         return steps / (time.perf_counter() - start)
 
-    rates = {}
+    def vector(envs, num_envs: int) -> float:
+        envs.reset(seed=0)
+        actions = np.random.default_rng(0).uniform(-1, 1, (steps // num_envs, num_envs, 5))
+        start = time.perf_counter()
+        for action in actions.astype(np.float32):
+            envs.step(action)
+        return len(actions) * num_envs / (time.perf_counter() - start)
+
+    runs = {}
     for cameras in (False, True):
         env = TabletopEnv("Lift-R", cameras=cameras)
         label = "two 64x64 cameras" if cameras else "no cameras"
-        rates[f"random actions, {label}"] = run(env, RandomPolicy(0))
-        rates[f"scripted pick-and-lift, {label}"] = run(env, ScriptedPolicy(env.task))
-    for num_envs in (2,):
-        envs = make_vector_env("Lift-R", num_envs)
-        envs.reset(seed=0)
-        actions = np.random.default_rng(0).uniform(-1, 1, (steps // num_envs, num_envs, 5))
-        envs.step(actions[0].astype(np.float32))
-        start = time.perf_counter()
-        for action in actions:
-            envs.step(action.astype(np.float32))
-        elapsed = time.perf_counter() - start
-        envs.close()
-        rates[f"random actions, two cameras, {num_envs} processes"] = (
-            len(actions) * num_envs / elapsed
+        runs[f"random actions, {label}"] = lambda env=env: single(env, RandomPolicy(0))
+        runs[f"scripted pick-and-lift, {label}"] = lambda env=env: single(
+            env, ScriptedPolicy(env.task)
         )
+    envs = make_vector_env("Lift-R", 2)
+    envs.reset(seed=0)
+    runs["random actions, two cameras, 2 processes"] = lambda: vector(envs, 2)
+    rates = {label: [] for label in runs}
+    try:
+        for _ in range(repeats):
+            for label, run in runs.items():
+                rates[label].append(run())
+    finally:
+        envs.close()
     return rates
 
 
@@ -202,13 +210,19 @@ def main() -> None:
     parser.add_argument("--gen-frames", type=int, default=600, help="frames per generation run")
     parser.add_argument("--servo-steps", type=int, default=90, help="control steps per servo run")
     parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
+    parser.add_argument("--repeats", type=int, default=3, help="tabletop runs per setting")
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=SECTIONS)
     args = parser.parse_args()
     if "tabletop" in args.sections:
-        print(f"Sawyer tabletop (Lift-R), {args.tabletop_steps} environment steps of 50 ms")
-        print(f"{'':<50}{'steps/s':>9}{'x real time':>13}")
-        for label, rate in tabletop_rates(args.tabletop_steps).items():
-            print(f"{label:<50}{rate:>9.1f}{rate * 0.05:>13.2f}")
+        print(
+            f"Sawyer tabletop (Lift-R), {args.tabletop_steps} environment steps of 50 ms, "
+            f"median (min-max) of {args.repeats} interleaved runs"
+        )
+        print(f"{'':<46}{'steps/s':>22}{'x real time':>13}")
+        for label, rates in tabletop_rates(args.tabletop_steps, args.repeats).items():
+            rate = float(np.median(rates))
+            spread = f"{rate:.1f} ({min(rates):.0f}-{max(rates):.0f})"
+            print(f"{label:<46}{spread:>22}{rate * 0.05:>13.2f}")
         print()
     if "servo" in args.sections:
         servo_section(args)

@@ -227,6 +227,29 @@ def test_cameras_see_the_cubes_and_the_colour_switch_paints_red_blue():
     assert 0 < sum(switched) < len(switched)
 
 
+def test_merged_render_geometry_looks_the_same_with_fewer_actors(lift_env):
+    from pydrake.geometry import Role
+
+    from diagrams.tabletop import TabletopRenderer
+
+    lift_env.reset(seed=5)
+    positions = lift_env.plant.GetPositions(lift_env._plant_context)
+    config, objects = lift_env.config, lift_env.task.objects
+    merged = TabletopRenderer(config, objects, lift_env.plant)
+    plain = TabletopRenderer(config, objects, lift_env.plant, merge_geometry=False)
+
+    def actors(renderer):
+        inspector = renderer._diagram.GetSubsystemByName("scene_graph").model_inspector()
+        return len(inspector.GetAllGeometryIds(Role.kPerception))
+
+    assert actors(merged) < actors(plain)
+    a = merged.render(positions).astype(int)
+    b = plain.render(positions).astype(int)
+    # cylinders and spheres are tessellated differently: a few edge pixels differ
+    assert np.mean(np.abs(a - b)) < 2.0
+    assert np.mean(np.abs(a - b).max(axis=-1) > 40) < 0.03
+
+
 def test_gymnasium_adapter_passes_the_env_checker_and_multitask_picks_the_channel():
     from gymnasium.utils.env_checker import check_env
 

@@ -56,9 +56,7 @@
       <!-- Soft pads (compliant hydroelastic, like the real gripper's rubber pads): a
            point-contact pad sinks through a hydroelastic cube at a 10 ms step. -->
       <drake:proximity_properties>
-        <drake:compliant_hydroelastic/>
-        <drake:hydroelastic_modulus value="1e6"/>
-        <drake:mesh_resolution_hint value="0.02"/>
+        <drake:rigid_hydroelastic/>
         <drake:hunt_crossley_dissipation value="5.0"/>
         <drake:mu_dynamic value="1.0"/>
         <drake:mu_static value="1.0"/>
@@ -100,9 +98,7 @@
       <!-- Soft pads (compliant hydroelastic, like the real gripper's rubber pads): a
            point-contact pad sinks through a hydroelastic cube at a 10 ms step. -->
       <drake:proximity_properties>
-        <drake:compliant_hydroelastic/>
-        <drake:hydroelastic_modulus value="1e6"/>
-        <drake:mesh_resolution_hint value="0.02"/>
+        <drake:rigid_hydroelastic/>
         <drake:hunt_crossley_dissipation value="5.0"/>
         <drake:mu_dynamic value="1.0"/>
         <drake:mu_static value="1.0"/>

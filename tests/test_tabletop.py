@@ -246,8 +246,8 @@ def test_merged_render_geometry_looks_the_same_with_fewer_actors(lift_env):
     a = merged.render(positions).astype(int)
     b = plain.render(positions).astype(int)
     # cylinders and spheres are tessellated differently: a few edge pixels differ
-    assert np.mean(np.abs(a - b)) < 2.0
-    assert np.mean(np.abs(a - b).max(axis=-1) > 40) < 0.03
+    assert np.mean(np.abs(a - b)) < 0.5
+    assert np.mean(np.abs(a - b).max(axis=-1) > 40) < 0.005
 
 
 def test_gymnasium_adapter_passes_the_env_checker_and_multitask_picks_the_channel():

@@ -310,6 +310,17 @@ class Stream:
     period: float
 
 
+def json_stream(topic: str, source: OutputPort, title: str, encode, period: float) -> Stream:
+    """A Stream of one output port written as JSON: encode(value) -> a JSON-able object."""
+    return Stream(
+        topic,
+        [source],
+        lambda values, t_ns: json.dumps(encode(values[0])).encode(),
+        {"title": title, "type": "object"},
+        period,
+    )
+
+
 class McapLogger(LeafSystem):
     """Writes its streams into an McapFile at their periods (periodic publish events), and
     flushes the file every `flush_period` seconds of simulation time.

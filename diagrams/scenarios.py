@@ -58,6 +58,9 @@ class Scenario:
     """Joint name -> initial position (rad or m); also the hold target of undriven joints."""
     gains: dict[str, PdGains] = dc.field(default_factory=dict)
     """Joint name -> PD gains; joints not named use `default_gains`."""
+    force_joints: list[str] = dc.field(default_factory=list)
+    """Joints whose actuators take the plant's actuation input as a force or torque, with
+    no PD gains (e.g. the cart-pole's slider); every other actuator is PD-controlled."""
     default_gains: PdGains = dc.field(default_factory=PdGains)
     driver: JointVelocityDriverConfig = dc.field(default_factory=JointVelocityDriverConfig)
     gravity_compensation: bool = True

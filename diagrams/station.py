@@ -99,8 +99,9 @@ def add_plant(builder: DiagramBuilder, scenario: Scenario) -> tuple[MultibodyPla
     set_pd_gains(plant, scenario)
     plant.Finalize()
     for i in plant.GetJointActuatorIndices():
-        if not plant.get_joint_actuator(i).has_controller():
-            raise ScenarioError(f"actuator {plant.get_joint_actuator(i).name()!r} has no PD gains")
+        actuator = plant.get_joint_actuator(i)
+        if not actuator.has_controller() and actuator.joint().name() not in scenario.force_joints:
+            raise ScenarioError(f"actuator {actuator.name()!r} has no PD gains")
     for joint_name, position in scenario.initial_positions.items():
         _joint(plant, joint_name).set_default_positions([position])
     return plant, scene_graph
@@ -113,13 +114,16 @@ def _joint(plant: MultibodyPlant, name: str):
 
 
 def set_pd_gains(plant: MultibodyPlant, scenario: Scenario) -> None:
-    """Gives every actuator PD gains (scenario.gains by joint name, else default_gains).
+    """Gives every actuator PD gains (scenario.gains by joint name, else default_gains),
+    except those of scenario.force_joints.
 
     Iterates all actuators: before Finalize, GetJointActuatorIndices(instance) is empty."""
     unknown = set(scenario.gains)
     for i in range(plant.num_actuators()):
         actuator = plant.get_mutable_joint_actuator(JointActuatorIndex(i))
         name = actuator.joint().name()
+        if name in scenario.force_joints:
+            continue
         gains = scenario.gains.get(name, scenario.default_gains)
         unknown.discard(name)
         actuator.set_controller_gains(PdControllerGains(p=gains.kp, d=gains.kd))

@@ -31,7 +31,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.data_generation import full_positions
 from diagrams.ground_truth import add_goal_association, label_bodies
-from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud
+from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud, json_stream
 from diagrams.model_assets import MODELS_DIR
 from diagrams.scenarios import Scenario, load_scenario
 from diagrams.sensors import DepthNoise, OrganizedPointCloud
@@ -222,16 +222,6 @@ class ServoResult:
         }
 
 
-def _json_stream(topic: str, source, title: str, encode, period: float) -> Stream:
-    return Stream(
-        topic,
-        [source],
-        lambda values, t_ns: json.dumps(encode(values[0])).encode(),
-        {"title": title, "type": "object"},
-        period,
-    )
-
-
 class ServoLoop:
     """A closed-loop servoing diagram (see the module doc), built once and reused by `run`.
 
@@ -397,7 +387,7 @@ class ServoLoop:
     def _servo_streams(self, joints: list[str], image_period: float) -> list[Stream]:
         period = self.config.period
         streams = [
-            _json_stream(topic, port, title, encode, period)
+            json_stream(topic, port, title, encode, period)
             for topic, port, title, encode in [
                 (
                     "/servo/joint_error",

@@ -7,8 +7,9 @@ meshes, and the Baxter station's real-time factor plain, with the 30 Hz camera, 
 MCAP logging (and the log's MB per simulated second), data-generation throughput
 with one and two worker processes, the visuomotor control loop's rate for pose-space
 control (SE3-Pose-Nets, Algorithm 2) against observation-space control (SE3-Nets,
-Algorithm 1), and the Sawyer tabletop's environment steps per second (and x real time)
-without cameras, with both 64x64 cameras, and with two environment processes.
+Algorithm 1), the Sawyer tabletop's environment steps per second (and x real time)
+without cameras, with both 64x64 cameras, and with two environment processes, and the
+cart-pole MPPI's command rate with the simulator against Dynamics-Nets' transitions.
 `--sections` picks some of them.
 """
 
@@ -200,7 +201,44 @@ def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
     return rates
 
 
-SECTIONS = ("servo", "render", "rtf", "generation", "tabletop")
+def mppi_rates(repeats: int) -> dict[str, float]:
+    """MPPI commands per second on the cart-pole: the simulator as the model at the
+    thesis's 50 x 20 rollouts (and our 50 x 30), and Dynamics-Nets' transitions (untrained:
+    the time does not depend on the weights; P = 18, TransitionConfig defaults) at
+    20000 x 8."""
+    import dataclasses as dc
+
+    import torch
+
+    from learned_systems.cartpole_control import GROUND_TRUTH_MPPI, CartPoleCost, SimulatorRollouts
+    from learned_systems.dynamics_nets import TransitionConfig, make_transition, pose_space_rollout
+    from learned_systems.mppi import MPPI
+
+    def rate(mppi: MPPI, state: torch.Tensor) -> float:
+        mppi.command(state)  # warm up
+        times = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            mppi.command(state)
+            times.append(time.perf_counter() - start)
+        return 1.0 / float(np.median(times))
+
+    rates = {}
+    simulator = SimulatorRollouts(CartPoleCost())
+    for horizon in (20, 30):
+        config = dc.replace(GROUND_TRUTH_MPPI, horizon=horizon)
+        rates[f"simulator, 50 x {horizon}"] = rate(MPPI(simulator, 1, config), torch.zeros(4))
+    config = TransitionConfig()
+    for kind in ("linear", "recurrent"):
+        transition = make_transition(kind, config)
+        cost = pose_space_rollout(transition, torch.zeros(config.pose_dim))
+        mppi_config = dc.replace(GROUND_TRUTH_MPPI, samples=20000, horizon=8)
+        state = torch.zeros(transition.state_dim)
+        rates[f"{kind} transition, 20000 x 8"] = rate(MPPI(cost, 1, mppi_config), state)
+    return rates
+
+
+SECTIONS = ("servo", "render", "rtf", "generation", "tabletop", "mppi")
 
 
 def main() -> None:
@@ -223,6 +261,16 @@ def main() -> None:
             rate = float(np.median(rates))
             spread = f"{rate:.1f} ({min(rates):.0f}-{max(rates):.0f})"
             print(f"{label:<46}{spread:>22}{rate * 0.05:>13.2f}")
+        print()
+    if "mppi" in args.sections:
+        import torch
+
+        print(f"cart-pole MPPI, commands per second ({torch.get_num_threads()} torch threads)")
+        rates = mppi_rates(args.repeats)
+        base = rates["simulator, 50 x 20"]
+        print(f"{'model, rollouts x length':<40}{'Hz':>8}{'x simulator 50 x 20':>22}")
+        for label, hz in rates.items():
+            print(f"{label:<40}{hz:>8.1f}{hz / base:>22.2f}")
         print()
     if "servo" in args.sections:
         servo_section(args)

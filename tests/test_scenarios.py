@@ -15,7 +15,8 @@ def test_shipped_scenarios_load():
 
 
 def test_unknown_scenario_names_the_available_ones():
-    with pytest.raises(ScenarioError, match=r"unknown scenario 'baxterr'.*baxter, sawyer_tabletop"):
+    expected = r"unknown scenario 'baxterr'.*baxter, cartpole, sawyer_tabletop"
+    with pytest.raises(ScenarioError, match=expected):
         load_scenario("baxterr")
 
 

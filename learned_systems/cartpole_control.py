@@ -1,0 +1,220 @@
+"""MPPI on the cart-pole (thesis 3.7, Table 3.3): the controller as a Drake system, the
+ground-truth rollout model (Drake's own plant), and the closed loop with logging.
+
+The task: swing the pole up from hanging and balance it with the cart near the centre.
+Every model is judged by the same cost on the true state (`CartPoleCost`), averaged over
+the run, and by whether the pole is balanced at the end (`BALANCE_DEG` for the last
+`BALANCE_SECONDS`, cart inside the rail `RAIL`).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from diagrams.cartpole import DT, MAX_FORCE, make_cartpole_station
+from diagrams.mcap_logging import McapFile, McapLogger, git_commit, json_stream
+from learned_systems.mppi import MPPI, MPPIConfig
+
+BALANCE_DEG = 12.0
+BALANCE_SECONDS = 2.0
+RAIL = 1.0
+"""|cart position| (m) a run must stay inside (the camera sees +-1.1 m)."""
+GROUND_TRUTH_MPPI = MPPIConfig(
+    samples=50, horizon=30, temperature=0.3, noise_sigma=0.6 * MAX_FORCE,
+    control_min=-MAX_FORCE, control_max=MAX_FORCE,
+)  # fmt: skip
+"""The thesis ran 50 x 20 rollouts of the simulator; at 20 steps (0.4 s) our Drake
+cart-pole (10 kg cart) swung but did not balance in 300 steps, at 30 it balanced."""
+
+
+@dc.dataclass
+class CartPoleCost:
+    """Running cost on the true state x = [x, theta, xdot, thetadot] and force u (N):
+    upright (1 + cos theta) + cart x^2 + cart_rate xdot^2 + pole_rate thetadot^2
+    + force (u / MAX_FORCE)^2. 0 when balanced at the centre; 2 x upright hanging."""
+
+    upright: float = 2.0
+    cart: float = 1.0
+    cart_rate: float = 0.02
+    pole_rate: float = 0.01
+    force: float = 0.001
+
+    def __call__(self, states: torch.Tensor, forces: torch.Tensor) -> torch.Tensor:
+        x, theta, xdot, thetadot = states.unbind(-1)
+        return (
+            self.upright * (1 + torch.cos(theta))
+            + self.cart * x**2
+            + self.cart_rate * xdot**2
+            + self.pole_rate * thetadot**2
+            + self.force * (forces[..., 0] / MAX_FORCE) ** 2
+        )
+
+
+class SimulatorRollouts:
+    """The ground-truth rollout model: each sampled control sequence is simulated on
+    Drake's cart-pole plant (no camera), one sample after another."""
+
+    def __init__(self, cost: CartPoleCost):
+        self.cost = cost
+        self.station = make_cartpole_station(cameras=False)
+        self.context = self.station.CreateDefaultContext()
+        self.plant = self.station.GetSubsystemByName("plant")
+        self._plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self._force = self.station.GetInputPort("force")
+        self._simulator = Simulator(self.station, self.context)
+        self._simulator.Initialize()
+
+    def __call__(self, state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
+        samples, horizon, _ = controls.shape
+        u = controls.cpu().numpy().astype(float)
+        visited = np.zeros((samples, horizon, 4))
+        for k in range(samples):
+            self.plant.SetPositionsAndVelocities(self._plant_context, state.cpu().numpy())
+            for t in range(horizon):
+                self._force.FixValue(self.context, u[k, t])
+                self._simulator.AdvanceTo(self.context.get_time() + DT)
+                visited[k, t] = self.plant.GetPositionsAndVelocities(self._plant_context)
+        costs = self.cost(torch.from_numpy(visited), torch.from_numpy(u))
+        return costs.sum(-1).float()
+
+
+class MPPIController(LeafSystem):
+    """MPPI as a system: input `state` (n: the true state, or a learned model's state),
+    output `force` (1, N), a new command every DT. The nominal control sequence lives in
+    `mppi` (one context at a time: `mppi.reset()` starts a new run). `compute_times`
+    collects the seconds each command took."""
+
+    def __init__(self, mppi: MPPI, state_size: int):
+        super().__init__()
+        self.mppi = mppi
+        self.compute_times: list[float] = []
+        self._state = self.DeclareVectorInputPort("state", state_size)
+        self._force = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(DT, 0.0, self._update)
+        self.DeclareStateOutputPort("force", self._force)
+
+    def _update(self, context, discrete_state):
+        start = time.perf_counter()
+        state = torch.as_tensor(np.array(self._state.Eval(context)), dtype=torch.float32)
+        force = self.mppi.command(state)
+        self.compute_times.append(time.perf_counter() - start)
+        discrete_state.set_value(self._force, force.cpu().numpy().astype(float))
+
+
+@dc.dataclass
+class CartPoleResult:
+    states: np.ndarray
+    forces: np.ndarray
+    costs: np.ndarray
+    compute_s: np.ndarray
+
+    @property
+    def average_cost(self) -> float:
+        return float(self.costs.mean())
+
+    @property
+    def balanced(self) -> bool:
+        """Pole within BALANCE_DEG of upright for the last BALANCE_SECONDS, cart on the
+        rail throughout."""
+        tail = self.states[-int(round(BALANCE_SECONDS / DT)) :]
+        off = np.degrees(np.abs((tail[:, 1] - np.pi + np.pi) % (2 * np.pi) - np.pi))
+        return bool(np.all(off < BALANCE_DEG) and np.all(np.abs(self.states[:, 0]) < RAIL))
+
+    @property
+    def control_hz(self) -> float:
+        return float(1.0 / np.median(self.compute_s))
+
+    def summary(self) -> dict:
+        return {
+            "steps": len(self.costs),
+            "average_cost": self.average_cost,
+            "balanced": self.balanced,
+            "control_hz": self.control_hz,
+            "final_state": self.states[-1].tolist(),
+        }
+
+
+def ground_truth_controller(config: MPPIConfig = GROUND_TRUTH_MPPI, seed: int = 0):
+    cost = CartPoleCost()
+    return MPPIController(MPPI(SimulatorRollouts(cost), 1, config, seed=seed), 4)
+
+
+class CartPoleLoop:
+    """The closed loop: cart-pole station -> `controller` (state in, force out) -> force,
+    with an optional `observer` (a callable adding the systems that turn the station's
+    outputs into the controller's state, returning the port to feed it; the default is
+    the true state), MCAP logging and Meshcat."""
+
+    def __init__(
+        self,
+        controller: MPPIController,
+        observer: Callable | None = None,
+        cameras: bool = False,
+        log_path: str | Path | None = None,
+        meshcat=None,
+    ):
+        builder = DiagramBuilder()
+        station = builder.AddSystem(make_cartpole_station(cameras=cameras, meshcat=meshcat))
+        self.controller = builder.AddSystem(controller)
+        source = station.GetOutputPort("state") if observer is None else observer(builder, station)
+        builder.Connect(source, controller.get_input_port())
+        builder.Connect(controller.get_output_port(), station.GetInputPort("force"))
+        self.log = None
+        if log_path is not None:
+            self.log = McapFile(log_path)
+            self.log.add_metadata("structdyn", {"git_commit": git_commit(), "task": "cartpole"})
+            streams = [
+                json_stream(
+                    "/cartpole/state", station.GetOutputPort("state"), "cartpole.State", _values, DT
+                ),
+                json_stream(
+                    "/cartpole/force", controller.get_output_port(), "cartpole.Force", _values, DT
+                ),
+            ]
+            logger = builder.AddSystem(McapLogger(self.log, streams))
+            for stream, ports in zip(streams, logger._ports, strict=True):
+                builder.Connect(stream.sources[0], ports[0])
+        self.diagram = builder.Build()
+        self.station = station
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+
+    def run(self, initial_state: np.ndarray, steps: int = 300) -> CartPoleResult:
+        """Starts from `initial_state` (4) and runs `steps` control steps of DT."""
+        self.diagram.SetDefaultContext(self.context)
+        self.context.SetTime(0.0)
+        plant = self.station.GetSubsystemByName("plant")
+        plant.SetPositionsAndVelocities(
+            plant.GetMyMutableContextFromRoot(self.context), initial_state
+        )
+        self.controller.mppi.reset()
+        self.controller.compute_times.clear()
+        self.simulator.Initialize()
+        states, forces = [], []
+        state_port = self.station.GetOutputPort("state")
+        force_port = self.controller.get_output_port()
+        station_context = self.station.GetMyContextFromRoot(self.context)
+        controller_context = self.controller.GetMyContextFromRoot(self.context)
+        for k in range(steps):
+            self.simulator.AdvanceTo((k + 1) * DT)
+            states.append(np.array(state_port.Eval(station_context)))
+            forces.append(np.array(force_port.Eval(controller_context)))
+        states, forces = np.array(states), np.array(forces)
+        costs = CartPoleCost()(torch.from_numpy(states), torch.from_numpy(forces)).numpy()
+        return CartPoleResult(states, forces, costs, np.array(self.controller.compute_times))
+
+    def close(self) -> None:
+        if self.log is not None:
+            self.log.close()
+
+
+def _values(value) -> dict:
+    return {"value": np.asarray(value, float).tolist()}

@@ -1,0 +1,183 @@
+"""Dynamics-Nets' pose-space transition models (thesis 3.7.1), pure torch.
+
+A pose vector p (B, P) holds the K poses' parameters (P = 6K for axis-angle: translation
+and rotation vector per pose). Both transitions step a state vector, so that MPPI can roll
+them out batched (`pose_space_rollout`):
+
+* Linear (eq. 3.11): state s = (p, v), v the finite-differenced pose rate;
+      w, b, o = h_lin(p, v);  a = w u + b;  v' = v + α a;  p' = p + α v' + o
+  with α the time step. The acceleration is linear in the control u.
+* Recurrent: state s = (p, h), h a GRU's hidden state; the GRU reads (p, u) and a head
+  maps its output to the pose change: p' = p + Δp(h').
+
+`train_sequences` fits a transition to pose sequences by open-loop multi-step prediction
+(backpropagation through time), the way Dynamics-Nets are trained across sequences.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+
+@dc.dataclass
+class TransitionConfig:
+    pose_dim: int = 18
+    """P: 6 parameters per pose, K = 3 poses (thesis)."""
+    control_dim: int = 1
+    hidden: int = 32
+    """Width of the MLP layers (and the GRU): 32 runs 20000 x 8 MPPI rollouts at ~20 Hz
+    on 2 cores, 64 at ~10 Hz."""
+    alpha: float = 0.02
+    """α of eq. 3.11: the time step (s)."""
+
+
+class LinearTransition(nn.Module):
+    """Eq. 3.11 (see module doc). h_lin: a 2-hidden-layer MLP on (p, v) whose last layer
+    starts at zero, so that an untrained model coasts (a = 0, o = 0)."""
+
+    def __init__(self, config: TransitionConfig):
+        super().__init__()
+        self.config = config
+        p, m, h = config.pose_dim, config.control_dim, config.hidden
+        self.h_lin = nn.Sequential(
+            nn.Linear(2 * p, h), nn.ELU(), nn.Linear(h, h), nn.ELU(), nn.Linear(h, p * m + 2 * p)
+        )
+        nn.init.zeros_(self.h_lin[-1].weight)
+        nn.init.zeros_(self.h_lin[-1].bias)
+
+    @property
+    def state_dim(self) -> int:
+        return 2 * self.config.pose_dim
+
+    def initial_state(self, previous_pose: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+        """s = (p_t, (p_t − p_{t−1}) / α) from two consecutive pose vectors."""
+        return torch.cat([pose, (pose - previous_pose) / self.config.alpha], dim=-1)
+
+    def parameters_of(self, state: torch.Tensor):
+        """(w (B, P, m), b (B, P), o (B, P)) = h_lin(s)."""
+        p, m = self.config.pose_dim, self.config.control_dim
+        out = self.h_lin(state)
+        return out[:, : p * m].view(-1, p, m), out[:, p * m : p * m + p], out[:, p * m + p :]
+
+    def forward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        p_dim, alpha = self.config.pose_dim, self.config.alpha
+        pose, rate = state[:, :p_dim], state[:, p_dim:]
+        w, b, o = self.parameters_of(state)
+        acceleration = (w * control[:, None, :]).sum(-1) + b
+        next_rate = rate + alpha * acceleration
+        next_pose = pose + alpha * next_rate + o
+        return torch.cat([next_pose, next_rate], dim=-1)
+
+
+class RecurrentTransition(nn.Module):
+    """A GRU over (p, u) and a zero-initialised head to Δp (see module doc)."""
+
+    def __init__(self, config: TransitionConfig):
+        super().__init__()
+        self.config = config
+        p, m, h = config.pose_dim, config.control_dim, config.hidden
+        self.inputs = nn.Sequential(nn.Linear(p + m, h), nn.ELU())
+        self.gru = nn.GRUCell(h, h)
+        self.head = nn.Linear(h, p)
+        nn.init.zeros_(self.head.weight)
+        nn.init.zeros_(self.head.bias)
+
+    @property
+    def state_dim(self) -> int:
+        return self.config.pose_dim + self.config.hidden
+
+    def initial_state(self, previous_pose: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
+        """s = (p_t, h) with h from one GRU step over the previous pose at zero control."""
+        zero = torch.zeros(pose.shape[0], self.config.control_dim, device=pose.device)
+        hidden = torch.zeros(pose.shape[0], self.config.hidden, device=pose.device)
+        hidden = self.gru(self.inputs(torch.cat([previous_pose, zero], -1)), hidden)
+        return torch.cat([pose, hidden], dim=-1)
+
+    def forward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        p_dim = self.config.pose_dim
+        pose, hidden = state[:, :p_dim], state[:, p_dim:]
+        hidden = self.gru(self.inputs(torch.cat([pose, control], -1)), hidden)
+        return torch.cat([pose + self.head(hidden), hidden], dim=-1)
+
+
+TRANSITIONS = {"linear": LinearTransition, "recurrent": RecurrentTransition}
+
+
+def make_transition(kind: str, config: TransitionConfig) -> nn.Module:
+    if kind not in TRANSITIONS:
+        raise ValueError(f"unknown transition {kind!r}; known: {', '.join(TRANSITIONS)}")
+    return TRANSITIONS[kind](config)
+
+
+def open_loop(transition: nn.Module, poses: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
+    """Predicted poses (B, T − 2, P) for frames 2..T−1 of pose sequences (B, T, P), from
+    frames 0 and 1 and the controls (B, T − 1, m) (control t moves frame t to t + 1)."""
+    if poses.shape[1] < 3 or controls.shape[1] != poses.shape[1] - 1:
+        raise ValueError(
+            f"need T >= 3 poses and T - 1 controls, got {poses.shape[1]} and {controls.shape[1]}"
+        )
+    state = transition.initial_state(poses[:, 0], poses[:, 1])
+    predicted = []
+    for t in range(1, poses.shape[1] - 1):
+        state = transition(state, controls[:, t])
+        predicted.append(state[:, : transition.config.pose_dim])
+    return torch.stack(predicted, dim=1)
+
+
+def multi_step_error(
+    transition: nn.Module, poses: torch.Tensor, controls: torch.Tensor
+) -> torch.Tensor:
+    """Mean squared open-loop error per horizon step, (T − 2,)."""
+    with torch.no_grad():
+        return ((open_loop(transition, poses, controls) - poses[:, 2:]) ** 2).mean(dim=(0, 2))
+
+
+def train_sequences(
+    transition: nn.Module,
+    poses: torch.Tensor,
+    controls: torch.Tensor,
+    iterations: int = 300,
+    batch_size: int = 32,
+    lr: float = 1e-3,
+    seed: int = 0,
+    progress: Callable[[int, float], None] | None = None,
+) -> list[float]:
+    """Fits `transition` to pose sequences (N, T, P) with controls (N, T − 1, m) by the
+    open-loop multi-step loss (every predicted step counts); returns the loss curve."""
+    generator = torch.Generator().manual_seed(seed)
+    optimizer = torch.optim.Adam(transition.parameters(), lr=lr)
+    losses = []
+    for iteration in range(iterations):
+        index = torch.randint(len(poses), (min(batch_size, len(poses)),), generator=generator)
+        loss = (
+            (open_loop(transition, poses[index], controls[index]) - poses[index, 2:]) ** 2
+        ).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+        if progress is not None:
+            progress(iteration, losses[-1])
+    return losses
+
+
+def pose_space_rollout(transition: nn.Module, goal_pose: torch.Tensor, control_cost: float = 0.0):
+    """An MPPI rollout cost in the learned pose space: Σ_t ‖p_t − p_goal‖² (+ control_cost
+    ‖u‖²) along the transition's predictions (thesis: latent-space losses)."""
+    p_dim = transition.config.pose_dim
+
+    def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
+        samples, horizon, _ = controls.shape
+        states = state.expand(samples, state.shape[-1]).contiguous()
+        total = torch.zeros(samples, device=controls.device)
+        for t in range(horizon):
+            states = transition(states, controls[:, t])
+            total = total + ((states[:, :p_dim] - goal_pose) ** 2).sum(-1)
+            total = total + control_cost * (controls[:, t] ** 2).sum(-1)
+        return total
+
+    return torch.no_grad()(rollout)

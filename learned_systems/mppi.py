@@ -1,0 +1,115 @@
+"""Model-Predictive Path Integral control (Williams et al.; thesis 3.7), pure torch.
+
+Each call samples `samples` control sequences around the nominal one, scores them with
+a rollout function (any model: a learned transition batched in torch, or a simulator),
+and moves the nominal sequence to the cost-weighted mean of the samples:
+
+    U_k = clip(U + eps_k),  eps_k ~ N(0, sigma^2),  k = 1..samples  (eps_1 = 0)
+    w_k = exp(-(S_k - min S) / temperature) / sum(...)
+    U  <- sum_k w_k U_k;  apply U[0], shift U one step.
+
+A rollout function maps (state, controls (samples, horizon, m)) to costs (samples,).
+`batched_rollout` builds one from a batched dynamics model and a running cost.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Callable
+
+import torch
+
+RolloutCost = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+@dc.dataclass
+class MPPIConfig:
+    samples: int = 1000
+    horizon: int = 20
+    temperature: float = 1.0
+    """λ: lower is greedier (weights concentrate on the best samples)."""
+    noise_sigma: float = 1.0
+    """Standard deviation of the exploration noise, in control units."""
+    control_min: float = -1.0
+    control_max: float = 1.0
+
+    def __post_init__(self):
+        if self.samples < 1 or self.horizon < 1:
+            raise ValueError("samples and horizon must be at least 1")
+        if self.temperature <= 0 or self.noise_sigma <= 0:
+            raise ValueError("temperature and noise_sigma must be positive")
+        if self.control_min >= self.control_max:
+            raise ValueError("control_min must be below control_max")
+
+
+class MPPI:
+    """MPPI over `control_dim` controls with a rollout cost function (see module doc)."""
+
+    def __init__(
+        self,
+        rollout_cost: RolloutCost,
+        control_dim: int,
+        config: MPPIConfig | None = None,
+        device: str | torch.device = "cpu",
+        seed: int = 0,
+    ):
+        self.rollout_cost = rollout_cost
+        self.config = config or MPPIConfig()
+        self.control_dim = control_dim
+        self.device = torch.device(device)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forgets the nominal sequence (all zeros)."""
+        shape = (self.config.horizon, self.control_dim)
+        self.nominal = torch.zeros(shape, device=self.device)
+        self.last_costs: torch.Tensor | None = None
+
+    @torch.no_grad()
+    def command(self, state: torch.Tensor) -> torch.Tensor:
+        """The control (control_dim,) to apply now; advances the nominal sequence."""
+        c = self.config
+        noise = c.noise_sigma * torch.randn(
+            (c.samples, c.horizon, self.control_dim), generator=self.generator, device=self.device
+        )
+        noise[0] = 0.0  # the nominal sequence itself competes, so a good plan is kept
+        controls = (self.nominal + noise).clamp(c.control_min, c.control_max)
+        costs = self.rollout_cost(state.to(self.device), controls)
+        if costs.shape != (c.samples,):
+            raise ValueError(
+                f"the rollout cost must return ({c.samples},), not {tuple(costs.shape)}"
+            )
+        finite = torch.isfinite(costs)
+        if not finite.any():
+            raise FloatingPointError("every MPPI rollout cost is non-finite")
+        costs = torch.where(finite, costs, costs[finite].max())
+        weights = torch.softmax(-(costs - costs.min()) / c.temperature, dim=0)
+        self.nominal = (weights[:, None, None] * controls).sum(0)  # inside the bounds
+        self.last_costs = costs
+        action = self.nominal[0].clone()
+        self.nominal = torch.cat([self.nominal[1:], self.nominal[-1:]], dim=0)
+        return action
+
+
+def batched_rollout(
+    dynamics: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+    running_cost: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+    terminal_cost: Callable[[torch.Tensor], torch.Tensor] | None = None,
+) -> RolloutCost:
+    """A rollout cost from a batched model: dynamics(states (N, n), controls (N, m)) ->
+    next states (N, n), running_cost(states, controls) -> (N,) summed over the horizon
+    (evaluated on the state each control produces), plus terminal_cost(final states)."""
+
+    def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
+        samples, horizon, _ = controls.shape
+        states = state.expand(samples, *state.shape[-1:]).clone()
+        total = torch.zeros(samples, device=controls.device)
+        for t in range(horizon):
+            states = dynamics(states, controls[:, t])
+            total = total + running_cost(states, controls[:, t])
+        if terminal_cost is not None:
+            total = total + terminal_cost(states)
+        return total
+
+    return rollout

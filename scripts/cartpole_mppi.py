@@ -1,0 +1,156 @@
+#!/usr/bin/env python3
+"""Swing up and balance the cart-pole with MPPI (thesis 3.7, Table 3.3), the rollouts on a
+model: `ground_truth` simulates Drake's own cart-pole plant.
+
+Examples:
+  python scripts/cartpole_mppi.py --model ground_truth --runs 3 --log runs/cartpole_gt
+  python scripts/cartpole_mppi.py --model ground_truth --samples 50 --horizon 20 --meshcat
+
+Each run starts with the pole hanging at rest and lasts --steps control steps of 0.02 s.
+The run folder (--log DIR) holds config.json, results.json, table.md (the layout of
+Table 3.3), metrics.csv (every step's state, force and cost), trajectories.png and one
+MCAP log per run (/cartpole/state, /cartpole/force).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses as dc
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from diagrams.cartpole import DT
+from diagrams.meshcat_tools import save_recording, start_meshcat
+from learned_systems.cartpole_control import (
+    GROUND_TRUTH_MPPI,
+    CartPoleLoop,
+    ground_truth_controller,
+)
+
+MODELS = ("ground_truth",)
+THESIS = {
+    "ground_truth": "50 x 20, loss -0.58, 4 Hz",
+    "linear": "20000 x 8, 0.37, 36 Hz",
+    "recurrent": "20000 x 8, 0.43, 11 Hz",
+}
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--model", nargs="+", choices=MODELS, default=["ground_truth"])
+    parser.add_argument("--runs", type=int, default=1, help="runs per model (seeds 0..N-1)")
+    parser.add_argument("--steps", type=int, default=300, help="control steps of 0.02 s")
+    parser.add_argument("--samples", type=int, default=GROUND_TRUTH_MPPI.samples)
+    parser.add_argument("--horizon", type=int, default=GROUND_TRUTH_MPPI.horizon)
+    parser.add_argument("--temperature", type=float, default=GROUND_TRUTH_MPPI.temperature)
+    parser.add_argument("--meshcat", action="store_true")
+    parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    args = parser.parse_args(argv)
+    if args.runs < 1 or args.steps < 1 or args.samples < 1 or args.horizon < 1:
+        parser.error("--runs, --steps, --samples and --horizon must be at least 1")
+    return args
+
+
+def table(results: dict, args) -> str:
+    lines = [
+        "| model | # rollouts | length | av. cost (true state) | balanced | control Hz "
+        "| thesis (rollouts x length, loss, Hz) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for model, runs in results.items():
+        costs = [r["average_cost"] for r in runs]
+        hz = [r["control_hz"] for r in runs]
+        balanced = sum(r["balanced"] for r in runs)
+        cost = f"{np.mean(costs):.2f} ± {np.std(costs):.2f}"
+        lines.append(
+            f"| {model} | {args.samples} | {args.horizon} | {cost} "
+            f"| {balanced}/{len(runs)} | {np.median(hz):.1f} | {THESIS[model]} |"
+        )
+    return "\n".join(lines)
+
+
+def plot(trajectories: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for (model, seed), states in trajectories.items():
+        t = np.arange(1, len(states) + 1) * DT
+        off = np.degrees((states[:, 1] - np.pi + np.pi) % (2 * np.pi) - np.pi)
+        axes[0].plot(t, off, lw=1, label=f"{model} seed {seed}")
+        axes[1].plot(t, states[:, 0], lw=1)
+    for states in trajectories.values():
+        axes[2].plot(np.arange(1, len(states) + 1) * DT, states[:, 2], lw=1)
+    axes[0].set_ylabel("pole from upright (deg)")
+    axes[1].set_ylabel("cart x (m)")
+    axes[2].set_ylabel("cart velocity (m/s)")
+    axes[2].set_xlabel("time (s)")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    meshcat = start_meshcat() if args.meshcat else None
+    if meshcat is not None:
+        print(f"Meshcat: {meshcat.web_url()}")
+        meshcat.StartRecording()
+    config = dc.replace(
+        GROUND_TRUTH_MPPI, samples=args.samples, horizon=args.horizon, temperature=args.temperature
+    )
+    if args.log is not None:
+        args.log.mkdir(parents=True, exist_ok=True)
+        resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+        resolved["mppi"] = dc.asdict(config)
+        (args.log / "config.json").write_text(json.dumps(resolved, indent=2))
+    results, trajectories, rows = {}, {}, []
+    bar = tqdm(total=len(args.model) * args.runs, desc="runs", unit="run")
+    for model in args.model:
+        results[model] = []
+        for seed in range(args.runs):
+            log = None if args.log is None else args.log / f"{model}_{seed}.mcap"
+            loop = CartPoleLoop(
+                ground_truth_controller(config, seed), log_path=log, meshcat=meshcat
+            )
+            try:
+                result = loop.run(np.zeros(4), args.steps)
+            finally:
+                loop.close()
+            results[model].append({"seed": seed, **result.summary()})
+            trajectories[(model, seed)] = result.states
+            for k, (x, u, c) in enumerate(
+                zip(result.states, result.forces, result.costs, strict=True)
+            ):
+                rows.append([model, seed, k, *map(float, x), float(u[0]), float(c)])
+            bar.set_postfix_str(f"{model} cost {result.average_cost:.2f}")
+            bar.update(1)
+    bar.close()
+    report = table(results, args)
+    print(report)
+    if args.log is not None:
+        (args.log / "results.json").write_text(json.dumps(results, indent=2))
+        (args.log / "table.md").write_text(report + "\n")
+        with open(args.log / "metrics.csv", "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(
+                ["model", "seed", "step", "x", "theta", "xdot", "thetadot", "force", "cost"]
+            )
+            writer.writerows(rows)
+        plot(trajectories, args.log / "trajectories.png")
+        if meshcat is not None:
+            save_recording(meshcat, args.log / "meshcat.html")
+        print(f"run folder: {args.log}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,108 @@
+"""The cart-pole station and MPPI: physics against hand-derived values, MPPI on a double
+integrator, and the ground-truth MPPI balancing the real plant."""
+
+import numpy as np
+import pytest
+import torch
+from pydrake.systems.analysis import Simulator
+
+from diagrams.cartpole import DT, MAX_FORCE, make_cartpole_station, upright_state
+from learned_systems.cartpole_control import CartPoleCost, CartPoleLoop, ground_truth_controller
+from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
+
+CART_MASS, POLE_MASS, POLE_LENGTH, G = 10.0, 1.0, 0.5, 9.81
+
+
+@pytest.fixture(scope="module")
+def station():
+    return make_cartpole_station()
+
+
+def simulate(station, x0, force, seconds):
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    station.GetInputPort("force").FixValue(context, [force])
+    plant = station.GetSubsystemByName("plant")
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
+    states = []
+    for k in range(int(round(seconds / DT))):
+        simulator.AdvanceTo((k + 1) * DT)
+        states.append(np.array(station.GetOutputPort("state").Eval(context)))
+    return np.array(states)
+
+
+def test_a_saturated_push_accelerates_the_cart_at_f_over_m(station):
+    # pole hanging at rest: the pin force is vertical, so xddot = F / M_cart at t = 0
+    states = simulate(station, np.zeros(4), 10 * MAX_FORCE, DT)
+    assert states[0, 2] == pytest.approx(MAX_FORCE / CART_MASS * DT, rel=0.02)
+
+
+def test_free_swing_has_the_period_of_a_pendulum_on_a_free_cart(station):
+    # small oscillation of a point mass on a free cart: w^2 = g / l * (M + m) / M
+    states = simulate(station, np.array([0.0, 0.05, 0.0, 0.0]), 0.0, 4.0)
+    theta = states[:, 1]
+    crossings = np.flatnonzero(np.sign(theta[1:]) != np.sign(theta[:-1])) * DT
+    period = 2 * np.mean(np.diff(crossings))
+    expected = 2 * np.pi / np.sqrt(G / POLE_LENGTH * (CART_MASS + POLE_MASS) / CART_MASS)
+    assert period == pytest.approx(expected, rel=0.03)
+    # momentum: no external horizontal force, so the centre of mass does not drift
+    com = CART_MASS * states[:, 0] + POLE_MASS * (states[:, 0] + POLE_LENGTH * np.sin(states[:, 1]))
+    assert np.ptp(com) < 1e-3
+
+
+def test_the_camera_sees_cart_and_pole_in_their_own_labels_and_colours(station):
+    context = station.CreateDefaultContext()
+    station.GetInputPort("force").FixValue(context, [0.0])
+    labels = station.GetOutputPort("camera0.label_image").Eval(context).data[..., 0]
+    rgb = station.GetOutputPort("camera0.rgb_image").Eval(context).data[..., :3].astype(int)
+    assert (labels == 1).sum() > 10 and (labels == 2).sum() > 10
+    cart, pole = rgb[labels == 1].mean(0), rgb[labels == 2].mean(0)
+    assert cart[2] > cart[0] and pole[0] > pole[2]  # blue cart, red pole
+
+
+def test_cost_is_zero_balanced_at_the_centre_and_highest_hanging():
+    cost = CartPoleCost()
+    up = cost(torch.from_numpy(upright_state()[None]), torch.zeros(1, 1))
+    down = cost(torch.tensor([[0.0, 0.0, 0.0, 0.0]]), torch.zeros(1, 1))
+    assert up.item() == pytest.approx(0.0, abs=1e-12)
+    assert down.item() == pytest.approx(2 * cost.upright)
+
+
+def test_mppi_drives_a_double_integrator_to_its_goal():
+    dt = 0.1
+
+    def dynamics(x, u):
+        v = x[:, 1] + dt * u[:, 0]
+        return torch.stack([x[:, 0] + dt * v, v], 1)
+
+    def cost(x, u):
+        return (x[:, 0] - 1.0) ** 2 + 0.1 * x[:, 1] ** 2 + 0.01 * u[:, 0] ** 2
+
+    config = MPPIConfig(samples=256, horizon=15, temperature=0.1, noise_sigma=0.5)
+    mppi = MPPI(batched_rollout(dynamics, cost), 1, config)
+    x = torch.zeros(2)
+    for _ in range(60):
+        x = dynamics(x[None], mppi.command(x)[None])[0]
+    assert x[0].item() == pytest.approx(1.0, abs=0.02) and abs(x[1].item()) < 0.05
+
+
+def test_mppi_rejects_bad_settings_and_bad_rollouts():
+    with pytest.raises(ValueError, match="positive"):
+        MPPIConfig(temperature=0.0)
+    with pytest.raises(ValueError, match="below"):
+        MPPIConfig(control_min=1.0, control_max=1.0)
+    mppi = MPPI(lambda state, controls: torch.zeros(3), 1, MPPIConfig(samples=8, horizon=2))
+    with pytest.raises(ValueError, match=r"\(8,\)"):
+        mppi.command(torch.zeros(2))
+    nan = MPPI(lambda s, c: torch.full((8,), float("nan")), 1, MPPIConfig(samples=8, horizon=2))
+    with pytest.raises(FloatingPointError):
+        nan.command(torch.zeros(2))
+
+
+def test_ground_truth_mppi_keeps_the_pole_up_from_near_upright():
+    loop = CartPoleLoop(ground_truth_controller())
+    start = upright_state() + np.array([0.0, 0.15, 0.0, 0.0])  # 8.6 degrees off
+    result = loop.run(start, steps=120)
+    assert result.balanced
+    assert abs(result.states[-1, 0]) < 0.5
+    assert result.average_cost < 0.2

@@ -1,0 +1,86 @@
+"""Dynamics-Nets' transitions: eq. 3.11 by hand, sequence training on a known system."""
+
+import pytest
+import torch
+
+from learned_systems.dynamics_nets import (
+    LinearTransition,
+    RecurrentTransition,
+    TransitionConfig,
+    make_transition,
+    multi_step_error,
+    open_loop,
+    pose_space_rollout,
+    train_sequences,
+)
+
+
+def test_linear_transition_is_eq_3_11():
+    config = TransitionConfig(pose_dim=2, control_dim=1, hidden=8, alpha=0.1)
+    model = LinearTransition(config)
+    with torch.no_grad():  # h_lin outputs the constants w = (1, 3), b = (0.1, 0), o = (0.01, 0.02)
+        model.h_lin[-1].bias.copy_(torch.tensor([1.0, 3.0, 0.1, 0.0, 0.01, 0.02]))
+    state = torch.tensor([[1.0, 2.0, 0.5, -1.0]])  # p = (1, 2), v = (0.5, -1)
+    out = model(state, torch.tensor([[2.0]]))
+    # a = w u + b = (2.1, 6); v' = v + 0.1 a = (0.71, -0.4); p' = p + 0.1 v' + o
+    assert out[0].tolist() == pytest.approx([1.081, 1.98, 0.71, -0.4])
+
+
+def test_untrained_transitions_coast_and_states_start_from_two_poses():
+    config = TransitionConfig(pose_dim=3, control_dim=2, alpha=0.02)
+    linear = LinearTransition(config)
+    p0, p1 = torch.zeros(1, 3), torch.tensor([[0.02, 0.0, -0.04]])
+    state = linear.initial_state(p0, p1)
+    assert state[0, 3:].tolist() == pytest.approx([1.0, 0.0, -2.0])  # finite-differenced rate
+    nxt = linear(state, torch.randn(1, 2))
+    assert nxt[0, :3].tolist() == pytest.approx((p1 + 0.02 * state[:, 3:])[0].tolist())
+    recurrent = RecurrentTransition(config)
+    state = recurrent.initial_state(p0, p1)
+    assert torch.equal(recurrent(state, torch.randn(1, 2))[:, :3], p1)  # zero head: p' = p
+    with pytest.raises(ValueError, match="unknown transition"):
+        make_transition("lstm", config)
+
+
+def oscillator_sequences(n=256, steps=10, dt=0.05, seed=0):
+    """Two decoupled damped oscillators driven by one control: p'' = -4 p - 0.2 p' + B u."""
+    g = torch.Generator().manual_seed(seed)
+    p = torch.randn(n, 2, generator=g)
+    v = torch.randn(n, 2, generator=g)
+    controls = torch.rand(n, steps - 1, 1, generator=g) * 2 - 1
+    B = torch.tensor([1.0, -2.0])
+    poses = [p]
+    for t in range(steps - 1):
+        v = v + dt * (-4 * p - 0.2 * v + B * controls[:, t])
+        p = p + dt * v
+        poses.append(p)
+    return torch.stack(poses, 1), controls
+
+
+@pytest.mark.parametrize("kind,factor", [("linear", 10.0), ("recurrent", 2.0)])
+def test_sequence_training_reduces_the_multi_step_error(kind, factor):
+    torch.manual_seed(0)
+    poses, controls = oscillator_sequences()
+    model = make_transition(
+        kind, TransitionConfig(pose_dim=2, control_dim=1, hidden=32, alpha=0.05)
+    )
+    before = multi_step_error(model, poses, controls)
+    losses = train_sequences(model, poses, controls, iterations=400, lr=3e-3)
+    after = multi_step_error(model, poses, controls)
+    assert losses[-1] < losses[0]
+    assert after[-1] * factor < before[-1]  # at the longest horizon (8 steps)
+    held_out = oscillator_sequences(seed=1)
+    assert (
+        multi_step_error(model, *held_out)[-1] * factor
+        < multi_step_error(make_transition(kind, model.config), *held_out)[-1]
+    )
+
+
+def test_open_loop_checks_its_inputs_and_the_pose_space_cost_sums_distances():
+    model = LinearTransition(TransitionConfig(pose_dim=2, control_dim=1, alpha=0.1))
+    with pytest.raises(ValueError, match="T >= 3"):
+        open_loop(model, torch.zeros(1, 2, 2), torch.zeros(1, 1, 1))
+    state = torch.tensor([1.0, 0.0, 0.0, 0.0])  # at rest at p = (1, 0)
+    cost = pose_space_rollout(model, torch.zeros(2), control_cost=0.5)
+    controls = torch.ones(4, 3, 1)
+    # an untrained model stays at rest: 3 steps of |p|² = 1 plus 0.5 · 1 per step
+    assert cost(state, controls).tolist() == pytest.approx([4.5] * 4)

@@ -57,7 +57,7 @@ from diagrams.station import (
     make_station,
 )
 
-DATA_SCENARIOS = ("baxter", "boxes_single", "boxes_multiple")
+DATA_SCENARIOS = ("baxter", "boxes_single", "boxes_multiple", "cartpole")
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.1, "test": 0.1}
 
 
@@ -81,7 +81,8 @@ class ArmMotionConfig:
 @dc.dataclass
 class DatasetConfig:
     scenario: str = "baxter"
-    """'baxter', 'boxes_single' (one box, constant size) or 'boxes_multiple' (1-3 boxes)."""
+    """'baxter', 'boxes_single' (one box, constant size), 'boxes_multiple' (1-3 boxes) or
+    'cartpole' (short sequences of the cart-pole at its 0.02 s step: fps is ignored)."""
     frames_per_sequence: int = 150
     fps: float = 30.0
     k: int = 2
@@ -525,6 +526,118 @@ class BoxGenerator:
 # --------------------------------------------------------------------------- data sets
 
 
+# --------------------------------------------------------------------------- cart-pole
+
+CARTPOLE_BALANCING_FRACTION = 0.15
+"""Share of cart-pole sequences that start near upright under LQR balancing (thesis: "we
+also added a few samples showing the cart being balanced")."""
+
+
+class CartPoleGenerator:
+    """Cart-pole sequences (thesis 3.7.2): a random initial state (cart x in +-0.8 m, any
+    pole angle, x' in +-1 m/s, pole rate in +-4 rad/s) and random forces, uniform in
+    +-MAX_FORCE, each held 1-5 steps; or, for CARTPOLE_BALANCING_FRACTION of them, a state
+    near upright balanced by an LQR on the true model, with noise on its force. The control
+    of frame n is the force applied from frame n to n + 1 (N)."""
+
+    def __init__(self, config: DatasetConfig):
+        from diagrams.cartpole import MAX_FORCE, make_cartpole_station, upright_state
+
+        self.config = config
+        self.max_force = MAX_FORCE
+        self.upright = upright_state()
+        scenario = load_scenario("cartpole")
+        self.scenario = scenario
+        builder = DiagramBuilder()
+        plant, scene_graph = add_plant(builder, scenario)
+        self.scene = RenderScene(builder, plant, scene_graph, scenario.cameras["camera0"])
+        self.station = make_cartpole_station(scenario, cameras=False)
+        self.context = self.station.CreateDefaultContext()
+        self.plant = self.station.GetSubsystemByName("plant")
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self.force = self.station.GetInputPort("force")
+        self.force.FixValue(self.context, [0.0])
+        self.lqr_gain = _upright_lqr_gain(scenario, self.upright)
+        self.simulator = Simulator(self.station, self.context)
+
+    def meta(self) -> DatasetMeta:
+        plant = self.scene.plant
+        labels = body_link_labels(plant, self.scenario.labelled_joints)
+        return _meta(
+            self.config, "cartpole", self.scene.info, ["CartSlider", "PolePin"], ["force"],
+            _body_names(plant), labels,
+        )  # fmt: skip
+
+    def sequence(self, index: int) -> dict[str, np.ndarray]:
+        from diagrams.cartpole import DT
+
+        rng = sequence_rng(self.config.seed, index)
+        n = self.config.frames_per_sequence
+        balancing = rng.uniform() < CARTPOLE_BALANCING_FRACTION
+        if balancing:
+            x0 = self.upright + rng.normal(0, [0.2, 0.15, 0.2, 0.3])
+        else:
+            x0 = rng.uniform([-0.8, -np.pi, -1.0, -4.0], [0.8, np.pi, 1.0, 4.0])
+        self.context.SetTime(0.0)
+        self.plant.SetPositionsAndVelocities(self.plant_context, x0)
+        self.simulator.Initialize()
+        states, forces = [x0], []
+        force, hold = 0.0, 0
+        for t in range(n):
+            x = states[-1]
+            if balancing:
+                error = x - self.upright
+                error[1] = (error[1] + np.pi) % (2 * np.pi) - np.pi
+                force = float(-(self.lqr_gain @ error)[0] + rng.normal(0, 0.1 * self.max_force))
+            elif hold == 0:
+                force, hold = rng.uniform(-self.max_force, self.max_force), int(rng.integers(1, 6))
+            hold = max(hold - 1, 0)
+            force = float(np.clip(force, -self.max_force, self.max_force))
+            forces.append([force])
+            if t + 1 == n:
+                break
+            self.force.FixValue(self.context, [force])
+            self.simulator.AdvanceTo((t + 1) * DT)
+            states.append(self.plant.GetPositionsAndVelocities(self.plant_context).copy())
+        states = np.array(states)
+        frames = [self.scene.render(np.concatenate([x[:2], self.scene_hold])) for x in states]
+        return {
+            "depth": np.array([depth_to_storage(f[0]) for f in frames]),
+            "bodies": np.array([f[1] for f in frames]),
+            "X_CB": np.array([f[2] for f in frames]),
+            "joint_positions": states[:, :2],
+            "joint_velocities": states[:, 2:],
+            "commands": np.array(forces),
+            "times": np.arange(n) * DT,
+        }
+
+    @property
+    def scene_hold(self) -> np.ndarray:
+        return np.zeros(self.scene.plant.num_positions() - 2)
+
+
+def _upright_lqr_gain(scenario, upright: np.ndarray) -> np.ndarray:
+    """K (1, 4) of u = -K (x - x_up), from continuous-time LQR on the cart-pole linearised
+    at upright (a continuous copy of the plant: the discrete one has abstract state)."""
+    from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
+    from pydrake.multibody.plant import MultibodyPlant as Plant
+    from pydrake.systems.controllers import LinearQuadraticRegulator
+
+    from diagrams.model_assets import make_parser
+
+    plant = Plant(0.0)
+    ProcessModelDirectives(ModelDirectives(directives=scenario.directives), plant, make_parser(plant))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, upright)
+    plant.get_actuation_input_port().FixValue(context, [0.0])
+    regulator = LinearQuadraticRegulator(
+        plant, context, np.diag([10.0, 100.0, 1.0, 1.0]), np.eye(1) * 0.01,
+        input_port_index=plant.get_actuation_input_port().get_index(),
+    )  # fmt: skip
+    return -regulator.D()
+
+
 def _meta(config, kind, info, joints, controls, bodies, labels) -> DatasetMeta:
     labels = [int(x) for x in labels]
     return DatasetMeta(
@@ -552,6 +665,8 @@ def _meta(config, kind, info, joints, controls, bodies, labels) -> DatasetMeta:
 
 def make_generator(config: DatasetConfig):
     config.validate()
+    if config.scenario == "cartpole":
+        return CartPoleGenerator(config)
     return BaxterGenerator(config) if config.scenario == "baxter" else BoxGenerator(config)
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
@@ -107,6 +108,89 @@ class MPPIController(LeafSystem):
         force = self.mppi.command(state)
         self.compute_times.append(time.perf_counter() - start)
         discrete_state.set_value(self._force, force.cpu().numpy().astype(float))
+
+
+class PoseStateEstimator(LeafSystem):
+    """A Dynamics-Net's state from the camera: every DT, encodes the point cloud into the
+    pose vector and updates the transition's state with it (`observe`: the finite-
+    differenced rate for the Linear model, the GRU's memory for the Recurrent one).
+
+    Ports: inputs point_cloud (3, H, W), force (1, the control applied since the last
+    frame); output state (the transition's state)."""
+
+    def __init__(self, model, shape: tuple[int, int]):
+        super().__init__()
+        self.model = model
+        transition = model.transition
+        self._scale = model.config.control_scale
+        self._cloud = self.DeclareAbstractInputPort(
+            "point_cloud", AbstractValue.Make(np.zeros((3, *shape), np.float32))
+        )
+        self._force = self.DeclareVectorInputPort("force", 1)
+        self._state = self.DeclareDiscreteState(transition.state_dim)
+        self._started = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(DT, 0.0, self._update)
+        self.DeclareStateOutputPort("state", self._state)
+
+    @torch.no_grad()
+    def _update(self, context, discrete_state):
+        cloud = torch.from_numpy(np.asarray(self._cloud.Eval(context), np.float32))[None]
+        pose, _ = self.model.encode(cloud)
+        previous = torch.from_numpy(
+            np.array(context.get_discrete_state(self._state).value(), np.float32)
+        )[None]
+        transition = self.model.transition
+        if context.get_discrete_state(self._started).value()[0] == 0:
+            state = transition.initial_state(pose, pose)  # at rest until a second frame
+        else:
+            force = torch.tensor(
+                [[self._force.Eval(context)[0] * self._scale]], dtype=torch.float32
+            )
+            state = transition.observe(previous, force, pose)
+        discrete_state.set_value(self._state, state[0].numpy().astype(float))
+        discrete_state.set_value(self._started, [1.0])
+
+
+def encode_goal(model, state: np.ndarray) -> torch.Tensor:
+    """The pose vector of the camera's view of the cart-pole at `state` (the goal image)."""
+    station = make_cartpole_station()
+    context = station.CreateDefaultContext()
+    station.GetInputPort("force").FixValue(context, [0.0])
+    plant = station.GetSubsystemByName("plant")
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), state)
+    cloud = np.asarray(station.GetOutputPort("camera0.point_cloud").Eval(context), np.float32)
+    with torch.no_grad():
+        pose, _ = model.encode(torch.from_numpy(cloud)[None])
+    return pose[0]
+
+
+LEARNED_MPPI = MPPIConfig(
+    samples=20000, horizon=8, temperature=0.05, noise_sigma=0.6 * MAX_FORCE,
+    control_min=-MAX_FORCE, control_max=MAX_FORCE, normalize_costs=True,
+)  # fmt: skip
+"""The thesis's 20000 x 8 rollouts for the learned models."""
+
+
+def learned_controller(model, config: MPPIConfig = LEARNED_MPPI, seed: int = 0):
+    """MPPI in the model's pose space towards the encoded upright goal image, and the
+    observer that feeds it (for CartPoleLoop(..., observer=..., cameras=True))."""
+    from diagrams.cartpole import upright_state
+    from learned_systems.dynamics_nets import pose_space_rollout
+
+    goal = encode_goal(model, upright_state())
+    rollout = pose_space_rollout(model.transition, goal, control_scale=model.config.control_scale)
+    controller = MPPIController(MPPI(rollout, 1, config, seed=seed), model.transition.state_dim)
+
+    def observer(builder, station):
+        shape = tuple(station.GetOutputPort("camera0.point_cloud").Allocate().get_value().shape[1:])
+        estimator = builder.AddSystem(PoseStateEstimator(model, shape))
+        builder.Connect(
+            station.GetOutputPort("camera0.point_cloud"), estimator.GetInputPort("point_cloud")
+        )
+        builder.Connect(controller.get_output_port(), estimator.GetInputPort("force"))
+        return estimator.get_output_port()
+
+    return controller, observer
 
 
 @dc.dataclass

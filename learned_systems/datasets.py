@@ -152,3 +152,60 @@ class FlowPairs(torch.utils.data.Dataset):
         vq, uq = np.clip(v + dv, 0, height - 1), np.clip(u + du, 0, width - 1)
         accept = (depth > 0) & (depth[vq, uq] > 0) & (np.abs(depth[vq, uq] - depth) <= gate)
         return np.where(accept[None], flow[:, vq, uq], flow)
+
+
+class Sequences(torch.utils.data.Dataset):
+    """Whole motion sequences of one split, for multi-step training (Dynamics-Nets):
+
+        clouds    (T, 3, H, W) float32  organized clouds, camera frame, m (invalid = 0)
+        controls  (T, U)                control t moves frame t to t + 1
+        flows     (T, 3, H, W)          where each point of frame `anchor` is at frame t,
+                                        minus where it is at `anchor` (the multi-step data
+                                        association, exact, from the bodies' poses)
+        joints    (T, J)                the true joint positions (for evaluation only)
+        labels    (H, W) int64          link labels of frame `anchor`
+
+    Sequences are served whole (every shard must have the same number of frames)."""
+
+    def __init__(self, directory: str | Path, split: str = "train", anchor: int = 1):
+        self.directory = Path(directory)
+        self.meta = read_meta(self.directory)
+        if split not in ("train", "val", "test", "all"):
+            raise DatasetError(f"split must be train, val, test or all, not {split!r}")
+        self.sequences = [s for s in self.meta.sequences if split == "all" or s.split == split]
+        if not self.sequences:
+            raise DatasetError(f"{self.directory} has no {split} sequences")
+        lengths = {s.frames for s in self.sequences}
+        if len(lengths) != 1:
+            raise DatasetError(f"sequences differ in length ({sorted(lengths)}): cannot batch")
+        self.frames = lengths.pop()
+        if not 0 <= anchor < self.frames:
+            raise DatasetError(f"anchor frame {anchor} is outside the {self.frames} frames")
+        self.anchor = anchor
+        i = self.meta.intrinsics
+        self.info = CameraInfo(
+            self.meta.width, self.meta.height, i["fx"], i["fy"], i["cx"], i["cy"]
+        )
+        self.body_labels = np.array(self.meta.body_labels, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self.sequences)
+
+    def __getitem__(self, item: int) -> dict[str, torch.Tensor]:
+        entry = self.sequences[item]
+        shard = read_shard(self.directory / entry.file, self.meta, entry)
+        clouds = np.stack(
+            [depth_to_organized_cloud(depth_from_storage(d), self.info) for d in shard["depth"]]
+        )
+        a = self.anchor
+        bodies = shard["bodies"][a].astype(np.int64)
+        flows = np.stack(
+            [rigid_flow(clouds[a], bodies, shard["X_CB"][a], X) for X in shard["X_CB"]]
+        )
+        return {
+            "clouds": torch.from_numpy(clouds.astype(np.float32)),
+            "controls": torch.from_numpy(shard["commands"].astype(np.float32)),
+            "flows": torch.from_numpy(flows.astype(np.float32)),
+            "joints": torch.from_numpy(shard["joint_positions"].astype(np.float32)),
+            "labels": torch.from_numpy(self.body_labels[bodies]),
+        }

@@ -57,6 +57,11 @@ class LinearTransition(nn.Module):
         """s = (p_t, (p_t − p_{t−1}) / α) from two consecutive pose vectors."""
         return torch.cat([pose, (pose - previous_pose) / self.config.alpha], dim=-1)
 
+    def observe(self, state: torch.Tensor, control: torch.Tensor, pose: torch.Tensor):
+        """The state at a new measured pose, from the previous state (and control, unused):
+        (p, (p − p_prev) / α)."""
+        return self.initial_state(state[:, : self.config.pose_dim], pose)
+
     def parameters_of(self, state: torch.Tensor):
         """(w (B, P, m), b (B, P), o (B, P)) = h_lin(s)."""
         p, m = self.config.pose_dim, self.config.control_dim
@@ -95,6 +100,13 @@ class RecurrentTransition(nn.Module):
         zero = torch.zeros(pose.shape[0], self.config.control_dim, device=pose.device)
         hidden = torch.zeros(pose.shape[0], self.config.hidden, device=pose.device)
         hidden = self.gru(self.inputs(torch.cat([previous_pose, zero], -1)), hidden)
+        return torch.cat([pose, hidden], dim=-1)
+
+    def observe(self, state: torch.Tensor, control: torch.Tensor, pose: torch.Tensor):
+        """The state at a new measured pose: the GRU reads the previous pose and the control
+        applied since, and the measured pose replaces the predicted one."""
+        p_dim = self.config.pose_dim
+        hidden = self.gru(self.inputs(torch.cat([state[:, :p_dim], control], -1)), state[:, p_dim:])
         return torch.cat([pose, hidden], dim=-1)
 
     def forward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
@@ -165,9 +177,15 @@ def train_sequences(
     return losses
 
 
-def pose_space_rollout(transition: nn.Module, goal_pose: torch.Tensor, control_cost: float = 0.0):
+def pose_space_rollout(
+    transition: nn.Module,
+    goal_pose: torch.Tensor,
+    control_cost: float = 0.0,
+    control_scale: float = 1.0,
+):
     """An MPPI rollout cost in the learned pose space: Σ_t ‖p_t − p_goal‖² (+ control_cost
-    ‖u‖²) along the transition's predictions (thesis: latent-space losses)."""
+    ‖u‖²) along the transition's predictions (thesis: latent-space losses); the transition
+    sees the controls times `control_scale`."""
     p_dim = transition.config.pose_dim
 
     def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
@@ -175,9 +193,125 @@ def pose_space_rollout(transition: nn.Module, goal_pose: torch.Tensor, control_c
         states = state.expand(samples, state.shape[-1]).contiguous()
         total = torch.zeros(samples, device=controls.device)
         for t in range(horizon):
-            states = transition(states, controls[:, t])
+            states = transition(states, control_scale * controls[:, t])
             total = total + ((states[:, :p_dim] - goal_pose) ** 2).sum(-1)
             total = total + control_cost * (controls[:, t] ** 2).sum(-1)
         return total
 
     return torch.no_grad()(rollout)
+
+
+# --------------------------------------------------------------------------- the whole net
+
+
+@dc.dataclass
+class DynamicsNetConfig:
+    """Dynamics-Nets (thesis 3.7.1): an SE3-Pose-Net encoder (K poses and masks from a
+    point cloud) and a pose-space transition, trained over sequences."""
+
+    transition: str = "linear"
+    num_masks: int = 3
+    width: int = 8
+    fc_width: int = 64
+    hidden: int = 32
+    alpha: float = 0.02
+    control_dim: int = 1
+    control_scale: float = 0.01
+    """The transition sees control x control_scale (cart-pole: force / 100 N, in [-1, 1])."""
+    consistency_weight: float = 10.0
+    gamma_every: int = 200
+    """Mask sharpening: +1 on γ every this many iterations (SE3-Pose-Nets use 500)."""
+
+
+class DynamicsNet(nn.Module):
+    """encode(clouds) -> pose vectors p (N, 6K) and masks; `sequence_losses` runs the
+    open-loop multi-step prediction of a batch of sequences and scores it with the flow
+    loss (each frame-1 point moved by its mask-blended pose change, against where it
+    really is) and the pose consistency loss (no gradient into the prediction)."""
+
+    def __init__(self, config: DynamicsNetConfig):
+        from learned_systems.networks import ModelConfig, PoseEncoder
+
+        super().__init__()
+        self.config = config
+        self.encoder = PoseEncoder(
+            ModelConfig(
+                num_masks=config.num_masks,
+                width=config.width,
+                fc_width=config.fc_width,
+                control_dim=config.control_dim,
+                gamma_every=config.gamma_every,
+            )
+        )
+        self.sharpener = self.encoder.sharpener
+        self.transition = make_transition(
+            config.transition,
+            TransitionConfig(6 * config.num_masks, config.control_dim, config.hidden, config.alpha),
+        )
+
+    def encode(self, clouds: torch.Tensor):
+        params, masks = self.encoder.pose_parameters(clouds)
+        return params.flatten(1), masks
+
+    def sequence_losses(self, batch: dict, anchor: int = 1) -> dict:
+        from learned_systems.losses import normalized_3d_loss
+        from learned_systems.se3 import blend_transforms, compose, inverse, se3_from_params
+
+        clouds, controls, flows = batch["clouds"], batch["controls"], batch["flows"]
+        b, t = clouds.shape[:2]
+        poses, masks = self.encode(clouds.flatten(0, 1))
+        poses = poses.view(b, t, -1)
+        masks = masks.view(b, t, *masks.shape[1:])
+        scaled = controls[:, :-1] * self.config.control_scale
+        predicted = open_loop(self.transition, poses, scaled)  # frames 2..T-1
+        k = self.config.num_masks
+        start = se3_from_params(poses[:, anchor].view(b, k, 6))
+        cloud, valid = clouds[:, anchor], clouds[:, anchor, 2] > 0
+        flow_losses = []
+        for step in range(predicted.shape[1]):
+            moved = se3_from_params(predicted[:, step].view(b, k, 6))
+            change = compose(moved, inverse(start))
+            flow = blend_transforms(cloud, masks[:, anchor], change) - cloud
+            flow_losses.append(normalized_3d_loss(flow, flows[:, step + 2], valid))
+        flow_loss = torch.stack(flow_losses).mean()
+        pose_loss = (predicted.detach() - poses[:, 2:]).pow(2).sum(-1).mean()
+        loss = flow_loss + self.config.consistency_weight * pose_loss
+        return {"flow_loss": flow_loss, "pose_loss": pose_loss, "loss": loss}
+
+
+CHECKPOINT_FORMAT = 1
+
+
+def save_dynamics_net(path, model: DynamicsNet, iteration: int, optimizer=None) -> None:
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "format_version": CHECKPOINT_FORMAT,
+        "kind": "dynamics_net",
+        "config": dc.asdict(model.config),
+        "model": model.state_dict(),
+        "iteration": iteration,
+    }
+    if optimizer is not None:
+        payload["optimizer"] = optimizer.state_dict()
+    temporary = path.with_suffix(".tmp")
+    torch.save(payload, temporary)
+    temporary.replace(path)
+
+
+def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
+    """A trained DynamicsNet in eval mode; ValueError for a checkpoint of another kind or
+    format version."""
+    payload = torch.load(path, map_location=device, weights_only=False)
+    if not isinstance(payload, dict) or payload.get("kind") != "dynamics_net":
+        raise ValueError(f"{path} is not a Dynamics-Net checkpoint")
+    if payload.get("format_version") != CHECKPOINT_FORMAT:
+        raise ValueError(
+            f"{path} has format version {payload.get('format_version')}; "
+            f"this code reads {CHECKPOINT_FORMAT}"
+        )
+    model = DynamicsNet(DynamicsNetConfig(**payload["config"]))
+    model.load_state_dict(payload["model"])
+    return model.to(device).eval()

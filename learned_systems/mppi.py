@@ -32,6 +32,10 @@ class MPPIConfig:
     """Standard deviation of the exploration noise, in control units."""
     control_min: float = -1.0
     control_max: float = 1.0
+    normalize_costs: bool = False
+    """Divide the costs' spread out of the weights (S - min S) / (max S - min S), so that
+    the temperature is a fraction of the spread: for models whose cost scale is unknown
+    (a learned pose space)."""
 
     def __post_init__(self):
         if self.samples < 1 or self.horizon < 1:
@@ -84,7 +88,10 @@ class MPPI:
         if not finite.any():
             raise FloatingPointError("every MPPI rollout cost is non-finite")
         costs = torch.where(finite, costs, costs[finite].max())
-        weights = torch.softmax(-(costs - costs.min()) / c.temperature, dim=0)
+        excess = costs - costs.min()
+        if c.normalize_costs:
+            excess = excess / excess.max().clamp_min(1e-12)
+        weights = torch.softmax(-excess / c.temperature, dim=0)
         self.nominal = (weights[:, None, None] * controls).sum(0)  # inside the bounds
         self.last_costs = costs
         action = self.nominal[0].clone()

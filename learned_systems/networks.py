@@ -224,6 +224,12 @@ class PoseEncoder(nn.Module):
         self.sharpener = WeightSharpener(config)
 
     def forward(self, cloud: torch.Tensor, joint_angles: torch.Tensor | None = None):
+        params, masks = self.pose_parameters(cloud, joint_angles)
+        return se3_from_params(params, self.config.se3_kind), masks
+
+    def pose_parameters(self, cloud: torch.Tensor, joint_angles: torch.Tensor | None = None):
+        """(pose parameters (B, K, P) of `se3_kind`, masks (B, K, H, W)): the poses before
+        their conversion to transforms (Dynamics-Nets work on these vectors)."""
         features = self.encoder(cloud)
         masks = torch.softmax(self.decoder(features, cloud.shape[-2:]), dim=1)
         if self.config.sharpening:
@@ -231,7 +237,7 @@ class PoseEncoder(nn.Module):
         inputs = pooled(features[-1])
         if self.use_joints:
             inputs = torch.cat([inputs, joint_angles], dim=1)
-        return self.poses(inputs), masks
+        return self.poses.params(inputs), masks
 
 
 class PoseTransition(nn.Module):

@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Swing up and balance the cart-pole with MPPI (thesis 3.7, Table 3.3), the rollouts on a
-model: `ground_truth` simulates Drake's own cart-pole plant.
+model: `ground_truth` simulates Drake's own cart-pole plant on the true state; `linear` and
+`recurrent` roll out a trained Dynamics-Net (scripts/train_dynamics.py) in its learned
+pose space, fed from the camera alone, towards the encoded image of the balanced pole.
 
 Examples:
   python scripts/cartpole_mppi.py --model ground_truth --runs 3 --log runs/cartpole_gt
-  python scripts/cartpole_mppi.py --model ground_truth --samples 50 --horizon 20 --meshcat
+  python scripts/cartpole_mppi.py --model ground_truth linear \
+      --linear-checkpoint runs/dynamics_linear/checkpoints/last.pt --log runs/cartpole
 
 Each run starts with the pole hanging at rest and lasts --steps control steps of 0.02 s.
 The run folder (--log DIR) holds config.json, results.json, table.md (the layout of
@@ -28,11 +31,12 @@ from diagrams.cartpole import DT
 from diagrams.meshcat_tools import save_recording, start_meshcat
 from learned_systems.cartpole_control import (
     GROUND_TRUTH_MPPI,
+    LEARNED_MPPI,
     CartPoleLoop,
     ground_truth_controller,
 )
 
-MODELS = ("ground_truth",)
+MODELS = ("ground_truth", "linear", "recurrent")
 THESIS = {
     "ground_truth": "50 x 20, loss -0.58, 4 Hz",
     "linear": "20000 x 8, 0.37, 36 Hz",
@@ -48,11 +52,19 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--samples", type=int, default=GROUND_TRUTH_MPPI.samples)
     parser.add_argument("--horizon", type=int, default=GROUND_TRUTH_MPPI.horizon)
     parser.add_argument("--temperature", type=float, default=GROUND_TRUTH_MPPI.temperature)
+    parser.add_argument("--linear-checkpoint", type=Path, help="Dynamics-Net, linear")
+    parser.add_argument("--recurrent-checkpoint", type=Path, help="Dynamics-Net, recurrent")
+    parser.add_argument("--learned-samples", type=int, default=LEARNED_MPPI.samples)
+    parser.add_argument("--learned-horizon", type=int, default=LEARNED_MPPI.horizon)
     parser.add_argument("--meshcat", action="store_true")
     parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
     args = parser.parse_args(argv)
     if args.runs < 1 or args.steps < 1 or args.samples < 1 or args.horizon < 1:
         parser.error("--runs, --steps, --samples and --horizon must be at least 1")
+    for model in ("linear", "recurrent"):
+        path = getattr(args, f"{model}_checkpoint")
+        if model in args.model and (path is None or not path.exists()):
+            parser.error(f"--model {model} needs an existing --{model}-checkpoint")
     return args
 
 
@@ -63,12 +75,13 @@ def table(results: dict, args) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for model, runs in results.items():
+        counts = runs[0]["rollouts"]
         costs = [r["average_cost"] for r in runs]
         hz = [r["control_hz"] for r in runs]
         balanced = sum(r["balanced"] for r in runs)
         cost = f"{np.mean(costs):.2f} ± {np.std(costs):.2f}"
         lines.append(
-            f"| {model} | {args.samples} | {args.horizon} | {cost} "
+            f"| {model} | {counts[0]} | {counts[1]} | {cost} "
             f"| {balanced}/{len(runs)} | {np.median(hz):.1f} | {THESIS[model]} |"
         )
     return "\n".join(lines)
@@ -104,13 +117,22 @@ def main(argv=None) -> int:
     if meshcat is not None:
         print(f"Meshcat: {meshcat.web_url()}")
         meshcat.StartRecording()
-    config = dc.replace(
-        GROUND_TRUTH_MPPI, samples=args.samples, horizon=args.horizon, temperature=args.temperature
-    )
+    configs = {
+        "ground_truth": dc.replace(
+            GROUND_TRUTH_MPPI,
+            samples=args.samples,
+            horizon=args.horizon,
+            temperature=args.temperature,
+        ),
+        "linear": dc.replace(
+            LEARNED_MPPI, samples=args.learned_samples, horizon=args.learned_horizon
+        ),
+    }
+    configs["recurrent"] = configs["linear"]
     if args.log is not None:
         args.log.mkdir(parents=True, exist_ok=True)
         resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
-        resolved["mppi"] = dc.asdict(config)
+        resolved["mppi"] = {m: dc.asdict(configs[m]) for m in args.model}
         (args.log / "config.json").write_text(json.dumps(resolved, indent=2))
     results, trajectories, rows = {}, {}, []
     bar = tqdm(total=len(args.model) * args.runs, desc="runs", unit="run")

@@ -97,11 +97,11 @@ def motion_statistics(directory: Path, pairs: int, seed: int = 0) -> dict:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    boxes = args.scenario != "baxter"
+    default_frames = {"baxter": 150, "cartpole": 10}.get(args.scenario, 30)
     config = DatasetConfig(
         scenario=args.scenario,
-        frames_per_sequence=args.sequence_frames or (30 if boxes else 150),
-        fps=args.fps,
+        frames_per_sequence=args.sequence_frames or default_frames,
+        fps=50.0 if args.scenario == "cartpole" else args.fps,
         k=args.k,
         dynamics=args.dynamics,
         seed=args.seed,

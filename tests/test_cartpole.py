@@ -106,3 +106,61 @@ def test_ground_truth_mppi_keeps_the_pole_up_from_near_upright():
     assert result.balanced
     assert abs(result.states[-1, 0]) < 0.5
     assert result.average_cost < 0.2
+
+
+@pytest.fixture(scope="module")
+def cartpole_data(tmp_path_factory):
+    from diagrams.data_generation import DatasetConfig, generate_dataset
+
+    out = tmp_path_factory.mktemp("cartpole_data")
+    config = DatasetConfig(scenario="cartpole", frames_per_sequence=5, k=1, fps=50.0)
+    generate_dataset(config, out, frames=60, progress=False)
+    return out
+
+
+def test_cartpole_sequences_carry_exact_multi_step_flow(cartpole_data):
+    from learned_systems.datasets import Sequences
+
+    data = Sequences(cartpole_data, "all")
+    item = data[0]
+    assert item["clouds"].shape == (5, 3, 60, 80) and item["controls"].shape == (5, 1)
+    assert torch.all(item["flows"][1] == 0)  # the anchor frame does not move from itself
+    background = item["labels"] == 0
+    assert torch.all(item["flows"][:, :, background] == 0)
+    # the cart's points move by the cart's displacement along the rail (world x = camera x)
+    cart = item["labels"] == 1
+    dx = item["joints"][:, 0] - item["joints"][1, 0]
+    assert item["flows"][:, 0][:, cart].mean(-1) == pytest.approx(dx.tolist(), abs=1e-4)
+    assert torch.all(item["controls"].abs() <= MAX_FORCE)
+
+
+def test_dynamics_net_losses_are_finite_and_train_every_part(cartpole_data):
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+
+    data = Sequences(cartpole_data, "all")
+    batch = torch.utils.data.default_collate([data[0], data[1]])
+    for kind in ("linear", "recurrent"):
+        model = DynamicsNet(DynamicsNetConfig(transition=kind, width=4, fc_width=16, hidden=8))
+        losses = model.sequence_losses(batch)
+        assert all(torch.isfinite(v) for v in losses.values())
+        losses["loss"].backward()
+        encoder_grad = next(model.encoder.parameters()).grad
+        transition_grad = list(model.transition.parameters())[-1].grad
+        assert encoder_grad.abs().sum() > 0 and transition_grad.abs().sum() > 0
+
+
+def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
+    from learned_systems.cartpole_control import learned_controller
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+
+    model = DynamicsNet(DynamicsNetConfig(width=4, fc_width=16, hidden=8)).eval()
+    config = MPPIConfig(
+        samples=64, horizon=4, temperature=0.1, noise_sigma=30.0,
+        control_min=-MAX_FORCE, control_max=MAX_FORCE, normalize_costs=True,
+    )  # fmt: skip
+    controller, observer = learned_controller(model, config)
+    loop = CartPoleLoop(controller, observer=observer, cameras=True)
+    result = loop.run(np.zeros(4), steps=5)
+    assert result.states.shape == (5, 4) and np.all(np.abs(result.forces) <= MAX_FORCE)
+    assert len(result.compute_s) >= 5

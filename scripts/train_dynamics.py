@@ -1,0 +1,206 @@
+#!/usr/bin/env python3
+"""Train a Dynamics-Net (thesis 3.7) on cart-pole sequences from scripts/generate_data.py
+--scenario cartpole: an SE3-Pose-Net encoder (K = 3) and a Linear (eq. 3.11) or Recurrent
+transition, by open-loop multi-step prediction across each sequence.
+
+Example:
+  python scripts/train_dynamics.py --data data/cartpole --transition linear \\
+      --iterations 1500 --out runs/dynamics_linear
+
+The run folder holds config.json, metrics.csv (losses per iteration, validation every
+--val-every), loss.png, checkpoints/last.pt, and, at the end, pose_space.png (the learned
+pose dimensions against the true cart position and pole angle, thesis Fig. 3.12) with
+the fits' R^2 in results.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses as dc
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from diagrams.data_format import DatasetError
+from learned_systems.datasets import Sequences
+from learned_systems.dynamics_nets import (
+    TRANSITIONS,
+    DynamicsNet,
+    DynamicsNetConfig,
+    save_dynamics_net,
+)
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument("--transition", choices=sorted(TRANSITIONS), default="linear")
+    parser.add_argument("--iterations", type=int, default=1500)
+    parser.add_argument("--batch-size", type=int, default=8, help="sequences per step")
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--width", type=int, default=DynamicsNetConfig.width)
+    parser.add_argument("--val-every", type=int, default=250)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
+    parser.add_argument("--out", type=Path, required=True)
+    return parser.parse_args(argv)
+
+
+def pose_space_fit(model: DynamicsNet, data: Sequences, limit: int = 200) -> dict:
+    """Encodes `limit` sequences and fits the true cart x, sin and cos of the pole angle
+    linearly from the pose vector: R^2 of each, and the best single dimension for each."""
+    poses, joints = [], []
+    with torch.no_grad():
+        for i in range(min(limit, len(data))):
+            item = data[i]
+            p, _ = model.encode(item["clouds"])
+            poses.append(p.numpy())
+            joints.append(item["joints"].numpy())
+    P, J = np.concatenate(poses), np.concatenate(joints)
+    targets = {"cart_x": J[:, 0], "pole_sin": np.sin(J[:, 1]), "pole_cos": np.cos(J[:, 1])}
+    design = np.concatenate([P, np.ones((len(P), 1))], axis=1)
+    fit = {}
+    for name, y in targets.items():
+        w, *_ = np.linalg.lstsq(design, y, rcond=None)
+        residual = y - design @ w
+        r2 = 1 - residual.var() / y.var()
+        single = [
+            abs(np.corrcoef(P[:, d], y)[0, 1]) if P[:, d].std() > 0 else 0
+            for d in range(P.shape[1])
+        ]
+        fit[name] = {
+            "r2": float(r2),
+            "best_dim": int(np.argmax(single)),
+            "best_corr": float(max(single)),
+        }
+    fit["_arrays"] = (P, J)
+    return fit
+
+
+def plot_pose_space(fit: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    P, J = fit["_arrays"]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    angle = (J[:, 1] + np.pi) % (2 * np.pi) - np.pi
+    for name in ("pole_sin", "pole_cos"):
+        d = fit[name]["best_dim"]
+        axes[0].scatter(
+            np.degrees(angle),
+            P[:, d],
+            s=2,
+            label=f"pose dim {d} (|r| {fit[name]['best_corr']:.2f} with {name})",
+        )
+    axes[0].set_xlabel("true pole angle (deg, 0 = hanging)")
+    axes[0].set_ylabel("learned pose value")
+    axes[0].legend(fontsize=7)
+    d = fit["cart_x"]["best_dim"]
+    axes[1].scatter(J[:, 0], P[:, d], s=2)
+    axes[1].set_xlabel("true cart x (m)")
+    axes[1].set_ylabel(f"learned pose dim {d} (|r| {fit['cart_x']['best_corr']:.2f})")
+    fig.suptitle("learned pose space against the true state (thesis Fig. 3.12)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_losses(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    it = [r["iteration"] for r in rows]
+    ax.semilogy(it, [r["flow_loss"] for r in rows], lw=0.8, label="flow loss (train)")
+    ax.semilogy(
+        it, [max(r["pose_loss"], 1e-9) for r in rows], lw=0.8, label="pose consistency (train)"
+    )
+    val = [(r["iteration"], r["val_flow_loss"]) for r in rows if r.get("val_flow_loss") is not None]
+    if val:
+        ax.semilogy(*zip(*val, strict=True), "o-", label="flow loss (val)")
+    ax.set_xlabel("iteration")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    try:
+        train, val = Sequences(args.data, "train"), Sequences(args.data, "val")
+    except DatasetError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    config = DynamicsNetConfig(transition=args.transition, width=args.width)
+    model = DynamicsNet(config)
+    optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
+    args.out.mkdir(parents=True, exist_ok=True)
+    resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+    resolved["model"] = dc.asdict(config)
+    (args.out / "config.json").write_text(json.dumps(resolved, indent=2))
+    generator = torch.Generator().manual_seed(args.seed)
+    loader = torch.utils.data.DataLoader(
+        train, args.batch_size, shuffle=True, generator=generator, drop_last=True
+    )
+    rows, start = [], time.perf_counter()
+    batches = iter(loader)
+    bar = tqdm(range(args.iterations), desc=f"dynamics-net ({args.transition})", unit="it")
+    for iteration in bar:
+        try:
+            batch = next(batches)
+        except StopIteration:
+            batches = iter(loader)
+            batch = next(batches)
+        model.train()
+        losses = model.sequence_losses(batch)
+        optimizer.zero_grad()
+        losses["loss"].backward()
+        optimizer.step()
+        model.sharpener.step()
+        row = {"iteration": iteration + 1, "wall_s": time.perf_counter() - start}
+        row.update({k: v.item() for k, v in losses.items()})
+        if (iteration + 1) % args.val_every == 0 or iteration + 1 == args.iterations:
+            model.eval()
+            with torch.no_grad():
+                val_batch = next(iter(torch.utils.data.DataLoader(val, 32)))
+                row["val_flow_loss"] = model.sequence_losses(val_batch)["flow_loss"].item()
+            save_dynamics_net(args.out / "checkpoints" / "last.pt", model, iteration + 1, optimizer)
+        rows.append(row)
+        bar.set_postfix_str(f"flow {row['flow_loss']:.3f}")
+    keys = sorted({k for r in rows for k in r})
+    with open(args.out / "metrics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, keys)
+        writer.writeheader()
+        writer.writerows(rows)
+    plot_losses(rows, args.out / "loss.png")
+    model.eval()
+    fit = pose_space_fit(model, val)
+    plot_pose_space(fit, args.out / "pose_space.png")
+    results = {
+        "iterations": args.iterations,
+        "wall_s": rows[-1]["wall_s"],
+        "final_train_flow_loss": rows[-1]["flow_loss"],
+        "final_val_flow_loss": rows[-1].get("val_flow_loss"),
+        "pose_space_fit": {k: v for k, v in fit.items() if not k.startswith("_")},
+    }
+    (args.out / "results.json").write_text(json.dumps(results, indent=2))
+    print(json.dumps(results, indent=2))
+    print(f"run folder: {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

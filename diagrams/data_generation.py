@@ -626,7 +626,8 @@ def _upright_lqr_gain(scenario, upright: np.ndarray) -> np.ndarray:
     from diagrams.model_assets import make_parser
 
     plant = Plant(0.0)
-    ProcessModelDirectives(ModelDirectives(directives=scenario.directives), plant, make_parser(plant))
+    directives = ModelDirectives(directives=scenario.directives)
+    ProcessModelDirectives(directives, plant, make_parser(plant))
     plant.Finalize()
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, upright)

@@ -140,14 +140,21 @@ def main(argv=None) -> int:
         results[model] = []
         for seed in range(args.runs):
             log = None if args.log is None else args.log / f"{model}_{seed}.mcap"
+            config = configs[model]
+            if model == "ground_truth":
+                controller, observer = ground_truth_controller(config, seed), None
+            else:
+                network = load_dynamics_net(getattr(args, f"{model}_checkpoint"))
+                controller, observer = learned_controller(network, config, seed)
             loop = CartPoleLoop(
-                ground_truth_controller(config, seed), log_path=log, meshcat=meshcat
+                controller, observer, cameras=observer is not None, log_path=log, meshcat=meshcat
             )
             try:
                 result = loop.run(np.zeros(4), args.steps)
             finally:
                 loop.close()
-            results[model].append({"seed": seed, **result.summary()})
+            rollouts = [config.samples, config.horizon]
+            results[model].append({"seed": seed, "rollouts": rollouts, **result.summary()})
             trajectories[(model, seed)] = result.states
             for k, (x, u, c) in enumerate(
                 zip(result.states, result.forces, result.costs, strict=True)

@@ -34,7 +34,9 @@ from learned_systems.cartpole_control import (
     LEARNED_MPPI,
     CartPoleLoop,
     ground_truth_controller,
+    learned_controller,
 )
+from learned_systems.dynamics_nets import load_dynamics_net
 
 MODELS = ("ground_truth", "linear", "recurrent")
 THESIS = {

@@ -164,3 +164,27 @@ def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
     result = loop.run(np.zeros(4), steps=5)
     assert result.states.shape == (5, 4) and np.all(np.abs(result.forces) <= MAX_FORCE)
     assert len(result.compute_s) >= 5
+
+
+def test_cartpole_script_runs_ground_truth_and_refuses_a_learned_model_without_checkpoint(
+    tmp_path,
+):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from diagrams.mcap_reader import LogReader
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "cartpole_mppi.py"
+    bad = subprocess.run(
+        [sys.executable, str(script), "--model", "linear"], capture_output=True, text=True
+    )
+    assert bad.returncode == 2 and "--linear-checkpoint" in bad.stderr
+    args = ["--steps", "10", "--samples", "8", "--horizon", "5", "--log", str(tmp_path)]
+    result = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "| ground_truth | 8 | 5 |" in result.stdout
+    for name in ("config.json", "results.json", "table.md", "metrics.csv", "trajectories.png"):
+        assert (tmp_path / name).exists(), name
+    # the initial state and one message per control step
+    assert LogReader(tmp_path / "ground_truth_0.mcap").topics()["/cartpole/state"][1] == 11

@@ -600,7 +600,7 @@ class CartPoleGenerator:
             self.simulator.AdvanceTo((t + 1) * DT)
             states.append(self.plant.GetPositionsAndVelocities(self.plant_context).copy())
         states = np.array(states)
-        frames = [self.scene.render(np.concatenate([x[:2], self.scene_hold])) for x in states]
+        frames = [self.scene.render(x[:2]) for x in states]  # positions: cart x, pole angle
         return {
             "depth": np.array([depth_to_storage(f[0]) for f in frames]),
             "bodies": np.array([f[1] for f in frames]),
@@ -610,10 +610,6 @@ class CartPoleGenerator:
             "commands": np.array(forces),
             "times": np.arange(n) * DT,
         }
-
-    @property
-    def scene_hold(self) -> np.ndarray:
-        return np.zeros(self.scene.plant.num_positions() - 2)
 
 
 def _upright_lqr_gain(scenario, upright: np.ndarray) -> np.ndarray:

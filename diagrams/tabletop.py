@@ -278,11 +278,11 @@ class GraspSensor(LeafSystem):
         self._contacts = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
-        self.DeclareVectorOutputPort(
-            "grasp", 1, lambda c, o: o.SetAtIndex(0, float(self._grasped(c) >= 0))
-        )
-        self.DeclareVectorOutputPort(
+        grasped = self.DeclareVectorOutputPort(
             "grasped_body", 1, lambda c, o: o.SetAtIndex(0, float(self._grasped(c)))
+        )
+        self.DeclareVectorOutputPort(  # from the cached grasped_body: contacts read once
+            "grasp", 1, lambda c, o: o.SetAtIndex(0, float(grasped.Eval(c)[0] >= 0))
         )
 
     def _body(self, geometry_id) -> int:

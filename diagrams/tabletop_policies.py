@@ -69,7 +69,7 @@ class ScriptedPolicy:
     def __call__(self, env: TabletopEnv) -> np.ndarray:
         state = env.true_state()
         if self.stage >= len(self.plan):
-            return self._servo(env, state, state.tcp + [0, 0, 0.0], grip=-1.0, yaw=state.tcp_yaw)
+            return self._servo(env, state, state.tcp, grip=-1.0, yaw=state.tcp_yaw)
         obj, destination = self.plan[self.stage]
         p = state.positions[obj]
         table = TABLE_HEIGHT

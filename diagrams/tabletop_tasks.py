@@ -136,12 +136,13 @@ class TabletopReward(LeafSystem):
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
         )
         self._grasp = self.DeclareVectorInputPort("grasp", 1)
+        self._channel_rows = [self.term_names.index(name) for name in task.channels]
         self.DeclareVectorOutputPort("rewards", len(task.channels), self._calc_rewards)
-        self.DeclareVectorOutputPort("terms", len(self.term_names), self._calc_terms)
+        self._terms = self.DeclareVectorOutputPort("terms", len(self.term_names), self._calc_terms)
 
     def _calc_rewards(self, context, output):
-        state = self.scene_state(context)
-        output.SetFromVector([REWARD_CHANNELS[name](state) for name in self.task.channels])
+        # the channels are among the terms: read them from the (cached) terms port
+        output.SetFromVector(self._terms.Eval(context)[self._channel_rows])
 
     def _calc_terms(self, context, output):
         terms = reward_terms(self.scene_state(context))

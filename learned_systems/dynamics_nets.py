@@ -186,19 +186,15 @@ def pose_space_rollout(
     """An MPPI rollout cost in the learned pose space: Σ_t ‖p_t − p_goal‖² (+ control_cost
     ‖u‖²) along the transition's predictions (thesis: latent-space losses); the transition
     sees the controls times `control_scale`."""
+    from learned_systems.mppi import batched_rollout
+
     p_dim = transition.config.pose_dim
-
-    def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
-        samples, horizon, _ = controls.shape
-        states = state.expand(samples, state.shape[-1]).contiguous()
-        total = torch.zeros(samples, device=controls.device)
-        for t in range(horizon):
-            states = transition(states, control_scale * controls[:, t])
-            total = total + ((states[:, :p_dim] - goal_pose) ** 2).sum(-1)
-            total = total + control_cost * (controls[:, t] ** 2).sum(-1)
-        return total
-
-    return torch.no_grad()(rollout)
+    return batched_rollout(
+        lambda states, controls: transition(states, control_scale * controls),
+        lambda states, controls: (
+            ((states[:, :p_dim] - goal_pose) ** 2).sum(-1) + control_cost * (controls**2).sum(-1)
+        ),
+    )
 
 
 # --------------------------------------------------------------------------- the whole net

@@ -26,3 +26,28 @@ def save_recording(meshcat: Meshcat, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
     return path
+
+
+def recorded_meshcat(enabled: bool) -> Meshcat | None:
+    """For a script's --meshcat: a localhost Meshcat (its URL printed) that records the
+    run for save_recording; None when not `enabled`."""
+    if not enabled:
+        return None
+    meshcat = start_meshcat()
+    print(f"Meshcat: {meshcat.web_url()}")
+    meshcat.StartRecording()
+    return meshcat
+
+
+def write_run_config(folder: str | Path, args, **extra) -> Path:
+    """Creates the run folder and writes its config.json: a script's parsed arguments
+    (an argparse.Namespace; paths as strings) and `extra` entries."""
+    import json
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+    resolved.update(extra)
+    path = folder / "config.json"
+    path.write_text(json.dumps(resolved, indent=2, default=str))
+    return path

@@ -173,9 +173,10 @@ class EndEffectorVelocityCommand(LeafSystem):
 
     Ports: input action (5), commanded_position (9: arm, fingers); output
     velocity_command (9), for the JointVelocityDriver, held for one control period.
+    `offset` (s) delays the sampling within the period (after a controller's update).
     """
 
-    def __init__(self, plant: MultibodyPlant, config: TabletopConfig):
+    def __init__(self, plant: MultibodyPlant, config: TabletopConfig, offset: float = 0.0):
         super().__init__()
         self._plant = plant
         self._context = plant.CreateDefaultContext()
@@ -193,7 +194,7 @@ class EndEffectorVelocityCommand(LeafSystem):
         self._action = self.DeclareVectorInputPort("action", 5)
         self._commanded = self.DeclareVectorInputPort("commanded_position", 9)
         self._velocity = self.DeclareDiscreteState(9)
-        self.DeclarePeriodicDiscreteUpdateEvent(config.control_period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.control_period, offset, self._update)
         self.DeclareStateOutputPort("velocity_command", self._velocity)
 
     def _update(self, context, discrete_state):
@@ -253,12 +254,17 @@ def solve_tcp_pose(
     ik.AddPositionConstraint(tcp, np.zeros(3), world, p - tolerance, p + tolerance)
     ik.AddOrientationConstraint(world, X_WT.rotation(), tcp, RotationMatrix(), tolerance)
     guess = plant.GetPositions(context)
+    # Everything but the arm stays where it is (free objects' quaternions included: left
+    # free, some object yaws kept the solver from converging).
+    arm = [plant.GetJointByName(name).position_start() for name in ARM_JOINTS]
+    others = np.setdiff1d(np.arange(len(guess)), arm)
+    ik.prog().AddBoundingBoxConstraint(guess[others], guess[others], ik.q()[others])
     ik.prog().AddQuadraticErrorCost(np.eye(len(guess)) * 1e-3, guess, ik.q())
     result = Solve(ik.prog(), guess)
+    plant.SetPositions(context, guess)  # the IK evaluates its constraints in `context`
     if not result.is_success():
         return None
-    q = result.GetSolution(ik.q())
-    return np.array([q[plant.GetJointByName(name).position_start()] for name in ARM_JOINTS])
+    return result.GetSolution(ik.q())[arm]
 
 
 class GraspSensor(LeafSystem):

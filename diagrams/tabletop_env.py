@@ -27,7 +27,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from diagrams.mcap_logging import McapFile, encode_raw_image, git_commit
 from diagrams.rewards import SceneState
@@ -56,21 +56,33 @@ from diagrams.tabletop_tasks import (
 )
 
 FEATURES_PER_OBJECT = 16
+CONTROLLER_DELAY = 1e-4
+"""s between a controller's periodic update and the end-effector command's sampling of
+its action (Drake evaluates simultaneous updates from the state before them)."""
 
 
 def make_tabletop_diagram(
-    config: TabletopConfig, task: TabletopTask, meshcat: Meshcat | None = None
+    config: TabletopConfig,
+    task: TabletopTask,
+    meshcat: Meshcat | None = None,
+    controller: LeafSystem | None = None,
 ) -> Diagram:
-    """The physics diagram of `task` (see diagrams.tabletop). Exported ports: action (5) in;
-    rewards (M), terms, proprioception (17), grasp (1), grasped_body (1), body_poses,
-    body_spatial_velocities out."""
+    """The physics diagram of `task` (see diagrams.tabletop). Exported ports: action (5) in
+    (without a controller); rewards (M), terms, proprioception (17), grasp (1),
+    grasped_body (1), body_poses, body_spatial_velocities out.
+
+    `controller`, a system with an `action` (5) output updated once per control period at
+    offset 0, is added as "controller" and drives the end-effector command, which then
+    samples it CONTROLLER_DELAY later in the period; its observation inputs are left for
+    TabletopEnv to feed."""
     scenario = tabletop_scenario(config, task.objects)
     scenario.cameras = {}
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat))
     plant = station.GetSubsystemByName("plant")
     robot = station.robot_name
-    command = builder.AddSystem(EndEffectorVelocityCommand(plant, config))
+    offset = 0.0 if controller is None else CONTROLLER_DELAY
+    command = builder.AddSystem(EndEffectorVelocityCommand(plant, config, offset))
     command.set_name("end_effector_command")
     builder.Connect(
         station.GetOutputPort(f"{robot}.commanded_position"),
@@ -92,7 +104,11 @@ def make_tabletop_diagram(
     builder.Connect(grasp.GetOutputPort("grasp"), reward.GetInputPort("grasp"))
     builder.Connect(station.GetOutputPort("plant_state"), proprio.GetInputPort("state"))
     builder.Connect(grasp.GetOutputPort("grasp"), proprio.GetInputPort("grasp"))
-    builder.ExportInput(command.GetInputPort("action"), "action")
+    if controller is None:
+        builder.ExportInput(command.GetInputPort("action"), "action")
+    else:
+        builder.AddSystem(controller).set_name("controller")
+        builder.Connect(controller.GetOutputPort("action"), command.GetInputPort("action"))
     builder.ExportOutput(reward.GetOutputPort("rewards"), "rewards")
     builder.ExportOutput(reward.GetOutputPort("terms"), "terms")
     builder.ExportOutput(proprio.get_output_port(), "proprioception")
@@ -138,10 +154,14 @@ class TabletopEnv:
         config: TabletopConfig | None = None,
         cameras: bool = True,
         meshcat: Meshcat | None = None,
+        controller: LeafSystem | None = None,
     ):
         self.task = get_task(task) if isinstance(task, str) else task
         self.config = config or TabletopConfig()
-        self.diagram = make_tabletop_diagram(self.config, self.task, meshcat)
+        self.diagram = make_tabletop_diagram(self.config, self.task, meshcat, controller)
+        self.controller = controller
+        self.last_action: np.ndarray | None = None
+        self._observation: dict = {}
         station = self.diagram.GetSubsystemByName("station")
         self.plant = station.GetSubsystemByName("plant")
         self._driver = station.GetSubsystemByName("driver")
@@ -187,12 +207,20 @@ class TabletopEnv:
         self._needs_reset = False
         return self._observe()
 
-    def step(self, action) -> StepResult:
-        """Holds `action` (5, each in [-1, 1]) for one control period."""
+    def step(self, action=None) -> StepResult:
+        """Holds `action` (5, each in [-1, 1]) for one control period; with a controller
+        in the diagram (no `action`), feeds it the last observation (each of its input
+        ports named like an observation entry, images flattened) and lets it act; its
+        action is then in `last_action`."""
         if self._needs_reset:
             raise RuntimeError("call reset() before step(): the episode has ended or not begun")
-        action = check_action(action)
-        self.diagram.GetInputPort("action").FixValue(self.context, action)
+        if self.controller is None:
+            action = check_action(action)
+            self.diagram.GetInputPort("action").FixValue(self.context, action)
+        elif action is not None:
+            raise ValueError("this environment's controller acts; step() takes no action")
+        else:
+            self._feed_controller()
         failure = None
         try:
             # To an exact multiple of the period, as Drake times the periodic events: the
@@ -202,6 +230,10 @@ class TabletopEnv:
             failure = self._instability()
         except RuntimeError as error:  # e.g. the contact solver fails to converge
             failure = f"simulation failed: {error}"
+        if self.controller is not None:
+            self.last_action = self.controller.GetOutputPort("action").Eval(
+                self.controller.GetMyContextFromRoot(self.context)
+            )
         self.steps += 1
         if self.task.colour_switch and self.steps % 2 == 0:
             self._red_looks_blue = self._colour_draw()
@@ -219,6 +251,17 @@ class TabletopEnv:
         terms = dict(zip(self.term_names, self._ports["terms"].Eval(self.context), strict=True))
         rewards = np.array(self._ports["rewards"].Eval(self.context))
         return StepResult(self._observe(), rewards, False, truncated, terms)
+
+    def _feed_controller(self) -> None:
+        context = self.controller.GetMyMutableContextFromRoot(self.context)
+        for k in range(self.controller.num_input_ports()):
+            port = self.controller.get_input_port(k)
+            if port.get_name() not in self._observation:
+                raise ValueError(
+                    f"the controller's input {port.get_name()!r} is not an observation "
+                    f"({', '.join(self._observation)})"
+                )
+            port.FixValue(context, np.ravel(self._observation[port.get_name()]))
 
     # ------------------------------------------------------------------ observations
 
@@ -243,6 +286,7 @@ class TabletopEnv:
             else:
                 size = self.config.image_size
                 observation["images"] = np.zeros((6, size, size), np.uint8)
+        self._observation = observation
         return observation
 
     def render(self) -> np.ndarray:

@@ -66,6 +66,7 @@ class TabletopTask:
 
 def _tasks() -> dict[str, TabletopTask]:
     base = {
+        "Reach-R": ("reach_red",),
         "Lift-R": ("lift_red",),
         "Lift-B": ("lift_blue",),
         "Stack-R": ("stack_red",),

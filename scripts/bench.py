@@ -8,8 +8,10 @@ MCAP logging (and the log's MB per simulated second), data-generation throughput
 with one and two worker processes, the visuomotor control loop's rate for pose-space
 control (SE3-Pose-Nets, Algorithm 2) against observation-space control (SE3-Nets,
 Algorithm 1), the Sawyer tabletop's environment steps per second (and x real time)
-without cameras, with both 64x64 cameras, and with two environment processes, and the
-cart-pole MPPI's command rate with the simulator against Dynamics-Nets' transitions.
+without cameras, with both 64x64 cameras, and with two environment processes, the
+cart-pole MPPI's command rate with the simulator against Dynamics-Nets' transitions, and
+the IVG learner's updates per second (paper and cpu configurations, and what each
+reduction buys) and its actors' environment steps per second.
 `--sections` picks some of them.
 """
 
@@ -156,6 +158,17 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     return rates
 
 
+def calls_per_second(call, repeats: int) -> float:
+    """1 / the median wall time of `repeats` calls of `call()`, after one to warm up."""
+    call()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        call()
+        times.append(time.perf_counter() - start)
+    return 1.0 / float(np.median(times))
+
+
 def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
     """Environment steps (50 ms of simulated time each) per wall second on Lift-R, each
     configuration measured `repeats` times, interleaved (these machines drift by ±30%)."""
@@ -215,13 +228,7 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     from learned_systems.mppi import MPPI
 
     def rate(mppi: MPPI, state: torch.Tensor) -> float:
-        mppi.command(state)  # warm up
-        times = []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            mppi.command(state)
-            times.append(time.perf_counter() - start)
-        return 1.0 / float(np.median(times))
+        return calls_per_second(lambda: mppi.command(state), repeats)
 
     rates = {}
     simulator = SimulatorRollouts(CartPoleCost())
@@ -238,7 +245,51 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     return rates
 
 
-SECTIONS = ("servo", "render", "rtf", "generation", "tabletop", "mppi")
+def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, float]]:
+    """IVG learner updates per second (H = 3, N = 5, random batches: the time does not
+    depend on the data) for the paper and cpu configurations and the steps between them,
+    and actor environment steps per second (policy + environment) against the
+    environment alone with random actions."""
+    from learned_systems.ivg import make_config, random_batch
+    from learned_systems.ivg_training import Acting, Learner, make_env
+
+    variants = {
+        "paper (64x64, widths 32-64, B 32, 6 frames decoded)": make_config("paper"),
+        "paper, 2 frames decoded": make_config("paper", decoded_frames=2),
+        "paper, 32x32 images": make_config("paper", image_size=32),
+        "paper, cpu widths": make_config("cpu", image_size=64, decoded_frames=None, batch_size=32),
+        "cpu (32x32, cpu widths, B 16, 2 frames)": make_config("cpu"),
+        "cpu, state features (no images)": make_config("cpu", pixels=False),
+    }
+    updates = {}
+    for label, config in variants.items():
+        learner = Learner(config)
+        batch = random_batch(config, batch=config.batch_size)
+        updates[label] = calls_per_second(lambda agent=learner, b=batch: agent.update(b), repeats)
+    actors = {}
+    for label, config in (
+        ("state agent (cpu), no cameras", make_config("cpu", pixels=False)),
+        ("pixel agent (cpu), two 32x32 cameras", make_config("cpu")),
+    ):
+        env = make_env("Lift-R", config)
+        acting = Acting(Learner(config).model)
+        rng = np.random.default_rng(0)
+        for name, act in (
+            ("environment alone", lambda o, rng=rng: rng.uniform(-1, 1, 5)),
+            ("with the policy", lambda o, acting=acting: acting(o)[0]),
+        ):
+            observation = env.reset(seed=0)
+            start = time.perf_counter()
+            for _ in range(steps):
+                result = env.step(act(observation))
+                observation = result.observation
+                if result.truncated:
+                    observation = env.reset(seed=1)
+            actors[f"{label}: {name}"] = steps / (time.perf_counter() - start)
+    return updates, actors
+
+
+SECTIONS = ("servo", "render", "rtf", "generation", "tabletop", "mppi", "ivg")
 
 
 def main() -> None:
@@ -272,6 +323,8 @@ def main() -> None:
         for label, hz in rates.items():
             print(f"{label:<40}{hz:>8.1f}{hz / base:>22.2f}")
         print()
+    if "ivg" in args.sections:
+        ivg_section(args)
     if "servo" in args.sections:
         servo_section(args)
     if "render" in args.sections:
@@ -280,6 +333,21 @@ def main() -> None:
         rtf_section(args)
     if "generation" in args.sections:
         generation_section(args)
+
+
+def ivg_section(args) -> None:
+    import torch
+
+    updates, actors = ivg_rates(args.repeats, args.tabletop_steps)
+    print(f"IVG learner, updates per second ({torch.get_num_threads()} torch threads)")
+    base = next(iter(updates.values()))
+    print(f"{'configuration':<56}{'updates/s':>10}{'x paper':>9}")
+    for label, rate in updates.items():
+        print(f"{label:<56}{rate:>10.2f}{rate / base:>9.1f}")
+    print("IVG actor, environment steps per second (Lift-R)")
+    for label, rate in actors.items():
+        print(f"{label:<56}{rate:>10.1f}")
+    print()
 
 
 def servo_section(args) -> None:

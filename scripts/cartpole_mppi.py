@@ -28,7 +28,7 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.cartpole import DT
-from diagrams.meshcat_tools import save_recording, start_meshcat
+from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.cartpole_control import (
     GROUND_TRUTH_MPPI,
     LEARNED_MPPI,
@@ -115,10 +115,7 @@ def plot(trajectories: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    meshcat = start_meshcat() if args.meshcat else None
-    if meshcat is not None:
-        print(f"Meshcat: {meshcat.web_url()}")
-        meshcat.StartRecording()
+    meshcat = recorded_meshcat(args.meshcat)
     configs = {
         "ground_truth": dc.replace(
             GROUND_TRUTH_MPPI,
@@ -132,10 +129,7 @@ def main(argv=None) -> int:
     }
     configs["recurrent"] = configs["linear"]
     if args.log is not None:
-        args.log.mkdir(parents=True, exist_ok=True)
-        resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
-        resolved["mppi"] = {m: dc.asdict(configs[m]) for m in args.model}
-        (args.log / "config.json").write_text(json.dumps(resolved, indent=2))
+        write_run_config(args.log, args, mppi={m: dc.asdict(configs[m]) for m in args.model})
     results, trajectories, rows = {}, {}, []
     bar = tqdm(total=len(args.model) * args.runs, desc="runs", unit="run")
     for model in args.model:

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from diagrams.meshcat_tools import save_recording, start_meshcat
+from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.servo import ServoConfig
 from learned_systems.training import CheckpointError, resolve_device
 from learned_systems.visuomotor import (
@@ -173,15 +173,9 @@ def main(argv=None) -> int:
         tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg)
     else:
         tasks = [ServoTask(args.start_q, args.goal_q)]
-    meshcat = start_meshcat() if args.meshcat else None
-    if meshcat is not None:
-        print(f"Meshcat: {meshcat.web_url()}")
-        meshcat.StartRecording()
+    meshcat = recorded_meshcat(args.meshcat)
     if args.log is not None:
-        args.log.mkdir(parents=True, exist_ok=True)
-        config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
-        config["tasks_list"] = [dc.asdict(t) for t in tasks]
-        (args.log / "config.json").write_text(json.dumps(config, indent=2))
+        write_run_config(args.log, args, tasks_list=[dc.asdict(t) for t in tasks])
     image_period = args.log_image_period or (1 / 30 if args.tasks is None else 1.0)
     results, curves = {}, {}
     rows = []

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from diagrams.meshcat_tools import save_recording, start_meshcat
+from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from diagrams.tabletop import TabletopConfig
 from diagrams.tabletop_env import EpisodeRecorder, TabletopEnv
 from diagrams.tabletop_policies import POLICIES, make_policy
@@ -149,15 +149,9 @@ def save_frames(frames: list[np.ndarray], path: Path) -> None:
 def main(argv=None) -> int:
     args = parse_args(argv)
     config = TabletopConfig(episode_steps=args.episode_steps)
-    meshcat = start_meshcat() if args.meshcat else None
-    if meshcat is not None:
-        print(f"Meshcat: {meshcat.web_url()}")
-        meshcat.StartRecording()
+    meshcat = recorded_meshcat(args.meshcat)
     if args.log is not None:
-        args.log.mkdir(parents=True, exist_ok=True)
-        resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
-        resolved["tabletop_config"] = dc.asdict(config)
-        (args.log / "config.json").write_text(json.dumps(resolved, indent=2))
+        write_run_config(args.log, args, tabletop_config=dc.asdict(config))
     episodes, frames = [], []
     bar = tqdm(total=len(args.task) * args.episodes, desc="episodes", unit="ep")
     for task in args.task:

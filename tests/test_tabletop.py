@@ -9,6 +9,7 @@ from diagrams.tabletop import (
     TABLE_HEIGHT,
     TabletopConfig,
     gripper_down,
+    solve_tcp_pose,
     tcp_yaw,
 )
 from diagrams.tabletop_env import TabletopEnv, check_action
@@ -58,6 +59,21 @@ def test_reset_places_objects_on_the_work_area_and_the_hand_above(lift_env):
     a = lift_env.reset(seed=7)["features"]
     b = lift_env.reset(seed=7)["features"]
     assert np.array_equal(a, b)
+
+
+def test_tcp_ik_leaves_the_context_alone_and_every_start_is_reachable(lift_env):
+    # Drake's IK evaluates in the context it is given: a failed solve used to leave its
+    # last iterate there, the next tries started from it, and a reset could fail.
+    plant, context = lift_env.plant, lift_env._plant_context
+    lift_env.reset(seed=0)
+    before = plant.GetPositions(context).copy()
+    unreachable = RigidTransform(gripper_down(0.0), [2.0, 0.0, 0.9])
+    assert solve_tcp_pose(plant, context, unreachable) is None
+    np.testing.assert_array_equal(plant.GetPositions(context), before)
+    reachable = RigidTransform(gripper_down(0.0), [0.65, 0.0, 0.9])
+    assert solve_tcp_pose(plant, context, reachable) is not None
+    np.testing.assert_array_equal(plant.GetPositions(context), before)
+    lift_env.reset(seed=1815655709)  # failed before (an IVG actor's 69th episode)
 
 
 def test_resting_cubes_stay_put_for_ten_seconds_and_a_dropped_cube_does_not_bounce(lift_env):

@@ -1,0 +1,594 @@
+"""The IVG learning system (thesis Alg. 3, 4.5.4): actors that run the current policy in
+tabletop environments, a replay of H + N step sequences, and a learner.
+
+    run = train(TrainSpec(task="Reach-R", config=make_config("cpu", pixels=False)), "runs/x")
+
+Actors are processes (spawned: no Drake or GL state is shared) when `actors >= 1`; each
+copies the learner's latest parameters (a shared-memory model, versioned) at the start of
+every episode and sends its finished episodes back through a queue. With `actors = 0` the
+learner collects episodes itself between updates (deterministic; used by the tests). The
+actor encodes the last H observations afresh at every step, as the learner encodes its
+histories, so the policy sees the same kind of latent in both.
+
+A run folder holds config.json, episodes.csv (one row per finished episode: actor,
+return, environment steps, wall time, parameter version), metrics.csv (learner losses),
+checkpoints/latest.pt (model, target, optimisers, counters; `resume=True` continues from
+it, with an empty replay) and learning_curves.png (return against environment steps and
+wall time), and eval/ (greedy episodes of the final policy in the tabletop diagram:
+eval.csv, summary.json, MCAP logs, video.png, predictions.png for pixel agents).
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import dataclasses as dc
+import json
+import queue
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.multiprocessing as mp
+from tqdm import tqdm
+
+from learned_systems.ivg import IVGConfig, IVGModel, losses
+
+CHECKPOINT_FORMAT = "structdyn-ivg"
+TRANSFERRED = ("encoder.", "transition.", "decoder.")
+"""The parts of a trained agent a new task starts from (thesis 4.5.7)."""
+
+
+@dc.dataclass
+class TrainSpec:
+    """What to train and for how long."""
+
+    task: str = "Reach-R"
+    config: IVGConfig = dc.field(default_factory=IVGConfig)
+    actors: int = 1
+    """Actor processes; 0 = the learner collects episodes itself."""
+    env_steps: int = 100_000
+    """Stop after this many environment steps in all..."""
+    wall_time: float = float("inf")
+    """... or after this many seconds."""
+    replay_capacity: int = 100_000
+    """Sequences of H + N steps the replay holds."""
+    warmup_sequences: int = 500
+    """No update before the replay holds this many sequences."""
+    max_update_ratio: float = 1.0
+    """At most this many learner updates per environment step (0: no limit)."""
+    episode_steps: int = 200
+    checkpoint_period: float = 120.0
+    """Seconds between checkpoints."""
+    metrics_period: int = 25
+    """Learner updates between rows of metrics.csv."""
+    eval_episodes: int = 5
+    """Greedy episodes in the tabletop diagram at the end (learned_systems.ivg_system)."""
+    seed: int = 0
+    device: str = "cpu"
+
+
+# ---------------------------------------------------------------------------- replay
+
+
+class ReplayBuffer:
+    """Whole episodes, sampled as uniformly random sequences of `length` consecutive steps;
+    the oldest episodes leave while more than `capacity` sequences are held."""
+
+    def __init__(self, capacity: int, length: int, seed: int = 0):
+        self.capacity, self.length = capacity, length
+        self.episodes: collections.deque[dict] = collections.deque()
+        self.num_sequences = 0
+        self.rng = np.random.default_rng(seed)
+
+    def _count(self, episode: dict) -> int:
+        return max(0, len(episode["actions"]) - self.length + 1)
+
+    def add(self, episode: dict) -> None:
+        if self._count(episode) == 0:
+            return
+        self.episodes.append(episode)
+        self.num_sequences += self._count(episode)
+        while self.num_sequences > self.capacity and len(self.episodes) > 1:
+            self.num_sequences -= self._count(self.episodes.popleft())
+
+    def sample(self, batch_size: int, device="cpu") -> dict:
+        """A batch of sequences as tensors (see learned_systems.ivg); images in [0, 1]."""
+        counts = np.array([self._count(e) for e in self.episodes])
+        picks = self.rng.choice(len(counts), size=batch_size, p=counts / counts.sum())
+        starts = [int(self.rng.integers(counts[k])) for k in picks]
+        window = [(self.episodes[k], s) for k, s in zip(picks, starts, strict=True)]
+
+        def stack(key):
+            return torch.as_tensor(np.stack([e[key][s : s + self.length] for e, s in window]))
+
+        observations = {k: stack(k).float() for k in ("proprio", "features") if k in window[0][0]}
+        if "images" in window[0][0]:
+            observations["images"] = stack("images").to(device).float() / 255.0
+        return {
+            "observations": {k: v.to(device) for k, v in observations.items()},
+            "actions": stack("actions").float().to(device),
+            "rewards": stack("rewards").float().to(device),
+            "behaviour_log_prob": stack("log_prob").float().to(device),
+            "task": torch.tensor([e["task"] for e, _ in window], device=device),
+        }
+
+
+# ---------------------------------------------------------------------------- acting
+
+
+class Acting:
+    """The agent's policy at run time: encodes the last H observations (from a zero LSTM
+    state, as the learner encodes its histories) and samples (or, `greedy`, takes the
+    mean of) the Gaussian policy. Actions to the environment are clipped to [-1, 1]."""
+
+    def __init__(self, model: IVGModel, greedy: bool = False, seed: int = 0):
+        self.model, self.greedy = model, greedy
+        self.generator = torch.Generator().manual_seed(seed)
+        self.embeddings: collections.deque = collections.deque(maxlen=model.config.history)
+
+    def reset(self) -> None:
+        self.embeddings.clear()
+
+    @torch.no_grad()
+    def __call__(self, observation: dict, task: int = 0) -> tuple[np.ndarray, np.ndarray, float]:
+        """(action for the environment, raw sample, its log-probability)."""
+        model = self.model
+        tensors = observation_tensors(observation, model.config)
+        self.embeddings.append(model.encoder.embed(tensors))
+        state = model.encoder.initial_state(1)
+        for embedding in self.embeddings:
+            state = model.encoder.step(embedding, state)
+        task_onehot = model.task_onehot(torch.tensor([task]))
+        dist = model.policy(state[0], task_onehot)
+        if self.greedy:
+            sample = dist.mean
+        else:
+            noise = torch.randn(dist.mean.shape, generator=self.generator)
+            sample = dist.mean + dist.stddev * noise
+        log_prob = float(dist.log_prob(sample).sum())
+        sample = sample[0].numpy()
+        return np.clip(sample, -1.0, 1.0), sample, log_prob
+
+
+def observation_tensors(observation: dict, config: IVGConfig) -> dict:
+    """One environment observation as a batch of one, as the model reads it."""
+    out = {"proprio": torch.as_tensor(observation["proprio"], dtype=torch.float32)[None]}
+    if config.pixels:
+        out["images"] = torch.as_tensor(observation["images"], dtype=torch.float32)[None] / 255.0
+    else:
+        out["features"] = torch.as_tensor(observation["features"], dtype=torch.float32)[None]
+    return out
+
+
+def make_env(task: str, config: IVGConfig, episode_steps: int = 200):
+    from diagrams.tabletop import TabletopConfig
+    from diagrams.tabletop_env import TabletopEnv
+
+    env_config = TabletopConfig(image_size=config.image_size, episode_steps=episode_steps)
+    return TabletopEnv(task, env_config, cameras=config.pixels)
+
+
+def run_episode(env, acting: Acting, seed: int, task: int = 0, record=None) -> dict:
+    """One episode with `acting`; returns its data (numpy arrays, see ReplayBuffer) and
+    statistics. `record(observation, action, result)` is called at every step if given."""
+    observation = env.reset(seed=seed)
+    acting.reset()
+    data = collections.defaultdict(list)
+    episode_return, failure = 0.0, None
+    while True:
+        action, sample, log_prob = acting(observation, task)
+        for key in ("proprio", "features", "images"):
+            if key in observation and (key != "images" or acting.model.config.pixels):
+                data[key].append(observation[key])
+        result = env.step(action)
+        if record is not None:
+            record(observation, action, result)
+        data["actions"].append(sample.astype(np.float32))
+        data["rewards"].append(result.rewards.astype(np.float32))
+        data["log_prob"].append(np.float32(log_prob))
+        episode_return += float(result.rewards[task])
+        observation = result.observation
+        if result.terminated or result.truncated:
+            failure = result.failure
+            break
+    episode = {k: np.stack(v) for k, v in data.items()}
+    if not acting.model.config.pixels:
+        episode.pop("images", None)
+    episode["task"] = task
+    return {
+        "data": episode,
+        "task": task,
+        "return": episode_return,
+        "steps": len(data["actions"]),
+        "failure": failure,
+    }
+
+
+def actor_process(index: int, spec: TrainSpec, shared: IVGModel, version, lock, episodes, stop):
+    """Runs episodes until `stop` is set, sending each to `episodes`. An episode that
+    raises is reported ({"error": ...}) and skipped; MAX_ACTOR_ERRORS in a row end the
+    actor."""
+    torch.set_num_threads(1)
+    env = make_env(spec.task, spec.config, spec.episode_steps)
+    model = IVGModel(spec.config)
+    acting = Acting(model, seed=spec.seed * 1000 + index)
+    rng = np.random.default_rng([spec.seed, index])
+    count, errors = 0, 0
+    while not stop.is_set() and errors < MAX_ACTOR_ERRORS:
+        with lock:
+            model.load_state_dict(shared.state_dict())
+            params = version.value
+        task = int(rng.integers(spec.config.num_rewards))
+        seed = int(rng.integers(2**31))
+        try:
+            result = run_episode(env, acting, seed=seed, task=task)
+        except Exception as error:  # reported to the learner, which logs it
+            errors += 1
+            episodes.put({"error": f"actor {index}, episode seed {seed}: {error!r}"})
+            continue
+        errors = 0
+        result.update(actor=index, version=params, episode=count)
+        count += 1
+        episodes.put(result)
+
+
+MAX_ACTOR_ERRORS = 10
+
+
+# ---------------------------------------------------------------------------- learning
+
+
+class Learner:
+    """The online and target networks, the two optimisers (model: everything but the
+    policy, on the model loss; policy: on the policy loss) and the update counter."""
+
+    def __init__(self, config: IVGConfig, device="cpu"):
+        self.config, self.device = config, torch.device(device)
+        self.model = IVGModel(config).to(self.device)
+        self.target = IVGModel(config).to(self.device)
+        self.target.load_state_dict(self.model.state_dict())
+        self.target.requires_grad_(False)
+        self.model_optimizer = torch.optim.Adam(self.model.model_parameters(), config.learning_rate)
+        self.policy_optimizer = torch.optim.Adam(
+            self.model.policy.parameters(), config.learning_rate
+        )
+        self.updates = 0
+
+    def update(self, batch: dict) -> dict[str, float]:
+        out = losses(self.model, self.target, batch)
+        model_params = self.model.model_parameters()
+        policy_params = list(self.model.policy.parameters())
+        model_grads = torch.autograd.grad(out["model"], model_params, allow_unused=True)
+        policy_grads = torch.autograd.grad(out["policy"], policy_params)
+        for params, grads, optimizer in (
+            (model_params, model_grads, self.model_optimizer),
+            (policy_params, policy_grads, self.policy_optimizer),
+        ):
+            for p, g in zip(params, grads, strict=True):
+                p.grad = g
+            torch.nn.utils.clip_grad_norm_(params, 40.0)
+            optimizer.step()
+        self.updates += 1
+        if self.updates % self.config.target_period == 0:
+            self.target.load_state_dict(self.model.state_dict())
+        return {k: float(v.detach()) for k, v in out.items()}
+
+    def state(self) -> dict:
+        return {
+            "model": self.model.state_dict(),
+            "target": self.target.state_dict(),
+            "model_optimizer": self.model_optimizer.state_dict(),
+            "policy_optimizer": self.policy_optimizer.state_dict(),
+            "updates": self.updates,
+        }
+
+    def load_state(self, state: dict) -> None:
+        self.model.load_state_dict(state["model"])
+        self.target.load_state_dict(state["target"])
+        self.model_optimizer.load_state_dict(state["model_optimizer"])
+        self.policy_optimizer.load_state_dict(state["policy_optimizer"])
+        self.updates = state["updates"]
+
+    def transfer_from(self, checkpoint_path: str | Path) -> list[str]:
+        """Starts from the encoder, transition and decoder of another run's checkpoint
+        (thesis 4.5.7); returns the names of the copied tensors."""
+        source = load_checkpoint(checkpoint_path)["learner"]["model"]
+        own = self.model.state_dict()
+        copied = [k for k in source if k.startswith(TRANSFERRED)]
+        for k in copied:
+            if own[k].shape != source[k].shape:
+                raise ValueError(
+                    f"cannot transfer {k}: shape {tuple(source[k].shape)} != {tuple(own[k].shape)}"
+                )
+            own[k] = source[k]
+        self.model.load_state_dict(own)
+        self.target.load_state_dict(own)
+        return copied
+
+
+def save_checkpoint(path: Path, learner: Learner, spec: TrainSpec, counters: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_suffix(".tmp")
+    torch.save(
+        {
+            "format": CHECKPOINT_FORMAT,
+            "config": dc.asdict(spec.config),
+            "task": spec.task,
+            "learner": learner.state(),
+            "counters": counters,
+        },
+        temporary,
+    )
+    temporary.replace(path)
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as error:  # torch raises many kinds for a bad file
+        raise ValueError(f"cannot read checkpoint {str(path)!r}: {error}") from error
+    if not isinstance(checkpoint, dict) or checkpoint.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{str(path)!r} is not a structdyn IVG checkpoint")
+    return checkpoint
+
+
+def load_agent(path: str | Path) -> tuple[IVGModel, dict]:
+    """(trained model in eval mode, checkpoint) from a run's checkpoint file."""
+    checkpoint = load_checkpoint(path)
+    model = IVGModel(IVGConfig(**checkpoint["config"]))
+    model.load_state_dict(checkpoint["learner"]["model"])
+    return model.eval(), checkpoint
+
+
+class _CsvLog:
+    def __init__(self, path: Path, fields: list[str]):
+        new = not path.exists()
+        self.file = open(path, "a", newline="")
+        self.writer = csv.DictWriter(self.file, fields, extrasaction="ignore")
+        if new:
+            self.writer.writeheader()
+
+    def write(self, row: dict) -> None:
+        self.writer.writerow(row)
+        self.file.flush()
+
+
+EPISODE_FIELDS = [
+    "episode",
+    "actor",
+    "task",
+    "return",
+    "steps",
+    "env_steps",
+    "wall_time",
+    "version",
+    "failure",
+]
+METRIC_FIELDS = [
+    "updates",
+    "env_steps",
+    "wall_time",
+    "model",
+    "policy",
+    "proprio",
+    "features",
+    "image",
+    "consistency",
+    "reward",
+    "value",
+    "q",
+    "objective",
+    "rho",
+    "updates_per_s",
+]
+
+
+def train(
+    spec: TrainSpec,
+    run_dir: str | Path,
+    resume: bool = False,
+    transfer: str | None = None,
+    progress: bool = True,
+) -> Path:
+    """Trains an IVG agent (see module doc) into `run_dir`; returns the run folder."""
+    run = Path(run_dir)
+    checkpoint_path = run / "checkpoints" / "latest.pt"
+    if (run / "config.json").exists() and not resume:
+        raise FileExistsError(f"{run} already holds a run; pass resume=True to continue it")
+    run.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(spec.seed)
+    learner = Learner(spec.config, spec.device)
+    counters = {"env_steps": 0, "episodes": 0, "wall_time": 0.0}
+    if resume and checkpoint_path.exists():
+        checkpoint = load_checkpoint(checkpoint_path)
+        learner.load_state(checkpoint["learner"])
+        counters = checkpoint["counters"]
+    elif transfer:
+        copied = learner.transfer_from(transfer)
+        counters["transferred"] = len(copied)
+    (run / "config.json").write_text(
+        json.dumps(
+            {"spec": dc.asdict(spec), "resumed_at": counters, "transfer": transfer},
+            indent=1,
+            default=str,
+        )
+    )
+    episodes_log = _CsvLog(run / "episodes.csv", EPISODE_FIELDS)
+    metrics_log = _CsvLog(run / "metrics.csv", METRIC_FIELDS)
+    replay = ReplayBuffer(spec.replay_capacity, spec.config.sequence_length, spec.seed)
+    start = time.monotonic() - counters["wall_time"]
+    bar = tqdm(
+        total=spec.env_steps,
+        initial=counters["env_steps"],
+        unit="step",
+        desc="env steps",
+        disable=not progress,
+    )
+
+    def receive(result: dict) -> None:
+        if "error" in result:
+            counters["actor_errors"] = counters.get("actor_errors", 0) + 1
+            tqdm.write(f"warning: episode lost: {result['error']}")
+            return
+        replay.add(result["data"])
+        counters["env_steps"] += result["steps"]
+        counters["episodes"] += 1
+        counters["wall_time"] = time.monotonic() - start
+        episodes_log.write(
+            {
+                **result,
+                "episode": counters["episodes"],
+                "env_steps": counters["env_steps"],
+                "wall_time": round(counters["wall_time"], 2),
+            }
+        )
+        bar.update(result["steps"])
+        bar.set_postfix(ret=f"{result['return']:.1f}", updates=learner.updates)
+
+    def may_update() -> bool:
+        ratio_ok = (
+            not spec.max_update_ratio
+            or learner.updates < spec.max_update_ratio * counters["env_steps"]
+        )
+        return replay.num_sequences >= spec.warmup_sequences and ratio_ok
+
+    def done() -> bool:
+        return counters["env_steps"] >= spec.env_steps or time.monotonic() - start >= spec.wall_time
+
+    last_checkpoint, window = time.monotonic(), (time.monotonic(), learner.updates)
+
+    def learn_step() -> None:
+        nonlocal last_checkpoint, window
+        out = learner.update(replay.sample(spec.config.batch_size, learner.device))
+        if learner.updates % spec.metrics_period == 0:
+            now = time.monotonic()
+            rate = (learner.updates - window[1]) / max(now - window[0], 1e-9)
+            window = (now, learner.updates)
+            metrics_log.write(
+                {
+                    **out,
+                    "updates": learner.updates,
+                    "env_steps": counters["env_steps"],
+                    "wall_time": round(now - start, 2),
+                    "updates_per_s": round(rate, 3),
+                }
+            )
+        if time.monotonic() - last_checkpoint > spec.checkpoint_period:
+            counters["wall_time"] = time.monotonic() - start
+            save_checkpoint(checkpoint_path, learner, spec, counters)
+            last_checkpoint = time.monotonic()
+
+    if spec.actors == 0:
+        acting = Acting(learner.model, seed=spec.seed)
+        rng = np.random.default_rng(spec.seed + counters["episodes"])
+        while not done():
+            task = int(rng.integers(spec.config.num_rewards))
+            env = _inline_env(spec)
+            result = run_episode(env, acting, seed=int(rng.integers(2**31)), task=task)
+            receive({**result, "actor": 0, "version": learner.updates})
+            while may_update() and not done():
+                learn_step()
+    else:
+        ctx = mp.get_context("spawn")
+        shared = IVGModel(spec.config)
+        shared.load_state_dict(learner.model.state_dict())
+        shared.share_memory()
+        version, lock = ctx.Value("l", learner.updates), ctx.Lock()
+        episodes, stop = ctx.Queue(), ctx.Event()
+        workers = [
+            ctx.Process(
+                target=actor_process,
+                args=(k, spec, shared, version, lock, episodes, stop),
+                daemon=True,
+            )
+            for k in range(spec.actors)
+        ]
+        for worker in workers:
+            worker.start()
+        try:
+            while not done():
+                try:
+                    while True:
+                        receive(episodes.get(block=not may_update(), timeout=1.0))
+                except queue.Empty:
+                    pass
+                if not any(w.is_alive() for w in workers):
+                    raise RuntimeError("every actor process has died; see their error output above")
+                if may_update():
+                    learn_step()
+                    with lock:
+                        shared.load_state_dict(learner.model.state_dict())
+                        version.value = learner.updates
+        finally:
+            stop.set()
+            for worker in workers:
+                worker.join(timeout=30)
+                if worker.is_alive():
+                    worker.terminate()
+    bar.close()
+    counters["wall_time"] = time.monotonic() - start
+    counters["updates"] = learner.updates
+    save_checkpoint(checkpoint_path, learner, spec, counters)
+    plot_learning_curves(run)
+    if spec.eval_episodes:
+        from learned_systems.ivg_system import evaluate_agent
+
+        summary = evaluate_agent(
+            learner.model,
+            spec.task,
+            spec.eval_episodes,
+            out=run / "eval",
+            episode_steps=spec.episode_steps,
+            progress=progress,
+        )
+        (run / "eval" / "summary.json").write_text(json.dumps(summary, indent=1))
+    return run
+
+
+_ENVS: dict = {}
+
+
+def _inline_env(spec: TrainSpec):
+    key = (spec.task, spec.config.pixels, spec.config.image_size, spec.episode_steps)
+    if key not in _ENVS:
+        _ENVS[key] = make_env(spec.task, spec.config, spec.episode_steps)
+    return _ENVS[key]
+
+
+def plot_learning_curves(run: Path, smooth: int = 10) -> Path | None:
+    """learning_curves.png: episode return against environment steps and wall time (the
+    raw returns and a running mean over `smooth` episodes)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(run / "episodes.csv")))
+    if not rows:
+        return None
+    returns = np.array([float(r["return"]) for r in rows])
+    mean = (
+        np.convolve(returns, np.ones(smooth) / smooth, mode="valid")
+        if len(returns) >= smooth
+        else returns
+    )
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5), sharey=True)
+    for ax, key, label in (
+        (axes[0], "env_steps", "environment steps"),
+        (axes[1], "wall_time", "wall time (s)"),
+    ):
+        x = np.array([float(r[key]) for r in rows])
+        ax.plot(x, returns, ".", alpha=0.3)
+        ax.plot(x[len(x) - len(mean) :], mean)
+        ax.set(xlabel=label)
+    axes[0].set(
+        ylabel="episode return",
+        title=f"{json.loads((run / 'config.json').read_text())['spec']['task']}",
+    )
+    fig.tight_layout()
+    path = run / "learning_curves.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

@@ -1,0 +1,85 @@
+#!/usr/bin/env python3
+"""Evaluate a trained IVG agent: its policy runs as a LeafSystem in the Sawyer tabletop
+diagram (learned_systems.ivg_system), greedy (the Gaussian's mean).
+
+Examples:
+  python scripts/evaluate_policy.py --checkpoint runs/ivg_reach/checkpoints/latest.pt \\
+      --episodes 10 --log runs/ivg_reach/eval
+  python scripts/evaluate_policy.py --checkpoint ... --episodes 1 --meshcat --realtime 1
+
+Prints each episode's return and their mean. The run folder (--log DIR) holds
+config.json, eval.csv, the MCAP log of every episode (cameras, proprioception, actions,
+reward terms), video.png (both cameras every 2 s of the first episode) and, for a pixel
+agent, predictions.png: the first episode's frames against the model's open-loop
+predictions (H context frames reconstructed from the encoder, then N imagined from the
+true actions); meshcat.html with --meshcat.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from learned_systems.ivg_system import evaluate_agent
+from learned_systems.ivg_training import load_agent
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--checkpoint", required=True, type=Path)
+    p.add_argument("--task", help="default: the task the agent was trained on")
+    p.add_argument("--task-id", type=int, default=0, help="reward channel of a multi-task agent")
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--episode-steps", type=int, default=200)
+    p.add_argument("--seed", type=int, default=10_000, help="episode i uses seed + i")
+    p.add_argument("--no-video", action="store_true", help="no cameras for a state agent")
+    p.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    p.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
+    p.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    args = p.parse_args(argv)
+    if args.episodes < 1 or args.episode_steps < 1:
+        p.error("--episodes and --episode-steps must be at least 1")
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        model, checkpoint = load_agent(args.checkpoint)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    task = args.task or checkpoint["task"]
+    meshcat = recorded_meshcat(args.meshcat)
+    if args.log is not None:
+        write_run_config(
+            args.log, args, task=task, agent=checkpoint["config"], counters=checkpoint["counters"]
+        )
+    summary = evaluate_agent(
+        model,
+        task,
+        args.episodes,
+        args.seed,
+        args.log,
+        args.task_id,
+        video=not args.no_video,
+        meshcat=meshcat,
+        realtime=args.realtime,
+        episode_steps=args.episode_steps,
+    )
+    for k, value in enumerate(summary["returns"]):
+        print(f"episode {k} (seed {args.seed + k}): return {value:.2f}")
+    print(
+        f"{task}: return {summary['mean']:.2f} ± {summary['std']:.2f} over {args.episodes} episodes"
+    )
+    if args.log is not None:
+        if meshcat is not None:
+            save_recording(meshcat, args.log / "meshcat.html")
+        print(f"run folder: {args.log}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+#!/usr/bin/env python3
+"""Train an Imagined Value Gradients agent (thesis ch. 4) on a tabletop task.
+
+Examples:
+  python scripts/train_ivg.py --task Reach-R --config cpu --observations state \\
+      --actors 1 --env-steps 60000 --out runs/ivg_reach
+  python scripts/train_ivg.py --task Reach-R --config cpu --observations state \\
+      --policy-horizon 0 --out runs/svg0_reach          # SVG(0)
+  python scripts/train_ivg.py --task Stack-R --config paper --actors 8 --device cuda \\
+      --out runs/ivg_stack                               # the thesis's set-up, for a GPU
+  python scripts/train_ivg.py --task Lift-R --transfer runs/ivg_stack/checkpoints/latest.pt \\
+      --out runs/ivg_lift_transfer                       # thesis 4.5.7
+
+The run folder (see learned_systems.ivg_training) holds config.json, episodes.csv,
+metrics.csv, checkpoints/latest.pt, learning_curves.png and eval/ (greedy episodes of the
+final policy); --resume continues a run from its checkpoint (with an empty replay).
+Evaluate again with scripts/evaluate_policy.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import torch
+
+from diagrams.tabletop_env import FEATURES_PER_OBJECT
+from diagrams.tabletop_tasks import TASKS, get_task
+from learned_systems.ivg import CONFIGS, make_config
+from learned_systems.ivg_training import TrainSpec, load_checkpoint, train
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--task", default="Reach-R", choices=list(TASKS))
+    p.add_argument("--config", default="cpu", choices=list(CONFIGS))
+    p.add_argument(
+        "--observations",
+        default="pixels",
+        choices=["pixels", "state"],
+        help="images + proprioception, or object features + proprioception",
+    )
+    p.add_argument(
+        "--policy-horizon",
+        type=int,
+        default=None,
+        help="N of the value gradient (default: the config's, 5); 0 = SVG(0)",
+    )
+    p.add_argument("--actors", type=int, default=1, help="actor processes (0: in the learner)")
+    p.add_argument("--env-steps", type=int, default=100_000)
+    p.add_argument("--hours", type=float, default=None, help="stop after this wall time")
+    p.add_argument("--warmup", type=int, default=500, help="sequences before the first update")
+    p.add_argument(
+        "--update-ratio",
+        type=float,
+        default=1.0,
+        help="at most this many updates per environment step (0: no limit)",
+    )
+    p.add_argument("--episode-steps", type=int, default=200)
+    p.add_argument("--eval-episodes", type=int, default=5, help="greedy episodes at the end")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--transfer", help="start from this checkpoint's encoder/transition/decoder")
+    return p.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    torch.set_num_threads(1)
+    task = get_task(args.task)
+    overrides = {
+        "pixels": args.observations == "pixels",
+        "feature_size": FEATURES_PER_OBJECT * len(task.objects),
+        "num_rewards": len(task.channels),
+    }
+    if args.policy_horizon is not None:
+        overrides["policy_horizon"] = args.policy_horizon
+    if args.transfer:
+        load_checkpoint(args.transfer)  # a bad file fails before any process starts
+    spec = TrainSpec(
+        task=args.task,
+        config=make_config(args.config, **overrides),
+        actors=args.actors,
+        env_steps=args.env_steps,
+        wall_time=args.hours * 3600 if args.hours else float("inf"),
+        warmup_sequences=args.warmup,
+        max_update_ratio=args.update_ratio,
+        episode_steps=args.episode_steps,
+        eval_episodes=args.eval_episodes,
+        seed=args.seed,
+        device=args.device,
+    )
+    try:
+        run = train(spec, args.out, resume=args.resume, transfer=args.transfer)
+    except (FileExistsError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"run folder: {run}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,407 @@
+"""Imagined Value Gradients: V-trace, the value-gradient objective, the model and policy
+losses, replay, actors and learner, checkpoints, and the policy as a LeafSystem."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from learned_systems.ivg import (
+    IVGModel,
+    imagined_value,
+    kl_penalty,
+    losses,
+    make_config,
+    random_batch,
+    vtrace_targets,
+)
+from learned_systems.ivg_training import (
+    Acting,
+    Learner,
+    ReplayBuffer,
+    TrainSpec,
+    load_agent,
+    load_checkpoint,
+    save_checkpoint,
+    train,
+)
+
+TINY = dict(
+    pixels=False,
+    proprio_hidden=16,
+    encoder_hidden=16,
+    latent_size=8,
+    transition_hidden=16,
+    decoder_hidden=16,
+    head_hidden=16,
+    policy_hidden=16,
+    batch_size=4,
+)
+
+
+def tiny_config(**overrides):
+    return make_config("cpu", **{**TINY, **overrides})
+
+
+def t(values):
+    return torch.tensor([values], dtype=torch.float64)
+
+
+# ---------------------------------------------------------------------------- V-trace
+
+
+def test_vtrace_on_policy_is_the_n_step_return():
+    # gamma = 0.5, r = (1, 2, 3), bootstrap 4: v2 = 3 + 2 = 5, v1 = 2 + 2.5, v0 = 1 + 2.25.
+    targets = vtrace_targets(
+        t([10.0, 20.0, 30.0]), torch.tensor([4.0]), t([1, 2, 3]), t([1, 1, 1]), 0.5
+    )
+    assert torch.allclose(targets, t([3.25, 4.5, 5.0]))
+
+
+def test_vtrace_off_policy_by_hand():
+    # delta1 = 1 (2 + 0.5 * 4 - 20) = -16 -> v1 = 4; delta0 = 0.5 (1 + 10 - 10) = 0.5 ->
+    # v0 = 10 + 0.5 + 0.5 * 0.5 * (-16) = 6.5.
+    targets = vtrace_targets(t([10.0, 20.0]), torch.tensor([4.0]), t([1, 2]), t([0.5, 1.0]), 0.5)
+    assert torch.allclose(targets, t([6.5, 4.0]))
+    # With every weight 0 the targets are the values themselves.
+    values = t([1.0, -2.0, 3.0])
+    assert torch.equal(
+        vtrace_targets(values, torch.tensor([9.0]), t([5, 5, 5]), t([0, 0, 0]), 0.9), values
+    )
+
+
+# ---------------------------------------------------------------------------- value gradient
+
+
+class LinearPolicy(torch.nn.Module):
+    """a = k h + sigma eps."""
+
+    def __init__(self, gain: float, sigma: float):
+        super().__init__()
+        self.gain = torch.nn.Parameter(torch.tensor(gain, dtype=torch.float64))
+        self.sigma = sigma
+
+    def forward(self, h, task=None):
+        return torch.distributions.Normal(self.gain * h, torch.full_like(h, self.sigma))
+
+
+def test_value_gradient_matches_the_linear_quadratic_closed_form():
+    # h' = A h + B a, r = -q h^2 - r a^2, V = -p h^2, a = k h (no noise, no KL), N = 2.
+    A, B, q, r, p, gamma, k, h0 = 0.9, 0.5, 1.0, 0.1, 2.0, 0.95, -0.3, 1.5
+    policy = LinearPolicy(k, 1.0)
+    objective = imagined_value(
+        torch.tensor([[h0]], dtype=torch.float64),
+        None,
+        policy,
+        lambda h, a: A * h + B * a,
+        lambda h, a: (-q * h**2 - r * a**2)[:, 0],
+        lambda h: (-p * h**2)[:, 0],
+        horizon=2,
+        discount=gamma,
+        kl_weight=0.0,
+        noise=torch.zeros(2, 1, 1, dtype=torch.float64),
+    )
+    m = A + B * k
+    c = q + r * k**2
+    v1 = -c * h0**2 - gamma * p * m**2 * h0**2
+    v2 = -c * h0**2 - gamma * c * m**2 * h0**2 - gamma**2 * p * m**4 * h0**2
+    assert objective.item() == pytest.approx((v1 + v2) / 2, rel=1e-12)
+    (grad,) = torch.autograd.grad(objective.sum(), policy.gain)
+    dv1 = -2 * r * k * h0**2 - 2 * gamma * p * m * B * h0**2
+    dv2 = (
+        -2 * r * k * h0**2
+        - gamma * (2 * r * k * m**2 + c * 2 * m * B) * h0**2
+        - gamma**2 * p * 4 * m**3 * B * h0**2
+    )
+    assert grad.item() == pytest.approx((dv1 + dv2) / 2, rel=1e-10)
+
+
+def test_value_with_noise_and_kl_equals_its_definition():
+    # N = 1: V_1 = r(h, a) - lambda (log N(a; k h, s) - log N(a; 0, 1)) + gamma V(h').
+    h0, k, sigma, eps, lam, gamma = 0.7, 0.4, 0.3, 1.2, 0.01, 0.9
+    policy = LinearPolicy(k, sigma)
+    value = imagined_value(
+        torch.tensor([[h0]], dtype=torch.float64),
+        None,
+        policy,
+        lambda h, a: h + a,
+        lambda h, a: -(a**2)[:, 0],
+        lambda h: h[:, 0],
+        horizon=1,
+        discount=gamma,
+        kl_weight=lam,
+        noise=torch.tensor([[[eps]]], dtype=torch.float64),
+    )
+    a = k * h0 + sigma * eps
+    log_pi = -0.5 * eps**2 - np.log(sigma) - 0.5 * np.log(2 * np.pi)
+    log_prior = -0.5 * a**2 - 0.5 * np.log(2 * np.pi)
+    assert value.item() == pytest.approx(-(a**2) - lam * (log_pi - log_prior) + gamma * (h0 + a))
+
+
+def test_kl_penalty_averages_to_the_analytic_kl():
+    dist = torch.distributions.Normal(torch.full((200_000, 2), 0.5), torch.full((200_000, 2), 0.8))
+    prior = torch.distributions.Normal(torch.zeros(2), torch.ones(2))
+    analytic = torch.distributions.kl_divergence(dist, prior).sum(-1)[0]
+    assert kl_penalty(dist, dist.sample()).mean().item() == pytest.approx(analytic.item(), abs=0.01)
+
+
+# ---------------------------------------------------------------------------- model
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"policy_horizon": 0}, {"num_rewards": 3}, {"pixels": True, "image_size": 16}],
+    ids=["ivg5", "svg0", "multitask", "pixels"],
+)
+def test_losses_are_finite_and_reach_their_parameters(overrides):
+    config = tiny_config(**overrides)
+    model, target = IVGModel(config), IVGModel(config)
+    out = losses(model, target, random_batch(config))
+    assert torch.isfinite(out["model"]) and torch.isfinite(out["policy"])
+    grads = torch.autograd.grad(out["policy"], list(model.policy.parameters()))
+    assert all(torch.isfinite(g).all() for g in grads) and any(g.abs().sum() > 0 for g in grads)
+    named = dict(model.named_parameters())
+    model_grads = torch.autograd.grad(out["model"], model.model_parameters(), allow_unused=True)
+    for (name, _), grad in zip(
+        [(n, p) for n, p in named.items() if not n.startswith("policy.")], model_grads, strict=True
+    ):
+        if name.startswith(("encoder", "transition", "reward", "value")):
+            assert grad is not None, name
+    if config.pixels:
+        assert out["image"] > 0
+
+
+def test_the_learner_fits_a_tiny_fixed_data_set():
+    config = tiny_config(learning_rate=3e-3, latent_size=16, encoder_hidden=32, decoder_hidden=32)
+    torch.manual_seed(0)
+    learner = Learner(config)
+    batch = random_batch(config)
+    first = learner.update(batch)
+    for _ in range(300):
+        last = learner.update(batch)
+    for part in ("proprio", "features", "reward"):
+        assert last[part] < 0.1 * first[part], (part, first[part], last[part])
+    assert learner.updates == 301
+
+
+def test_the_policy_objective_improves_with_a_fixed_model():
+    # The policy ascends its objective; its optimiser moves only the policy.
+    config = tiny_config(learning_rate=3e-3)
+    torch.manual_seed(1)
+    learner = Learner(config)
+    batch = random_batch(config)
+    before = {
+        n: p.clone() for n, p in learner.model.named_parameters() if not n.startswith("policy.")
+    }
+    learner.model_optimizer.step = lambda: None  # freeze the model
+    objectives = [learner.update(batch)["objective"] for _ in range(200)]
+    assert np.mean(objectives[-20:]) > np.mean(objectives[:20])
+    for name, param in learner.model.named_parameters():
+        if name in before:
+            assert torch.equal(param, before[name]), name
+
+
+# ---------------------------------------------------------------------------- replay, acting
+
+
+def fake_episode(index: int, steps: int = 10) -> dict:
+    return {
+        "proprio": np.zeros((steps, 17), np.float32),
+        "features": np.zeros((steps, 32), np.float32),
+        "actions": np.stack([np.full(5, 1000 * index + s, np.float32) for s in range(steps)]),
+        "rewards": np.zeros((steps, 1), np.float32),
+        "log_prob": np.zeros(steps, np.float32),
+        "task": 0,
+    }
+
+
+def test_replay_samples_whole_sequences_and_evicts_the_oldest():
+    replay = ReplayBuffer(capacity=15, length=4, seed=0)
+    for k in range(4):
+        replay.add(fake_episode(k))  # 7 sequences each
+    assert replay.num_sequences == 14 and len(replay.episodes) == 2  # episodes 2 and 3 kept
+    actions = replay.sample(64)["actions"][..., 0]
+    assert torch.all(actions[:, 1:] - actions[:, :-1] == 1)  # consecutive steps
+    assert set((actions[:, 0] // 1000).int().tolist()) == {2, 3}
+    replay.add(fake_episode(9, steps=3))  # shorter than a sequence: ignored
+    assert replay.num_sequences == 14
+
+
+def test_acting_encodes_the_last_h_observations():
+    config = tiny_config()
+    model = IVGModel(config)
+    acting = Acting(model, greedy=True)
+    observations = [
+        {
+            "proprio": np.random.rand(17).astype(np.float32),
+            "features": np.random.rand(32).astype(np.float32),
+        }
+        for _ in range(5)
+    ]
+    for o in observations:
+        action, sample, _ = acting(o)
+    window = {
+        k: torch.as_tensor(np.stack([o[k] for o in observations[-config.history :]]))[None]
+        for k in ("proprio", "features")
+    }
+    latents, _ = model.encoder(window)
+    expected = model.policy(latents[:, -1]).mean[0].detach().numpy()
+    np.testing.assert_allclose(sample, expected, atol=1e-6)
+    np.testing.assert_allclose(action, np.clip(expected, -1, 1), atol=1e-6)
+
+
+# ---------------------------------------------------------------------------- training runs
+
+
+def short_spec(**overrides) -> TrainSpec:
+    values = dict(
+        task="Reach-R",
+        config=tiny_config(),
+        actors=0,
+        env_steps=40,
+        episode_steps=20,
+        warmup_sequences=5,
+        metrics_period=1,
+        eval_episodes=0,
+    )
+    return TrainSpec(**{**values, **overrides})
+
+
+def test_a_resumed_run_continues(tmp_path):
+    run = train(short_spec(), tmp_path / "run", progress=False)
+    first = load_checkpoint(run / "checkpoints" / "latest.pt")
+    assert first["counters"]["env_steps"] == 40 and first["counters"]["updates"] > 0
+    with pytest.raises(FileExistsError):
+        train(short_spec(), run, progress=False)
+    train(short_spec(env_steps=80), run, resume=True, progress=False)
+    second = load_checkpoint(run / "checkpoints" / "latest.pt")
+    assert second["counters"]["env_steps"] == 80
+    assert second["counters"]["updates"] > first["counters"]["updates"]
+    episodes = list(csv.DictReader(open(run / "episodes.csv")))
+    assert [int(e["episode"]) for e in episodes] == [1, 2, 3, 4]
+    updates = [int(r["updates"]) for r in csv.DictReader(open(run / "metrics.csv"))]
+    assert updates == sorted(updates) and updates[-1] == second["counters"]["updates"]
+    assert (run / "learning_curves.png").stat().st_size > 0
+
+
+def test_actors_run_with_the_learners_parameters(tmp_path):
+    run = train(short_spec(actors=1, env_steps=100), tmp_path / "run", progress=False)
+    versions = [int(e["version"]) for e in csv.DictReader(open(run / "episodes.csv"))]
+    assert versions[0] == 0 and max(versions) > 0  # later episodes began from updated weights
+
+
+def test_transfer_copies_the_model_not_the_policy(tmp_path):
+    config = tiny_config()
+    source = Learner(config)
+    save_checkpoint(tmp_path / "a.pt", source, short_spec(), {"env_steps": 0})
+    learner = Learner(config)
+    copied = learner.transfer_from(tmp_path / "a.pt")
+    assert copied and all(k.startswith(("encoder.", "transition.", "decoder.")) for k in copied)
+    own, theirs = learner.model.state_dict(), source.model.state_dict()
+    for k in own:
+        if k in copied:
+            assert torch.equal(own[k], theirs[k]), k
+        elif own[k].dim() == 2:  # weight matrices start random; LayerNorms start equal
+            assert not torch.equal(own[k], theirs[k]), k
+    model, _ = load_agent(tmp_path / "a.pt")
+    assert not model.training
+    with pytest.raises(ValueError, match="not a structdyn IVG checkpoint"):
+        torch.save({"x": 1}, tmp_path / "bad.pt")
+        load_checkpoint(tmp_path / "bad.pt")
+
+
+# ---------------------------------------------------------------------------- in the diagram
+
+
+def test_the_policy_system_acts_as_the_actor_does():
+    from learned_systems.ivg_system import policy_env
+
+    torch.manual_seed(0)
+    config = tiny_config()
+    model = IVGModel(config).eval()
+    with torch.no_grad():  # a policy that moves: a larger last layer
+        model.policy.net[-1].weight.mul_(3000.0)
+    env = policy_env(model, "Reach-R", episode_steps=6)
+    acting = Acting(model, greedy=True)
+    observation = env.reset(seed=3)
+    moved = []
+    for _ in range(6):
+        expected, _, _ = acting(observation)
+        tcp = env.true_state().tcp
+        result = env.step()
+        np.testing.assert_allclose(env.last_action, expected, atol=1e-5)
+        moved.append(np.linalg.norm(env.true_state().tcp - tcp))
+        observation = result.observation
+    assert result.truncated and max(moved) > 1e-3  # the arm follows the policy
+    with pytest.raises(ValueError, match="takes no action"):
+        env.reset(seed=0)
+        env.step(np.zeros(5))
+
+
+def test_train_and_evaluate_scripts(tmp_path):
+    run = tmp_path / "run"
+    common = [sys.executable]
+    train_args = [
+        "scripts/train_ivg.py",
+        "--observations",
+        "state",
+        "--actors",
+        "0",
+        "--env-steps",
+        "20",
+        "--episode-steps",
+        "10",
+        "--warmup",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--out",
+        str(run),
+    ]
+    result = subprocess.run(common + train_args, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    for name in ("config.json", "episodes.csv", "metrics.csv", "learning_curves.png"):
+        assert (run / name).exists(), name
+    for name in ("eval.csv", "summary.json", "video.png", "Reach-R.mcap"):
+        assert (run / "eval" / name).exists(), name
+    evaluate = [
+        "scripts/evaluate_policy.py",
+        "--checkpoint",
+        str(run / "checkpoints" / "latest.pt"),
+        "--episodes",
+        "1",
+        "--episode-steps",
+        "10",
+        "--log",
+        str(tmp_path / "eval"),
+    ]
+    result = subprocess.run(common + evaluate, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert "Reach-R: return" in result.stdout
+    for name in ("config.json", "eval.csv", "video.png", "Reach-R.mcap"):
+        assert (tmp_path / "eval" / name).exists(), name
+    bad = subprocess.run(
+        common + ["scripts/evaluate_policy.py", "--checkpoint", str(run / "config.json")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert bad.returncode == 2 and "cannot read checkpoint" in bad.stderr
+
+
+def test_a_pixel_agent_acts_from_the_cameras_and_shows_its_predictions(tmp_path):
+    from learned_systems.ivg_system import evaluate_agent
+
+    config = tiny_config(pixels=True, image_size=16, conv_width=4, decoder_width=8)
+    model = IVGModel(config)
+    summary = evaluate_agent(model, "Reach-R", 1, out=tmp_path, episode_steps=10, progress=False)
+    assert len(summary["returns"]) == 1 and np.isfinite(summary["mean"])
+    rows = list(csv.DictReader(open(tmp_path / "eval.csv")))
+    assert rows[0]["steps"] == "10"
+    for name in ("predictions.png", "video.png", "Reach-R.mcap"):
+        assert (tmp_path / name).stat().st_size > 0, name

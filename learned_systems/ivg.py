@@ -469,8 +469,7 @@ def losses(model: IVGModel, target: IVGModel, batch: dict) -> dict[str, torch.Te
         predicted.append(model.transition(predicted[-1], actions[:, t]))
     predicted = torch.stack(predicted, 1)  # (B, N + 1, D)
     seen = slice(H - 1, H + N)
-    decoded_images = c.decoded_frames if c.decoded_frames is not None else N + 1
-    recon = model.decoder(predicted)
+    recon = model.decoder(predicted, images=False)
     parts = {
         "proprio": F.mse_loss(recon["proprio"], obs["proprio"][:, seen], reduction="none")
         .sum(-1)
@@ -480,8 +479,8 @@ def losses(model: IVGModel, target: IVGModel, batch: dict) -> dict[str, torch.Te
         parts["features"] = (
             F.mse_loss(recon["features"], obs["features"][:, seen], reduction="none").sum(-1).mean()
         )
-    if c.pixels:
-        frames = min(decoded_images, N + 1)
+    frames = N + 1 if c.decoded_frames is None else min(c.decoded_frames, N + 1)
+    if c.pixels and frames > 0:
         logits = model.decoder.image(predicted[:, :frames])
         # Per-pixel mean BCE (a sum over 6 S^2 pixels would outweigh every other term).
         parts["image"] = F.binary_cross_entropy_with_logits(

@@ -203,14 +203,16 @@ def evaluate_agent(
     return summary
 
 
-def save_video_strip(frames: list[np.ndarray], path: Path) -> None:
-    """Frames (6, S, S) as rows of left | right camera images, one PNG."""
+def save_video_strip(frames: list[np.ndarray], path: Path, scale: int = 3) -> None:
+    """Frames (6, S, S) as rows of left | right camera images, one PNG, each pixel drawn
+    `scale` x `scale`."""
     import matplotlib.pyplot as plt
 
     rows = [
         np.concatenate([np.moveaxis(f[:3], 0, -1), np.moveaxis(f[3:], 0, -1)], 1) for f in frames
     ]
-    plt.imsave(path, np.concatenate(rows, 0))
+    strip = np.concatenate(rows, 0).repeat(scale, 0).repeat(scale, 1)
+    plt.imsave(path, strip)
 
 
 def save_predictions(model: IVGModel, observations: list[dict], actions: list, path: Path) -> None:

@@ -14,8 +14,9 @@ A run folder holds config.json, episodes.csv (one row per finished episode: acto
 return, environment steps, wall time, parameter version), metrics.csv (learner losses),
 checkpoints/latest.pt (model, target, optimisers, counters; `resume=True` continues from
 it, with an empty replay) and learning_curves.png (return against environment steps and
-wall time), and eval/ (greedy episodes of the final policy in the tabletop diagram:
-eval.csv, summary.json, MCAP logs, video.png, predictions.png for pixel agents).
+wall time; plot_learning_curves draws several runs in one figure), and eval/ (greedy
+episodes of the final policy in the tabletop diagram: eval.csv, summary.json, MCAP logs,
+video.png, predictions.png for pixel agents).
 """
 
 from __future__ import annotations
@@ -531,7 +532,7 @@ def train(
     counters["wall_time"] = time.monotonic() - start
     counters["updates"] = learner.updates
     save_checkpoint(checkpoint_path, learner, spec, counters)
-    plot_learning_curves(run)
+    plot_learning_curves([run], run / "learning_curves.png")
     if spec.eval_episodes:
         from learned_systems.ivg_system import evaluate_agent
 
@@ -557,38 +558,40 @@ def _inline_env(spec: TrainSpec):
     return _ENVS[key]
 
 
-def plot_learning_curves(run: Path, smooth: int = 10) -> Path | None:
-    """learning_curves.png: episode return against environment steps and wall time (the
-    raw returns and a running mean over `smooth` episodes)."""
+def run_label(run: Path) -> str:
+    """ "IVG(N) Task" or "SVG(0) Task" from a run's config.json."""
+    spec = json.loads((run / "config.json").read_text())["spec"]
+    horizon = spec["config"]["policy_horizon"]
+    name = f"IVG({horizon})" if horizon else "SVG(0)"
+    observations = "pixels" if spec["config"]["pixels"] else "state"
+    return f"{name} {spec['task']} ({observations})"
+
+
+def plot_learning_curves(runs: list[Path], path: Path, smooth: int = 20) -> Path:
+    """Episode return against environment steps and against wall time for each run (its
+    episodes as dots, a running mean over `smooth` episodes as a line)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = list(csv.DictReader(open(run / "episodes.csv")))
-    if not rows:
-        return None
-    returns = np.array([float(r["return"]) for r in rows])
-    mean = (
-        np.convolve(returns, np.ones(smooth) / smooth, mode="valid")
-        if len(returns) >= smooth
-        else returns
-    )
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5), sharey=True)
-    for ax, key, label in (
-        (axes[0], "env_steps", "environment steps"),
-        (axes[1], "wall_time", "wall time (s)"),
-    ):
-        x = np.array([float(r[key]) for r in rows])
-        ax.plot(x, returns, ".", alpha=0.3)
-        ax.plot(x[len(x) - len(mean) :], mean)
-        ax.set(xlabel=label)
-    axes[0].set(
-        ylabel="episode return",
-        title=f"{json.loads((run / 'config.json').read_text())['spec']['task']}",
-    )
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+    for k, run in enumerate(runs):
+        rows = list(csv.DictReader(open(run / "episodes.csv")))
+        if not rows:
+            continue
+        returns = np.array([float(r["return"]) for r in rows])
+        window = min(smooth, len(returns))
+        mean = np.convolve(returns, np.ones(window) / window, mode="valid")
+        for ax, key in ((axes[0], "env_steps"), (axes[1], "wall_time")):
+            x = np.array([float(r[key]) for r in rows])
+            x = x / 60.0 if key == "wall_time" else x
+            ax.plot(x, returns, ".", alpha=0.2, color=f"C{k}")
+            ax.plot(x[len(x) - len(mean) :], mean, color=f"C{k}", label=run_label(run))
+    axes[0].set(xlabel="environment steps", ylabel="episode return")
+    axes[1].set(xlabel="wall time (min)")
+    axes[0].legend(fontsize=8)
     fig.tight_layout()
-    path = run / "learning_curves.png"
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return path

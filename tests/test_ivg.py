@@ -385,6 +385,9 @@ def test_train_and_evaluate_scripts(tmp_path):
     assert "Reach-R: return" in result.stdout
     for name in ("config.json", "eval.csv", "video.png", "Reach-R.mcap"):
         assert (tmp_path / "eval" / name).exists(), name
+    curves = [sys.executable, "scripts/plot_learning_curves.py", str(run), str(run), "--out"]
+    result = subprocess.run(curves + [str(tmp_path / "c.png")], capture_output=True, text=True)
+    assert result.returncode == 0 and (tmp_path / "c.png").stat().st_size > 0, result.stderr
     bad = subprocess.run(
         common + ["scripts/evaluate_policy.py", "--checkpoint", str(run / "config.json")],
         capture_output=True,

@@ -1,0 +1,35 @@
+#!/usr/bin/env python3
+"""Learning curves of IVG / SVG(0) runs side by side: episode return against environment
+steps and wall time.
+
+Example:
+  python scripts/plot_learning_curves.py runs/ivg5_reach runs/svg0_reach --out curves.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from learned_systems.ivg_training import plot_learning_curves
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("runs", nargs="+", type=Path, help="run folders of scripts/train_ivg.py")
+    p.add_argument("--out", type=Path, required=True, help="PNG to write")
+    p.add_argument("--smooth", type=int, default=20, help="episodes in the running mean")
+    args = p.parse_args(argv)
+    missing = [str(r) for r in args.runs if not (r / "episodes.csv").exists()]
+    if missing:
+        print(
+            f"error: not IVG run folders (no episodes.csv): {', '.join(missing)}", file=sys.stderr
+        )
+        return 2
+    print(plot_learning_curves(args.runs, args.out, args.smooth))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

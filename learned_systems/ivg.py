@@ -239,6 +239,15 @@ class Encoder(nn.Module):
         """One LSTM step: (B, E), ((B, D), (B, D)) -> new (h, c)."""
         return self.lstm(embedding, state)
 
+    def window_latent(self, embeddings) -> torch.Tensor:
+        """The latent (B, D) after the LSTM reads `embeddings` (a sequence of (B, E), oldest
+        first) from a zero state: how actors and the policy system encode their last H
+        observations."""
+        state = self.initial_state(embeddings[0].shape[0], embeddings[0].device)
+        for embedding in embeddings:
+            state = self.step(embedding, state)
+        return state[0]
+
     def forward(self, observations: dict, state=None) -> tuple[torch.Tensor, tuple]:
         """Latents (B, L, D) of every prefix o^{1:t}, and the final LSTM state."""
         embedding = self.embed(observations)
@@ -409,10 +418,6 @@ def imagined_value(
     return total / horizon
 
 
-def sequence_log_prob(policy_dist, actions) -> torch.Tensor:
-    return policy_dist.log_prob(actions).sum(-1)
-
-
 def random_batch(config: IVGConfig, batch: int = 4, seed: int = 0) -> dict:
     """Random data of a batch's shapes (module doc), for tests and timings."""
     g = torch.Generator().manual_seed(seed)
@@ -449,7 +454,7 @@ def losses(model: IVGModel, target: IVGModel, batch: dict) -> dict[str, torch.Te
         target_values = target.v(target_latents, task)
         # Importance weights and the KL-regularised reward under the current policy.
         dist = model.policy(target_latents, task)
-        log_pi = sequence_log_prob(dist, actions)
+        log_pi = dist.log_prob(actions).sum(-1)
         rhos = torch.clamp(torch.exp(log_pi - batch["behaviour_log_prob"]), max=c.rho_clip)
         own = rewards.gather(-1, task_index[:, None, None].expand(-1, rewards.shape[1], 1))[..., 0]
         reg_rewards = own - c.kl_weight * kl_penalty(dist, actions)

@@ -75,11 +75,8 @@ class IVGPolicySystem(LeafSystem):
         stored = stored.reshape(-1, self._embedding_size)
         valid = int(context.get_discrete_state(self._valid).get_value()[0])
         past = stored[stored.shape[0] - valid :] if valid else stored[:0]
-        sequence = torch.cat([past, current]) if self.history > 1 else current
-        state = encoder.initial_state(1, self.device)
-        for embedding in sequence:
-            state = encoder.step(embedding[None], state)
-        action = self.model.policy(state[0], self.task).mean[0].cpu().numpy()
+        window = [*past[:, None], current]
+        action = self.model.policy(encoder.window_latent(window), self.task).mean[0].cpu().numpy()
         if self.history > 1:
             kept = torch.cat([stored, current])[1:]
             discrete_state.set_value(self._embeddings, kept.reshape(-1).cpu().numpy())

@@ -138,11 +138,8 @@ class Acting:
         model = self.model
         tensors = observation_tensors(observation, model.config)
         self.embeddings.append(model.encoder.embed(tensors))
-        state = model.encoder.initial_state(1)
-        for embedding in self.embeddings:
-            state = model.encoder.step(embedding, state)
         task_onehot = model.task_onehot(torch.tensor([task]))
-        dist = model.policy(state[0], task_onehot)
+        dist = model.policy(model.encoder.window_latent(self.embeddings), task_onehot)
         if self.greedy:
             sample = dist.mean
         else:
@@ -484,9 +481,9 @@ def train(
     if spec.actors == 0:
         acting = Acting(learner.model, seed=spec.seed)
         rng = np.random.default_rng(spec.seed + counters["episodes"])
+        env = make_env(spec.task, spec.config, spec.episode_steps)
         while not done():
             task = int(rng.integers(spec.config.num_rewards))
-            env = _inline_env(spec)
             result = run_episode(env, acting, seed=int(rng.integers(2**31)), task=task)
             receive({**result, "actor": 0, "version": learner.updates})
             while may_update() and not done():
@@ -546,16 +543,6 @@ def train(
         )
         (run / "eval" / "summary.json").write_text(json.dumps(summary, indent=1))
     return run
-
-
-_ENVS: dict = {}
-
-
-def _inline_env(spec: TrainSpec):
-    key = (spec.task, spec.config.pixels, spec.config.image_size, spec.episode_steps)
-    if key not in _ENVS:
-        _ENVS[key] = make_env(spec.task, spec.config, spec.episode_steps)
-    return _ENVS[key]
 
 
 def run_label(run: Path) -> str:

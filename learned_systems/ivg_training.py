@@ -13,10 +13,10 @@ histories, so the policy sees the same kind of latent in both.
 A run folder holds config.json, episodes.csv (one row per finished episode: actor,
 return, environment steps, wall time, parameter version), metrics.csv (learner losses),
 checkpoints/latest.pt (model, target, optimisers, counters; `resume=True` continues from
-it, with an empty replay) and learning_curves.png (return against environment steps and
-wall time; plot_learning_curves draws several runs in one figure), and eval/ (greedy
-episodes of the final policy in the tabletop diagram: eval.csv, summary.json, MCAP logs,
-video.png, predictions.png for pixel agents).
+it, with an empty replay, writing config.resumed_at_<steps>.json), learning_curves.png
+(return against environment steps and wall time; plot_learning_curves draws several runs
+in one figure), and eval/ (greedy episodes of the final policy in the tabletop diagram:
+eval.csv, summary.json, MCAP logs, video.png, predictions.png for pixel agents).
 """
 
 from __future__ import annotations
@@ -204,15 +204,18 @@ def run_episode(env, acting: Acting, seed: int, task: int = 0, record=None) -> d
     }
 
 
-def actor_process(index: int, spec: TrainSpec, shared: IVGModel, version, lock, episodes, stop):
-    """Runs episodes until `stop` is set, sending each to `episodes`. An episode that
-    raises is reported ({"error": ...}) and skipped; MAX_ACTOR_ERRORS in a row end the
-    actor."""
+def actor_process(
+    index: int, spec: TrainSpec, shared: IVGModel, version, lock, episodes, stop, stream: int
+):
+    """Runs episodes until `stop` is set, sending each to `episodes`; `stream` (the run's
+    episode count at start) keeps a resumed run from repeating its scenes. An episode
+    that raises is reported ({"error": ...}) and skipped; MAX_ACTOR_ERRORS in a row end
+    the actor."""
     torch.set_num_threads(1)
     env = make_env(spec.task, spec.config, spec.episode_steps)
     model = IVGModel(spec.config)
     acting = Acting(model, seed=spec.seed * 1000 + index)
-    rng = np.random.default_rng([spec.seed, index])
+    rng = np.random.default_rng([spec.seed, index, stream])
     count, errors = 0, 0
     while not stop.is_set() and errors < MAX_ACTOR_ERRORS:
         with lock:
@@ -399,14 +402,21 @@ def train(
     torch.manual_seed(spec.seed)
     learner = Learner(spec.config, spec.device)
     counters = {"env_steps": 0, "episodes": 0, "wall_time": 0.0}
+    config_path = run / "config.json"
     if resume and checkpoint_path.exists():
         checkpoint = load_checkpoint(checkpoint_path)
+        if checkpoint["config"] != dc.asdict(spec.config) or checkpoint["task"] != spec.task:
+            raise ValueError(
+                f"{run} was trained on {checkpoint['task']} with {checkpoint['config']}; "
+                "resume it with the same task and agent configuration"
+            )
         learner.load_state(checkpoint["learner"])
         counters = checkpoint["counters"]
+        config_path = run / f"config.resumed_at_{counters['env_steps']}.json"
     elif transfer:
         copied = learner.transfer_from(transfer)
         counters["transferred"] = len(copied)
-    (run / "config.json").write_text(
+    config_path.write_text(
         json.dumps(
             {"spec": dc.asdict(spec), "resumed_at": counters, "transfer": transfer},
             indent=1,
@@ -498,7 +508,7 @@ def train(
         workers = [
             ctx.Process(
                 target=actor_process,
-                args=(k, spec, shared, version, lock, episodes, stop),
+                args=(k, spec, shared, version, lock, episodes, stop, counters["episodes"]),
                 daemon=True,
             )
             for k in range(spec.actors)

@@ -278,7 +278,10 @@ def test_a_resumed_run_continues(tmp_path):
     assert first["counters"]["env_steps"] == 40 and first["counters"]["updates"] > 0
     with pytest.raises(FileExistsError):
         train(short_spec(), run, progress=False)
+    with pytest.raises(ValueError, match="same task and agent configuration"):
+        train(short_spec(env_steps=80, config=tiny_config(policy_horizon=0)), run, resume=True)
     train(short_spec(env_steps=80), run, resume=True, progress=False)
+    assert (run / "config.json").exists() and (run / "config.resumed_at_40.json").exists()
     second = load_checkpoint(run / "checkpoints" / "latest.pt")
     assert second["counters"]["env_steps"] == 80
     assert second["counters"]["updates"] > first["counters"]["updates"]

@@ -534,7 +534,7 @@ also added a few samples showing the cart being balanced")."""
 
 
 class CartPoleGenerator:
-    """Cart-pole sequences (thesis 3.7.2): a random initial state (cart x in +-0.8 m, any
+    """Cart-pole sequences (thesis 3.7.2): a random initial state (cart x in +-0.6 m, any
     pole angle, x' in +-1 m/s, pole rate in +-4 rad/s) and random forces, uniform in
     +-MAX_FORCE, each held 1-5 steps; or, for CARTPOLE_BALANCING_FRACTION of them, a state
     near upright balanced by an LQR on the true model, with noise on its force. The control
@@ -577,7 +577,7 @@ class CartPoleGenerator:
         if balancing:
             x0 = self.upright + rng.normal(0, [0.2, 0.15, 0.2, 0.3])
         else:
-            x0 = rng.uniform([-0.8, -np.pi, -1.0, -4.0], [0.8, np.pi, 1.0, 4.0])
+            x0 = rng.uniform([-0.6, -np.pi, -1.0, -4.0], [0.6, np.pi, 1.0, 4.0])
         self.context.SetTime(0.0)
         self.plant.SetPositionsAndVelocities(self.plant_context, x0)
         self.simulator.Initialize()

@@ -26,8 +26,9 @@ from learned_systems.mppi import MPPI, MPPIConfig
 
 BALANCE_DEG = 12.0
 BALANCE_SECONDS = 2.0
-RAIL = 1.0
-"""|cart position| (m) a run must stay inside (the camera sees +-1.1 m)."""
+RAIL = 0.8
+"""|cart position| (m) a run must stay inside (the camera sees x in +-0.93 m at the rail,
+the whole cart for |x| < 0.68 m; the training data start within +-0.6 m)."""
 GROUND_TRUTH_MPPI = MPPIConfig(
     samples=50, horizon=30, temperature=0.3, noise_sigma=0.6 * MAX_FORCE,
     control_min=-MAX_FORCE, control_max=MAX_FORCE,

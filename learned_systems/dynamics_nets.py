@@ -36,15 +36,16 @@ class TransitionConfig:
 
 
 class LinearTransition(nn.Module):
-    """Eq. 3.11 (see module doc). h_lin: a 2-hidden-layer MLP on (p, v) whose last layer
-    starts at zero, so that an untrained model coasts (a = 0, o = 0)."""
+    """Eq. 3.11 (see module doc). h_lin: a 2-hidden-layer ReLU MLP on (p, v) whose last
+    layer starts at zero, so that an untrained model coasts (a = 0, o = 0). ReLU rather
+    than ELU: 20000 x 8 MPPI rollouts spend a fifth of their time in ELU's exponentials."""
 
     def __init__(self, config: TransitionConfig):
         super().__init__()
         self.config = config
         p, m, h = config.pose_dim, config.control_dim, config.hidden
         self.h_lin = nn.Sequential(
-            nn.Linear(2 * p, h), nn.ELU(), nn.Linear(h, h), nn.ELU(), nn.Linear(h, p * m + 2 * p)
+            nn.Linear(2 * p, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(), nn.Linear(h, p * m + 2 * p)
         )
         nn.init.zeros_(self.h_lin[-1].weight)
         nn.init.zeros_(self.h_lin[-1].bias)
@@ -217,6 +218,18 @@ class DynamicsNetConfig:
     consistency_weight: float = 10.0
     gamma_every: int = 200
     """Mask sharpening: +1 on γ every this many iterations (SE3-Pose-Nets use 500)."""
+    encoder_flow_weight: float = 1.0
+    """Weight of the encoder flow loss (not in the thesis; see `sequence_losses`)."""
+    warmup_iterations: int = 500
+    """Iterations trained on the encoder flow loss alone before the transition's losses
+    join (not in the thesis; see `sequence_losses`)."""
+    detach_transition_inputs: bool = True
+    """Open-loop predictions start from the encoded poses without a gradient into the
+    encoder (not in the thesis; see `sequence_losses`)."""
+    pose_origin: tuple[float, float, float] = (0.0, 0.0, 1.5)
+    """Where every pose's translation starts, camera frame (m): the scene's centre (the
+    cart-pole's rail is 1.5 m in front of its camera), so that the poses' rotations start
+    about the scene rather than about the camera."""
 
 
 class DynamicsNet(nn.Module):
@@ -239,6 +252,10 @@ class DynamicsNet(nn.Module):
                 gamma_every=config.gamma_every,
             )
         )
+        with torch.no_grad():  # axis-angle parameters: translation first
+            self.encoder.poses.out.bias.view(config.num_masks, 6)[:, :3] = torch.tensor(
+                config.pose_origin
+            )
         self.sharpener = self.encoder.sharpener
         self.transition = make_transition(
             config.transition,
@@ -249,33 +266,63 @@ class DynamicsNet(nn.Module):
         params, masks = self.encoder.pose_parameters(clouds)
         return params.flatten(1), masks
 
-    def sequence_losses(self, batch: dict, anchor: int = 1) -> dict:
+    def sequence_losses(self, batch: dict, anchor: int = 1, warmup: bool = False) -> dict:
+        """The losses of a batch of sequences (clouds (B, T, 3, H, W), controls (B, T, 1),
+        flows (B, T, 3, H, W) from frame `anchor`):
+
+        * flow_loss: the thesis's, on the open-loop predictions of frames 2..T-1;
+        * pose_loss: the thesis's consistency, ‖prediction (no gradient) − encoding‖²;
+        * encoder_flow_loss (ours): the flow loss of the encoded poses themselves, each
+          frame's pose change from the anchor applied to the anchor's masked points, over
+          every frame but the anchor. Without it (measured on the cart-pole) the first
+          open-loop predictions, extrapolating velocities finite-differenced from an
+          untrained encoder, fly far off, and the encoder answers by making every frame's
+          poses equal (std 6e-5 across a sequence): the flow loss stays at no motion.
+
+        With `detach_transition_inputs` (ours) the predictions' flow loss trains the
+        transition (and the anchor's masks and pose), not the encoder through the
+        transition's inputs: measured over 400 iterations after the warm-up, the
+        validation flow loss fell to 0.088-0.097 against no motion's 0.114 with it, and
+        stayed at 0.108-0.12 without it.
+
+        loss = encoder_flow_weight · encoder_flow_loss (+ flow_loss + consistency_weight ·
+        pose_loss unless `warmup`)."""
         from learned_systems.losses import normalized_3d_loss
         from learned_systems.se3 import blend_transforms, compose, inverse, se3_from_params
 
         clouds, controls, flows = batch["clouds"], batch["controls"], batch["flows"]
         b, t = clouds.shape[:2]
+        k = self.config.num_masks
         poses, masks = self.encode(clouds.flatten(0, 1))
         poses = poses.view(b, t, -1)
-        masks = masks.view(b, t, *masks.shape[1:])
-        scaled = controls[:, :-1] * self.config.control_scale
-        predicted = open_loop(self.transition, poses, scaled)  # frames 2..T-1
-        k = self.config.num_masks
-        start = se3_from_params(poses[:, anchor].view(b, k, 6))
-        cloud, valid = clouds[:, anchor], clouds[:, anchor, 2] > 0
-        flow_losses = []
-        for step in range(predicted.shape[1]):
-            moved = se3_from_params(predicted[:, step].view(b, k, 6))
-            change = compose(moved, inverse(start))
-            flow = blend_transforms(cloud, masks[:, anchor], change) - cloud
-            flow_losses.append(normalized_3d_loss(flow, flows[:, step + 2], valid))
-        flow_loss = torch.stack(flow_losses).mean()
-        pose_loss = (predicted.detach() - poses[:, 2:]).pow(2).sum(-1).mean()
-        loss = flow_loss + self.config.consistency_weight * pose_loss
-        return {"flow_loss": flow_loss, "pose_loss": pose_loss, "loss": loss}
+        cloud, anchor_masks = clouds[:, anchor], masks.view(b, t, *masks.shape[1:])[:, anchor]
+        valid = cloud[:, 2] > 0
+        start_inverse = inverse(se3_from_params(poses[:, anchor].view(b, k, 6)))
+
+        def flow_loss(pose: torch.Tensor, frame: int) -> torch.Tensor:
+            change = compose(se3_from_params(pose.view(b, k, 6)), start_inverse)
+            flow = blend_transforms(cloud, anchor_masks, change) - cloud
+            return normalized_3d_loss(flow, flows[:, frame], valid)
+
+        frames = [f for f in range(t) if f != anchor]
+        encoder_flow = torch.stack([flow_loss(poses[:, f], f) for f in frames]).mean()
+        losses = {"encoder_flow_loss": encoder_flow}
+        loss = self.config.encoder_flow_weight * encoder_flow
+        if not warmup:
+            scaled = controls[:, :-1] * self.config.control_scale
+            inputs = poses.detach() if self.config.detach_transition_inputs else poses
+            predicted = open_loop(self.transition, inputs, scaled)  # frames 2..T-1
+            flow = torch.stack(
+                [flow_loss(predicted[:, i], i + 2) for i in range(predicted.shape[1])]
+            ).mean()
+            pose_loss = (predicted.detach() - poses[:, 2:]).pow(2).sum(-1).mean()
+            losses.update(flow_loss=flow, pose_loss=pose_loss)
+            loss = loss + flow + self.config.consistency_weight * pose_loss
+        losses["loss"] = loss
+        return losses
 
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2
 
 
 def save_dynamics_net(path, model: DynamicsNet, iteration: int, optimizer=None) -> None:
@@ -308,6 +355,8 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
             f"{path} has format version {payload.get('format_version')}; "
             f"this code reads {CHECKPOINT_FORMAT}"
         )
-    model = DynamicsNet(DynamicsNetConfig(**payload["config"]))
+    config = payload["config"]
+    config["pose_origin"] = tuple(config["pose_origin"])
+    model = DynamicsNet(DynamicsNetConfig(**config))
     model.load_state_dict(payload["model"])
     return model.to(device).eval()

@@ -9,7 +9,9 @@ Examples:
   python scripts/cartpole_mppi.py --model ground_truth linear \
       --linear-checkpoint runs/dynamics_linear/checkpoints/last.pt --log runs/cartpole
 
-Each run starts with the pole hanging at rest and lasts --steps control steps of 0.02 s.
+Each run starts at rest with the cart at the centre and the pole hanging (--start-deg 180,
+a swing-up) or --start-deg degrees from upright (a balance), and lasts --steps control
+steps of 0.02 s.
 The run folder (--log DIR) holds config.json, results.json, table.md (the layout of
 Table 3.3), metrics.csv (every step's state, force and cost), trajectories.png and one
 MCAP log per run (/cartpole/state, /cartpole/force).
@@ -27,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from diagrams.cartpole import DT
+from diagrams.cartpole import DT, upright_state
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.cartpole_control import (
     GROUND_TRUTH_MPPI,
@@ -51,6 +53,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--model", nargs="+", choices=MODELS, default=["ground_truth"])
     parser.add_argument("--runs", type=int, default=1, help="runs per model (seeds 0..N-1)")
     parser.add_argument("--steps", type=int, default=300, help="control steps of 0.02 s")
+    parser.add_argument(
+        "--start-deg",
+        type=float,
+        default=180.0,
+        help="the pole's start, degrees from upright, at rest (180: hanging, a swing-up)",
+    )
     parser.add_argument("--samples", type=int, default=GROUND_TRUTH_MPPI.samples)
     parser.add_argument("--horizon", type=int, default=GROUND_TRUTH_MPPI.horizon)
     parser.add_argument("--temperature", type=float, default=GROUND_TRUTH_MPPI.temperature)
@@ -68,6 +76,11 @@ def parse_args(argv=None) -> argparse.Namespace:
         if model in args.model and (path is None or not path.exists()):
             parser.error(f"--model {model} needs an existing --{model}-checkpoint")
     return args
+
+
+def start_state(degrees_from_upright: float) -> np.ndarray:
+    """Cart at the centre, everything at rest, the pole `degrees_from_upright` off."""
+    return upright_state() + np.array([0.0, np.radians(degrees_from_upright), 0.0, 0.0])
 
 
 def table(results: dict, args) -> str:
@@ -146,7 +159,7 @@ def main(argv=None) -> int:
                 controller, observer, cameras=observer is not None, log_path=log, meshcat=meshcat
             )
             try:
-                result = loop.run(np.zeros(4), args.steps)
+                result = loop.run(start_state(args.start_deg), args.steps)
             finally:
                 loop.close()
             rollouts = [config.samples, config.horizon]

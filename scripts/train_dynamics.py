@@ -45,6 +45,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--batch-size", type=int, default=8, help="sequences per step")
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--width", type=int, default=DynamicsNetConfig.width)
+    parser.add_argument(
+        "--warmup",
+        type=int,
+        default=DynamicsNetConfig.warmup_iterations,
+        help="iterations on the encoder flow loss alone before the transition's losses join",
+    )
+    parser.add_argument(
+        "--encoder-flow-weight", type=float, default=DynamicsNetConfig.encoder_flow_weight
+    )
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -113,7 +122,21 @@ def plot_pose_space(fit: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_losses(rows: list[dict], path: Path) -> None:
+def no_motion_loss(batch: dict, anchor: int = 1) -> float:
+    """The flow loss of predicting no motion on the frames the transition predicts (2..T-1):
+    the level a model must beat."""
+    from learned_systems.losses import normalized_3d_loss
+
+    flows, valid = batch["flows"][:, 2:], batch["clouds"][:, anchor, 2] > 0
+    zero = torch.zeros_like(flows[:, 0])
+    return float(
+        torch.stack([normalized_3d_loss(zero, flows[:, i], valid) for i in range(flows.shape[1])])
+        .mean()
+        .item()
+    )
+
+
+def plot_losses(rows: list[dict], path: Path, no_motion: float) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -121,13 +144,21 @@ def plot_losses(rows: list[dict], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     it = [r["iteration"] for r in rows]
-    ax.semilogy(it, [r["flow_loss"] for r in rows], lw=0.8, label="flow loss (train)")
-    ax.semilogy(
-        it, [max(r["pose_loss"], 1e-9) for r in rows], lw=0.8, label="pose consistency (train)"
-    )
-    val = [(r["iteration"], r["val_flow_loss"]) for r in rows if r.get("val_flow_loss") is not None]
-    if val:
-        ax.semilogy(*zip(*val, strict=True), "o-", label="flow loss (val)")
+    nan = float("nan")
+    for key, label in (
+        ("flow_loss", "flow loss (train)"),
+        ("encoder_flow_loss", "encoder flow loss (train)"),
+        ("pose_loss", "pose consistency (train)"),
+    ):
+        ax.semilogy(it, [max(r.get(key, nan), 1e-9) for r in rows], lw=0.6, label=label)
+    for key, label in (
+        ("val_flow_loss", "flow loss (val)"),
+        ("val_encoder_flow_loss", "encoder flow loss (val)"),
+    ):
+        val = [(r["iteration"], r[key]) for r in rows if r.get(key) is not None]
+        if val:
+            ax.semilogy(*zip(*val, strict=True), "o-", label=label)
+    ax.axhline(no_motion, color="k", ls="--", lw=0.8, label="no motion (val)")
     ax.set_xlabel("iteration")
     ax.legend()
     fig.tight_layout()
@@ -144,7 +175,12 @@ def main(argv=None) -> int:
     except DatasetError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    config = DynamicsNetConfig(transition=args.transition, width=args.width)
+    config = DynamicsNetConfig(
+        transition=args.transition,
+        width=args.width,
+        warmup_iterations=args.warmup,
+        encoder_flow_weight=args.encoder_flow_weight,
+    )
     model = DynamicsNet(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -155,6 +191,8 @@ def main(argv=None) -> int:
     loader = torch.utils.data.DataLoader(
         train, args.batch_size, shuffle=True, generator=generator, drop_last=True
     )
+    val_batch = next(iter(torch.utils.data.DataLoader(val, 32)))
+    no_motion = no_motion_loss(val_batch)
     rows, start = [], time.perf_counter()
     batches = iter(loader)
     bar = tqdm(range(args.iterations), desc=f"dynamics-net ({args.transition})", unit="it")
@@ -165,7 +203,7 @@ def main(argv=None) -> int:
             batches = iter(loader)
             batch = next(batches)
         model.train()
-        losses = model.sequence_losses(batch)
+        losses = model.sequence_losses(batch, warmup=iteration < config.warmup_iterations)
         optimizer.zero_grad()
         losses["loss"].backward()
         optimizer.step()
@@ -175,25 +213,31 @@ def main(argv=None) -> int:
         if (iteration + 1) % args.val_every == 0 or iteration + 1 == args.iterations:
             model.eval()
             with torch.no_grad():
-                val_batch = next(iter(torch.utils.data.DataLoader(val, 32)))
-                row["val_flow_loss"] = model.sequence_losses(val_batch)["flow_loss"].item()
+                val_losses = model.sequence_losses(val_batch)
+            row["val_flow_loss"] = val_losses["flow_loss"].item()
+            row["val_encoder_flow_loss"] = val_losses["encoder_flow_loss"].item()
             save_dynamics_net(args.out / "checkpoints" / "last.pt", model, iteration + 1, optimizer)
         rows.append(row)
-        bar.set_postfix_str(f"flow {row['flow_loss']:.3f}")
+        bar.set_postfix_str(
+            f"flow {row.get('flow_loss', float('nan')):.3f} "
+            f"encoder flow {row['encoder_flow_loss']:.3f}"
+        )
     keys = sorted({k for r in rows for k in r})
     with open(args.out / "metrics.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, keys)
         writer.writeheader()
         writer.writerows(rows)
-    plot_losses(rows, args.out / "loss.png")
+    plot_losses(rows, args.out / "loss.png", no_motion)
     model.eval()
     fit = pose_space_fit(model, val)
     plot_pose_space(fit, args.out / "pose_space.png")
     results = {
         "iterations": args.iterations,
         "wall_s": rows[-1]["wall_s"],
-        "final_train_flow_loss": rows[-1]["flow_loss"],
+        "final_train_flow_loss": rows[-1].get("flow_loss"),
         "final_val_flow_loss": rows[-1].get("val_flow_loss"),
+        "final_val_encoder_flow_loss": rows[-1].get("val_encoder_flow_loss"),
+        "val_no_motion_flow_loss": no_motion,
         "pose_space_fit": {k: v for k, v in fit.items() if not k.startswith("_")},
     }
     (args.out / "results.json").write_text(json.dumps(results, indent=2))

@@ -86,6 +86,29 @@ def test_mppi_drives_a_double_integrator_to_its_goal():
     assert x[0].item() == pytest.approx(1.0, abs=0.02) and abs(x[1].item()) < 0.05
 
 
+def test_batched_rollout_in_chunks_equals_all_at_once():
+    """Chunking is only a memory layout: a double integrator's summed costs are the same
+    to float precision, for a chunk that does not divide the samples, and equal the hand
+    rollout of the first sample."""
+
+    def dynamics(x, u):
+        return torch.stack([x[:, 0] + 0.1 * x[:, 1], x[:, 1] + 0.1 * u[:, 0]], 1)
+
+    def cost(x, u):
+        return x[:, 0] ** 2 + u[:, 0] ** 2
+
+    controls = torch.randn(10, 4, 1, generator=torch.Generator().manual_seed(0))
+    state = torch.tensor([1.0, -0.5])
+    whole = batched_rollout(dynamics, cost, chunk=100)(state, controls)
+    chunked = batched_rollout(dynamics, cost, chunk=3)(state, controls)
+    torch.testing.assert_close(chunked, whole)
+    x, v, expected = 1.0, -0.5, 0.0
+    for u in controls[0, :, 0].tolist():
+        x, v = x + 0.1 * v, v + 0.1 * u
+        expected += x**2 + u**2
+    assert whole[0].item() == pytest.approx(expected, rel=1e-6)
+
+
 def test_mppi_rejects_bad_settings_and_bad_rollouts():
     with pytest.raises(ValueError, match="positive"):
         MPPIConfig(temperature=0.0)
@@ -148,6 +171,35 @@ def test_dynamics_net_losses_are_finite_and_train_every_part(cartpole_data):
         encoder_grad = next(model.encoder.parameters()).grad
         transition_grad = list(model.transition.parameters())[-1].grad
         assert encoder_grad.abs().sum() > 0 and transition_grad.abs().sum() > 0
+
+
+def test_encoder_flow_loss_starts_at_no_motion_and_warmup_leaves_the_transition_out(
+    cartpole_data,
+):
+    """An untrained encoder gives every frame the same poses (its last layer is zero), so
+    its flow loss is the no-motion loss computed by hand: mean over frames != anchor of
+    sum |f|^2 / (0.5 |f| + 1e-3) / (points moving > 1 mm). The warm-up trains the encoder
+    alone."""
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+
+    data = Sequences(cartpole_data, "all")
+    batch = torch.utils.data.default_collate([data[0], data[1]])
+    model = DynamicsNet(DynamicsNetConfig(width=4, fc_width=16, hidden=8))
+    losses = model.sequence_losses(batch, warmup=True)
+    assert set(losses) == {"encoder_flow_loss", "loss"}
+    flows = batch["flows"]
+    expected = []
+    for frame in (0, *range(2, flows.shape[1])):
+        magnitude = flows[:, frame].norm(dim=1)
+        moving = (magnitude > 1e-3).sum()
+        expected.append((magnitude**2 / (0.5 * magnitude + 1e-3)).sum() / moving)
+    assert losses["encoder_flow_loss"].item() == pytest.approx(
+        torch.stack(expected).mean().item(), rel=1e-4
+    )
+    losses["loss"].backward()
+    assert model.encoder.poses.out.weight.grad.abs().sum() > 0
+    assert all(p.grad is None for p in model.transition.parameters())
 
 
 def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():

@@ -9,7 +9,7 @@ plant_config:
 directives:
 - add_model:
     name: cartpole
-    file: package://drake/examples/multibody/cart_pole/cart_pole.sdf
+    file: package://structdyn/cartpole/cart_pole.sdf
 - add_model:
     name: backdrop
     file: package://structdyn/scene/backdrop.sdf
@@ -30,9 +30,10 @@ cameras:
     depth: true
     label: true
     renderer_class: RenderEngineVtk
-    # 1.8 m in front of the rail (world -y), looking along +y at the pin's height: the
-    # image spans x = +-1.12 m, z = +-0.84 m
+    # 1.5 m in front of the rail (world -y), looking along +y at the pin's height: the
+    # image spans x = +-0.93 m, z = +-0.70 m at the rail (the cart stays in view for
+    # cart x within +-0.68 m)
     X_PB:
       base_frame: world
-      translation: [0.0, -1.8, 0.0]
+      translation: [0.0, -1.5, 0.0]
       rotation: !Rpy {deg: [-90.0, 0.0, 0.0]}

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses as dc
 from collections.abc import Callable
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -320,6 +321,39 @@ class DynamicsNet(nn.Module):
             loss = loss + flow + self.config.consistency_weight * pose_loss
         losses["loss"] = loss
         return losses
+
+
+def pose_space_fit(model: DynamicsNet, data, limit: int = 200) -> dict:
+    """The check of thesis Fig. 3.12: encodes `limit` sequences of `data` (a
+    `datasets.Sequences`) and fits the true cart x, sin and cos of the pole angle linearly
+    from the pose vector: R^2 of each, and the single dimension best correlated with each
+    (|r|); "_arrays" holds (poses, joints)."""
+    poses, joints = [], []
+    with torch.no_grad():
+        for i in range(min(limit, len(data))):
+            item = data[i]
+            p, _ = model.encode(item["clouds"])
+            poses.append(p.numpy())
+            joints.append(item["joints"].numpy())
+    P, J = np.concatenate(poses), np.concatenate(joints)
+    targets = {"cart_x": J[:, 0], "pole_sin": np.sin(J[:, 1]), "pole_cos": np.cos(J[:, 1])}
+    design = np.concatenate([P, np.ones((len(P), 1))], axis=1)
+    fit = {}
+    for name, y in targets.items():
+        w, *_ = np.linalg.lstsq(design, y, rcond=None)
+        residual = y - design @ w
+        r2 = 1 - residual.var() / y.var()
+        single = [
+            abs(np.corrcoef(P[:, d], y)[0, 1]) if P[:, d].std() > 0 else 0
+            for d in range(P.shape[1])
+        ]
+        fit[name] = {
+            "r2": float(r2),
+            "best_dim": int(np.argmax(single)),
+            "best_corr": float(max(single)),
+        }
+    fit["_arrays"] = (P, J)
+    return fit
 
 
 CHECKPOINT_FORMAT = 2

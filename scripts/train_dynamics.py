@@ -33,6 +33,7 @@ from learned_systems.dynamics_nets import (
     TRANSITIONS,
     DynamicsNet,
     DynamicsNetConfig,
+    pose_space_fit,
     save_dynamics_net,
 )
 
@@ -59,37 +60,6 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     parser.add_argument("--out", type=Path, required=True)
     return parser.parse_args(argv)
-
-
-def pose_space_fit(model: DynamicsNet, data: Sequences, limit: int = 200) -> dict:
-    """Encodes `limit` sequences and fits the true cart x, sin and cos of the pole angle
-    linearly from the pose vector: R^2 of each, and the best single dimension for each."""
-    poses, joints = [], []
-    with torch.no_grad():
-        for i in range(min(limit, len(data))):
-            item = data[i]
-            p, _ = model.encode(item["clouds"])
-            poses.append(p.numpy())
-            joints.append(item["joints"].numpy())
-    P, J = np.concatenate(poses), np.concatenate(joints)
-    targets = {"cart_x": J[:, 0], "pole_sin": np.sin(J[:, 1]), "pole_cos": np.cos(J[:, 1])}
-    design = np.concatenate([P, np.ones((len(P), 1))], axis=1)
-    fit = {}
-    for name, y in targets.items():
-        w, *_ = np.linalg.lstsq(design, y, rcond=None)
-        residual = y - design @ w
-        r2 = 1 - residual.var() / y.var()
-        single = [
-            abs(np.corrcoef(P[:, d], y)[0, 1]) if P[:, d].std() > 0 else 0
-            for d in range(P.shape[1])
-        ]
-        fit[name] = {
-            "r2": float(r2),
-            "best_dim": int(np.argmax(single)),
-            "best_corr": float(max(single)),
-        }
-    fit["_arrays"] = (P, J)
-    return fit
 
 
 def plot_pose_space(fit: dict, path: Path) -> None:

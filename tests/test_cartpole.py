@@ -1,6 +1,8 @@
 """The cart-pole station and MPPI: physics against hand-derived values, MPPI on a double
 integrator, and the ground-truth MPPI balancing the real plant."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -11,6 +13,7 @@ from learned_systems.cartpole_control import CartPoleCost, CartPoleLoop, ground_
 from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
 
 CART_MASS, POLE_MASS, POLE_LENGTH, G = 10.0, 1.0, 0.5, 9.81
+SHIPPED_DYNAMICS_NET = Path(__file__).parents[1] / "models/checkpoints/dynamics_linear_cpu.pt"
 
 
 @pytest.fixture(scope="module")
@@ -200,6 +203,19 @@ def test_encoder_flow_loss_starts_at_no_motion_and_warmup_leaves_the_transition_
     losses["loss"].backward()
     assert model.encoder.poses.out.weight.grad.abs().sum() > 0
     assert all(p.grad is None for p in model.transition.parameters())
+
+
+def test_shipped_dynamics_net_pose_space_follows_the_cart(cartpole_data):
+    """The Fig. 3.12 check on the shipped Linear Dynamics-Net, on freshly generated
+    sequences: one learned pose dimension alone follows the true cart position (|r| > 0.95;
+    0.98-0.99 on three seeds). Its pole is not captured yet (the pole shares the cart's
+    mask; |r| 0.3-0.6 with sin or cos of the angle), so that is not asserted."""
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import load_dynamics_net, pose_space_fit
+
+    model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
+    fit = pose_space_fit(model, Sequences(cartpole_data, "all"))
+    assert fit["cart_x"]["best_corr"] > 0.95
 
 
 def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():

@@ -55,6 +55,13 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument(
         "--encoder-flow-weight", type=float, default=DynamicsNetConfig.encoder_flow_weight
     )
+    parser.add_argument("--num-masks", type=int, default=DynamicsNetConfig.num_masks, help="K")
+    parser.add_argument(
+        "--gamma-every",
+        type=int,
+        default=DynamicsNetConfig.gamma_every,
+        help="iterations per +1 on the mask-sharpening exponent",
+    )
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -150,6 +157,8 @@ def main(argv=None) -> int:
         width=args.width,
         warmup_iterations=args.warmup,
         encoder_flow_weight=args.encoder_flow_weight,
+        num_masks=args.num_masks,
+        gamma_every=args.gamma_every,
     )
     model = DynamicsNet(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)

@@ -256,3 +256,29 @@ def test_cartpole_script_runs_ground_truth_and_refuses_a_learned_model_without_c
         assert (tmp_path / name).exists(), name
     # the initial state and one message per control step
     assert LogReader(tmp_path / "ground_truth_0.mcap").topics()["/cartpole/state"][1] == 11
+
+
+def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
+    """scripts/train_dynamics.py end to end on the tiny data set: a warm-up iteration, two
+    joint ones, validation, the run folder's files; a missing data set exits 2."""
+    import json
+    import subprocess
+    import sys
+
+    from learned_systems.dynamics_nets import load_dynamics_net
+
+    script = [sys.executable, str(Path(__file__).parents[1] / "scripts" / "train_dynamics.py")]
+    out = tmp_path / "run"
+    args = ["--data", str(cartpole_data), "--iterations", "3", "--warmup", "1"]
+    args += ["--val-every", "2", "--batch-size", "2", "--width", "4", "--out", str(out)]
+    result = subprocess.run(script + args, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    for name in ("config.json", "metrics.csv", "loss.png", "pose_space.png", "results.json"):
+        assert (out / name).is_file(), name
+    results = json.loads((out / "results.json").read_text())
+    assert results["iterations"] == 3 and results["val_no_motion_flow_loss"] > 0
+    assert np.isfinite(results["final_val_flow_loss"])
+    assert load_dynamics_net(out / "checkpoints" / "last.pt").config.warmup_iterations == 1
+    missing = ["--data", str(tmp_path / "none"), "--out", str(out)]
+    bad = subprocess.run(script + missing, capture_output=True, text=True, timeout=600)
+    assert bad.returncode == 2 and "error:" in bad.stderr

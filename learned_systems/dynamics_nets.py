@@ -237,7 +237,8 @@ class DynamicsNet(nn.Module):
     """encode(clouds) -> pose vectors p (N, 6K) and masks; `sequence_losses` runs the
     open-loop multi-step prediction of a batch of sequences and scores it with the flow
     loss (each frame-1 point moved by its mask-blended pose change, against where it
-    really is) and the pose consistency loss (no gradient into the prediction)."""
+    really is), the pose consistency loss (no gradient into the prediction) and our
+    encoder flow loss (the encoded poses' own flow)."""
 
     def __init__(self, config: DynamicsNetConfig):
         from learned_systems.networks import ModelConfig, PoseEncoder

@@ -27,7 +27,7 @@ from torch import nn
 @dc.dataclass
 class TransitionConfig:
     pose_dim: int = 18
-    """P: 6 parameters per pose, K = 3 poses (thesis)."""
+    """P · K: P parameters per pose (6 for the thesis's axis-angle), K = 3 poses."""
     control_dim: int = 1
     hidden: int = 32
     """Width of the MLP layers (and the GRU): 32 runs 20000 x 8 MPPI rollouts at ~20 Hz
@@ -227,6 +227,12 @@ class DynamicsNetConfig:
     detach_transition_inputs: bool = True
     """Open-loop predictions start from the encoded poses without a gradient into the
     encoder (not in the thesis; see `sequence_losses`)."""
+    static_background: bool = True
+    """Mask 0 is the background: its pose is the identity, not encoded (not in the thesis:
+    see `sequence_losses`). The pose vector then holds K − 1 poses."""
+    se3_kind: str = "rotation_6d"
+    """The poses' parameterisation (`se3.PARAMETER_SIZES`). The thesis's axis-angle
+    cannot follow a pole turning through 360° continuously (see `learned_systems.se3`)."""
     pose_origin: tuple[float, float, float] = (0.0, 0.0, 1.5)
     """Where every pose's translation starts, camera frame (m): the scene's centre (the
     cart-pole's rail is 1.5 m in front of its camera), so that the poses' rotations start
@@ -234,7 +240,7 @@ class DynamicsNetConfig:
 
 
 class DynamicsNet(nn.Module):
-    """encode(clouds) -> pose vectors p (N, 6K) and masks; `sequence_losses` runs the
+    """encode(clouds) -> pose vectors p (N, P·K) and masks; `sequence_losses` runs the
     open-loop multi-step prediction of a batch of sequences and scores it with the flow
     loss (each frame-1 point moved by its mask-blended pose change, against where it
     really is), the pose consistency loss (no gradient into the prediction) and our
@@ -242,9 +248,11 @@ class DynamicsNet(nn.Module):
 
     def __init__(self, config: DynamicsNetConfig):
         from learned_systems.networks import ModelConfig, PoseEncoder
+        from learned_systems.se3 import PARAMETER_SIZES
 
         super().__init__()
         self.config = config
+        self.num_poses = config.num_masks - int(config.static_background)
         self.encoder = PoseEncoder(
             ModelConfig(
                 num_masks=config.num_masks,
@@ -252,17 +260,33 @@ class DynamicsNet(nn.Module):
                 fc_width=config.fc_width,
                 control_dim=config.control_dim,
                 gamma_every=config.gamma_every,
-            )
+                se3_kind=config.se3_kind,
+            ),
+            num_poses=self.num_poses,
         )
-        with torch.no_grad():  # axis-angle parameters: translation first
-            self.encoder.poses.out.bias.view(config.num_masks, 6)[:, :3] = torch.tensor(
+        self.pose_size = PARAMETER_SIZES[config.se3_kind]
+        with torch.no_grad():  # every parameterisation starts with the translation
+            self.encoder.poses.out.bias.view(self.num_poses, -1)[:, :3] = torch.tensor(
                 config.pose_origin
             )
         self.sharpener = self.encoder.sharpener
         self.transition = make_transition(
             config.transition,
-            TransitionConfig(6 * config.num_masks, config.control_dim, config.hidden, config.alpha),
+            TransitionConfig(
+                self.pose_size * self.num_poses, config.control_dim, config.hidden, config.alpha
+            ),
         )
+
+    def part_transforms(self, poses: torch.Tensor) -> torch.Tensor:
+        """Pose vectors (B, P·N) -> every mask's transform (B, K, 3, 4), camera frame; the
+        identity for a static background."""
+        from learned_systems.se3 import se3_from_params
+
+        b = len(poses)
+        transforms = se3_from_params(poses.view(b, self.num_poses, -1), self.config.se3_kind)
+        if not self.config.static_background:
+            return transforms
+        return torch.cat([torch.eye(3, 4).to(transforms).expand(b, 1, 3, 4), transforms], 1)
 
     def encode(self, clouds: torch.Tensor):
         params, masks = self.encoder.pose_parameters(clouds)
@@ -290,19 +314,18 @@ class DynamicsNet(nn.Module):
         loss = encoder_flow_weight · encoder_flow_loss (+ flow_loss + consistency_weight ·
         pose_loss unless `warmup`)."""
         from learned_systems.losses import normalized_3d_loss
-        from learned_systems.se3 import blend_transforms, compose, inverse, se3_from_params
+        from learned_systems.se3 import blend_transforms, compose, inverse
 
         clouds, controls, flows = batch["clouds"], batch["controls"], batch["flows"]
         b, t = clouds.shape[:2]
-        k = self.config.num_masks
         poses, masks = self.encode(clouds.flatten(0, 1))
         poses = poses.view(b, t, -1)
         cloud, anchor_masks = clouds[:, anchor], masks.view(b, t, *masks.shape[1:])[:, anchor]
         valid = cloud[:, 2] > 0
-        start_inverse = inverse(se3_from_params(poses[:, anchor].view(b, k, 6)))
+        start_inverse = inverse(self.part_transforms(poses[:, anchor]))
 
         def flow_loss(pose: torch.Tensor, frame: int) -> torch.Tensor:
-            change = compose(se3_from_params(pose.view(b, k, 6)), start_inverse)
+            change = compose(self.part_transforms(pose), start_inverse)
             flow = blend_transforms(cloud, anchor_masks, change) - cloud
             return normalized_3d_loss(flow, flows[:, frame], valid)
 
@@ -392,6 +415,11 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
         )
     config = payload["config"]
     config["pose_origin"] = tuple(config["pose_origin"])
+    for field, before in (
+        ("se3_kind", "axis_angle"),
+        ("static_background", False),
+    ):
+        config.setdefault(field, before)  # written before the field existed
     model = DynamicsNet(DynamicsNetConfig(**config))
     model.load_state_dict(payload["model"])
     return model.to(device).eval()

@@ -206,9 +206,10 @@ class SE3Net(nn.Module):
 
 
 class PoseEncoder(nn.Module):
-    """h_enc(x) -> (poses (B, K, 3, 4), masks (B, K, H, W)) (thesis 3.3.1)."""
+    """h_enc(x) -> (poses (B, N, 3, 4), masks (B, K, H, W)) (thesis 3.3.1); N = K poses
+    unless `num_poses` says fewer (Dynamics-Nets' static background has none)."""
 
-    def __init__(self, config: ModelConfig, use_joints: bool = False):
+    def __init__(self, config: ModelConfig, use_joints: bool = False, num_poses: int | None = None):
         super().__init__()
         self.config, self.use_joints = config, use_joints
         self.encoder = ConvEncoder(3, config.width)
@@ -217,7 +218,7 @@ class PoseEncoder(nn.Module):
         self.poses = PoseHead(
             12 * self.encoder.channels[-1],
             config.fc_width,
-            config.num_masks,
+            config.num_masks if num_poses is None else num_poses,
             config.se3_kind,
             extra,
         )

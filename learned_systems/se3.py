@@ -9,13 +9,24 @@ Transforms are (..., 3, 4) tensors [R | t]; points are (..., 3, N). Parameterisa
   affine     (12) translation 3 + 9 entries added to the identity (no orthogonality)
   pivot       (9) translation 3 + axis-angle 3 + pivot 3: a rotation about the pivot
                   point p, y = R (x − p) + p + t (thesis eq. 2.5)
+  rotation_6d (9) translation 3 + two vectors added to R's first two columns e1, e2,
+                  Gram-Schmidt-orthonormalised (not in the thesis: Zhou et al. 2019's
+                  continuous representation; every 3- or 4-number one is discontinuous
+                  somewhere on a full turn, such as a pole swinging through 360°)
 """
 
 from __future__ import annotations
 
 import torch
 
-PARAMETER_SIZES = {"axis_angle": 6, "quaternion": 7, "euler": 6, "affine": 12, "pivot": 9}
+PARAMETER_SIZES = {
+    "axis_angle": 6,
+    "quaternion": 7,
+    "euler": 6,
+    "affine": 12,
+    "pivot": 9,
+    "rotation_6d": 9,
+}
 SMALL_ANGLE = 1e-4  # rad: below, Rodrigues' coefficients use their Taylor series
 
 
@@ -140,6 +151,16 @@ def euler_to_matrix(rpy: torch.Tensor) -> torch.Tensor:
     ).reshape(*rpy.shape[:-1], 3, 3)  # fmt: skip
 
 
+def rotation_6d_to_matrix(offsets: torch.Tensor) -> torch.Tensor:
+    """(..., 6) offsets of R's first two columns from e1, e2 -> (..., 3, 3): the columns
+    a1 = e1 + offsets[:3], a2 = e2 + offsets[3:], Gram-Schmidt-orthonormalised."""
+    a1 = offsets[..., :3] + offsets.new_tensor([1.0, 0.0, 0.0])
+    a2 = offsets[..., 3:] + offsets.new_tensor([0.0, 1.0, 0.0])
+    b1 = torch.nn.functional.normalize(a1, dim=-1)
+    b2 = torch.nn.functional.normalize(a2 - (b1 * a2).sum(-1, keepdim=True) * b1, dim=-1)
+    return torch.stack([b1, b2, torch.linalg.cross(b1, b2)], dim=-1)
+
+
 def se3_from_params(params: torch.Tensor, kind: str = "axis_angle") -> torch.Tensor:
     """(..., P) parameters -> (..., 3, 4) transforms; zeros give the identity (for the
     quaternion, [0, 0, 0, 1, 0, 0, 0] does)."""
@@ -156,6 +177,8 @@ def se3_from_params(params: torch.Tensor, kind: str = "axis_angle") -> torch.Ten
         R = quaternion_to_matrix(rest)
     elif kind == "euler":
         R = euler_to_matrix(rest)
+    elif kind == "rotation_6d":
+        R = rotation_6d_to_matrix(rest)
     elif kind == "affine":
         R = torch.eye(3, dtype=params.dtype, device=params.device) + rest.reshape(
             *rest.shape[:-1], 3, 3

@@ -36,6 +36,7 @@ from learned_systems.dynamics_nets import (
     pose_space_fit,
     save_dynamics_net,
 )
+from learned_systems.se3 import PARAMETER_SIZES
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -61,6 +62,18 @@ def parse_args(argv=None) -> argparse.Namespace:
         type=int,
         default=DynamicsNetConfig.gamma_every,
         help="iterations per +1 on the mask-sharpening exponent",
+    )
+    parser.add_argument(
+        "--se3-kind",
+        choices=sorted(PARAMETER_SIZES),
+        default=DynamicsNetConfig.se3_kind,
+        help="the poses' parameterisation (axis_angle: the thesis's)",
+    )
+    parser.add_argument(
+        "--static-background",
+        action=argparse.BooleanOptionalAction,
+        default=DynamicsNetConfig.static_background,
+        help="mask 0 is the background, its pose the identity",
     )
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
@@ -159,6 +172,8 @@ def main(argv=None) -> int:
         encoder_flow_weight=args.encoder_flow_weight,
         num_masks=args.num_masks,
         gamma_every=args.gamma_every,
+        se3_kind=args.se3_kind,
+        static_background=args.static_background,
     )
     model = DynamicsNet(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)

@@ -205,6 +205,25 @@ def test_encoder_flow_loss_starts_at_no_motion_and_warmup_leaves_the_transition_
     assert all(p.grad is None for p in model.transition.parameters())
 
 
+def test_static_background_holds_no_pose_and_never_moves():
+    """With a static background the pose vector holds K − 1 poses, and mask 0's transform
+    is the identity whatever the poses: the two others here are (1, 0, 0) translations and
+    a 90° turn about z, which take (1, 0, 0) to (2, 0, 0) and (0, 1, 0)."""
+    import numpy as np
+
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+
+    small = dict(width=4, fc_width=16, hidden=8, se3_kind="axis_angle")
+    model = DynamicsNet(DynamicsNetConfig(**small))
+    assert model.num_poses == 2 and model.transition.config.pose_dim == 12
+    poses = torch.tensor([[1.0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, np.pi / 2]])
+    transforms = model.part_transforms(poses)[0]
+    point = torch.tensor([1.0, 0.0, 0.0])
+    moved = torch.stack([T[:, :3] @ point + T[:, 3] for T in transforms])
+    torch.testing.assert_close(moved, torch.tensor([[1.0, 0, 0], [2.0, 0, 0], [0.0, 1, 0]]))
+    assert DynamicsNet(DynamicsNetConfig(static_background=False, **small)).num_poses == 3
+
+
 def test_shipped_dynamics_net_pose_space_follows_the_cart(cartpole_data):
     """The Fig. 3.12 check on the shipped Linear Dynamics-Net, on freshly generated
     sequences: one learned pose dimension alone follows the true cart position (|r| > 0.95;

@@ -225,8 +225,9 @@ class DynamicsNetConfig:
     """Iterations trained on the encoder flow loss alone before the transition's losses
     join (not in the thesis; see `sequence_losses`)."""
     detach_transition_inputs: bool = True
-    """Open-loop predictions start from the encoded poses without a gradient into the
-    encoder (not in the thesis; see `sequence_losses`)."""
+    """The open-loop predictions' flow loss trains the transition alone: no gradient into
+    the encoder through their inputs, the anchor's masks or its pose (not in the thesis;
+    see `sequence_losses`)."""
     static_background: bool = True
     """Mask 0 is the background: its pose is the identity, not encoded (not in the thesis:
     see `sequence_losses`). The pose vector then holds K − 1 poses."""
@@ -289,7 +290,17 @@ class DynamicsNet(nn.Module):
         return torch.cat([torch.eye(3, 4).to(transforms).expand(b, 1, 3, 4), transforms], 1)
 
     def encode(self, clouds: torch.Tensor):
+        """(pose vectors (N, P·N_poses), masks (N, K, H, W)) of clouds (N, 3, H, W). 6-D
+        rotations are returned canonical (their orthonormalised columns), since the
+        parameterisation ignores their scale: left free, it drifted without bound in
+        training once the transition joined (pose consistency 1e4 within 200 iterations)."""
         params, masks = self.encoder.pose_parameters(clouds)
+        if self.config.se3_kind == "rotation_6d":
+            from learned_systems.se3 import rotation_6d_to_matrix
+
+            columns = rotation_6d_to_matrix(params[..., 3:])[..., :2].transpose(-1, -2)
+            identity = torch.eye(3, dtype=params.dtype, device=params.device)[:2]
+            params = torch.cat([params[..., :3], (columns - identity).flatten(-2)], dim=-1)
         return params.flatten(1), masks
 
     def sequence_losses(self, batch: dict, anchor: int = 1, warmup: bool = False) -> dict:
@@ -306,10 +317,12 @@ class DynamicsNet(nn.Module):
           poses equal (std 6e-5 across a sequence): the flow loss stays at no motion.
 
         With `detach_transition_inputs` (ours) the predictions' flow loss trains the
-        transition (and the anchor's masks and pose), not the encoder through the
-        transition's inputs: measured over 400 iterations after the warm-up, the
-        validation flow loss fell to 0.088-0.097 against no motion's 0.114 with it, and
-        stayed at 0.108-0.12 without it.
+        transition alone. Measured on the cart-pole, 200 iterations on from the end of the
+        warm-up (validation encoder flow loss 0.049; no motion 0.114): with the anchor's
+        masks and pose detached too, it ended at 0.049 and the predictions at 0.099;
+        with only the transition's inputs detached, the untrained predictions' gradient
+        through the masks undid the encoder (0.11, predictions 0.12). With the inputs
+        not detached either, an earlier session measured 0.108-0.12.
 
         loss = encoder_flow_weight · encoder_flow_loss (+ flow_loss + consistency_weight ·
         pose_loss unless `warmup`)."""
@@ -324,9 +337,12 @@ class DynamicsNet(nn.Module):
         valid = cloud[:, 2] > 0
         start_inverse = inverse(self.part_transforms(poses[:, anchor]))
 
-        def flow_loss(pose: torch.Tensor, frame: int) -> torch.Tensor:
-            change = compose(self.part_transforms(pose), start_inverse)
-            flow = blend_transforms(cloud, anchor_masks, change) - cloud
+        def flow_loss(pose: torch.Tensor, frame: int, detached: bool = False) -> torch.Tensor:
+            start, masks = (start_inverse, anchor_masks)
+            if detached:
+                start, masks = start.detach(), masks.detach()
+            change = compose(self.part_transforms(pose), start)
+            flow = blend_transforms(cloud, masks, change) - cloud
             return normalized_3d_loss(flow, flows[:, frame], valid)
 
         frames = [f for f in range(t) if f != anchor]
@@ -335,10 +351,11 @@ class DynamicsNet(nn.Module):
         loss = self.config.encoder_flow_weight * encoder_flow
         if not warmup:
             scaled = controls[:, :-1] * self.config.control_scale
-            inputs = poses.detach() if self.config.detach_transition_inputs else poses
+            detached = self.config.detach_transition_inputs
+            inputs = poses.detach() if detached else poses
             predicted = open_loop(self.transition, inputs, scaled)  # frames 2..T-1
             flow = torch.stack(
-                [flow_loss(predicted[:, i], i + 2) for i in range(predicted.shape[1])]
+                [flow_loss(predicted[:, i], i + 2, detached) for i in range(predicted.shape[1])]
             ).mean()
             pose_loss = (predicted.detach() - poses[:, 2:]).pow(2).sum(-1).mean()
             losses.update(flow_loss=flow, pose_loss=pose_loss)

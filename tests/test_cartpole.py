@@ -224,6 +224,42 @@ def test_static_background_holds_no_pose_and_never_moves():
     assert DynamicsNet(DynamicsNetConfig(static_background=False, **small)).num_poses == 3
 
 
+def test_encoded_6d_rotations_are_canonical_and_predictions_train_the_transition_alone(
+    cartpole_data,
+):
+    """Encoded 6-D rotations are the orthonormal columns of R less e1, e2 (whatever the
+    head's raw output); with the encoder flow and consistency terms at 0, the open-loop
+    predictions' flow loss reaches the transition and nothing of the encoder."""
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.se3 import se3_from_params
+
+    data = Sequences(cartpole_data, "all")
+    batch = torch.utils.data.default_collate([data[0], data[1]])
+    config = DynamicsNetConfig(
+        width=4, fc_width=16, hidden=8, encoder_flow_weight=0.0, consistency_weight=0.0
+    )
+    model = DynamicsNet(config)
+    torch.nn.init.normal_(model.encoder.poses.out.weight, std=0.5)
+    torch.nn.init.normal_(model.transition.h_lin[-1].weight, std=0.1)
+    model.train()
+    poses, _ = model.encode(batch["clouds"][:, 0])
+    poses = poses.view(2, model.num_poses, 9)
+    columns = poses[..., 3:].view(2, model.num_poses, 2, 3) + torch.eye(3)[:2]
+    gram = columns @ columns.transpose(-1, -2)
+    torch.testing.assert_close(gram, torch.eye(2).expand_as(gram), atol=1e-5, rtol=0)
+    raw, _ = model.encoder.pose_parameters(batch["clouds"][:, 0])
+    torch.testing.assert_close(
+        se3_from_params(poses, "rotation_6d"),
+        se3_from_params(raw, "rotation_6d"),
+        atol=1e-5,
+        rtol=0,
+    )
+    model.sequence_losses(batch)["loss"].backward()
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in model.encoder.parameters())
+    assert model.transition.h_lin[-1].weight.grad.abs().sum() > 0
+
+
 def test_shipped_dynamics_net_pose_space_follows_the_cart(cartpole_data):
     """The Fig. 3.12 check on the shipped Linear Dynamics-Net, on freshly generated
     sequences: one learned pose dimension alone follows the true cart position (|r| > 0.95;

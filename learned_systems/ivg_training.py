@@ -35,6 +35,7 @@ import torch.multiprocessing as mp
 from tqdm import tqdm
 
 from learned_systems.ivg import IVGConfig, IVGModel, losses
+from learned_systems.training import CsvLog
 
 CHECKPOINT_FORMAT = "structdyn-ivg"
 TRANSFERRED = ("encoder.", "transition.", "decoder.")
@@ -343,19 +344,6 @@ def load_agent(path: str | Path) -> tuple[IVGModel, dict]:
     return model.eval(), checkpoint
 
 
-class _CsvLog:
-    def __init__(self, path: Path, fields: list[str]):
-        new = not path.exists()
-        self.file = open(path, "a", newline="")
-        self.writer = csv.DictWriter(self.file, fields, extrasaction="ignore")
-        if new:
-            self.writer.writeheader()
-
-    def write(self, row: dict) -> None:
-        self.writer.writerow(row)
-        self.file.flush()
-
-
 EPISODE_FIELDS = [
     "episode",
     "actor",
@@ -423,8 +411,8 @@ def train(
             default=str,
         )
     )
-    episodes_log = _CsvLog(run / "episodes.csv", EPISODE_FIELDS)
-    metrics_log = _CsvLog(run / "metrics.csv", METRIC_FIELDS)
+    episodes_log = CsvLog(run / "episodes.csv", EPISODE_FIELDS)
+    metrics_log = CsvLog(run / "metrics.csv", METRIC_FIELDS)
     replay = ReplayBuffer(spec.replay_capacity, spec.config.sequence_length, spec.seed)
     start = time.monotonic() - counters["wall_time"]
     bar = tqdm(

@@ -36,6 +36,22 @@ BATCH_KEYS = (
 )
 
 
+class CsvLog:
+    """Rows appended to a CSV file as they come (flushed each row, so a run cut short
+    keeps its metrics); the header once, for a new file; keys outside `fields` dropped."""
+
+    def __init__(self, path: Path, fields: list[str]):
+        new = not path.exists()
+        self.file = open(path, "a", newline="")  # noqa: SIM115
+        self.writer = csv.DictWriter(self.file, fields, extrasaction="ignore")
+        if new:
+            self.writer.writeheader()
+
+    def write(self, row: dict) -> None:
+        self.writer.writerow(row)
+        self.file.flush()
+
+
 @dc.dataclass
 class TrainConfig:
     model: str = "se3posenet"

@@ -16,7 +16,6 @@ the fits' R^2 in results.json.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses as dc
 import json
 import sys
@@ -37,6 +36,20 @@ from learned_systems.dynamics_nets import (
     save_dynamics_net,
 )
 from learned_systems.se3 import PARAMETER_SIZES
+from learned_systems.training import CsvLog
+
+METRIC_FIELDS = [
+    "iteration",
+    "wall_s",
+    "loss",
+    "encoder_flow_loss",
+    "flow_loss",
+    "pose_loss",
+    "val_encoder_flow_loss",
+    "val_flow_loss",
+]
+"""metrics.csv, a row per iteration (the flow and pose losses empty during the warm-up,
+the validation ones but every --val-every)."""
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -187,6 +200,8 @@ def main(argv=None) -> int:
     )
     val_batch = next(iter(torch.utils.data.DataLoader(val, 32)))
     no_motion = no_motion_loss(val_batch)
+    (args.out / "metrics.csv").unlink(missing_ok=True)
+    metrics = CsvLog(args.out / "metrics.csv", METRIC_FIELDS)
     rows, start = [], time.perf_counter()
     batches = iter(loader)
     bar = tqdm(range(args.iterations), desc=f"dynamics-net ({args.transition})", unit="it")
@@ -212,15 +227,11 @@ def main(argv=None) -> int:
             row["val_encoder_flow_loss"] = val_losses["encoder_flow_loss"].item()
             save_dynamics_net(args.out / "checkpoints" / "last.pt", model, iteration + 1, optimizer)
         rows.append(row)
+        metrics.write(row)
         bar.set_postfix_str(
             f"flow {row.get('flow_loss', float('nan')):.3f} "
             f"encoder flow {row['encoder_flow_loss']:.3f}"
         )
-    keys = sorted({k for r in rows for k in r})
-    with open(args.out / "metrics.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, keys)
-        writer.writeheader()
-        writer.writerows(rows)
     plot_losses(rows, args.out / "loss.png", no_motion)
     model.eval()
     fit = pose_space_fit(model, val)

@@ -225,15 +225,22 @@ class DynamicsNetConfig:
     """Iterations trained on the encoder flow loss alone before the transition's losses
     join (not in the thesis; see `sequence_losses`)."""
     detach_transition_inputs: bool = True
-    """The open-loop predictions' flow loss trains the transition alone: no gradient into
-    the encoder through their inputs, the anchor's masks or its pose (not in the thesis;
-    see `sequence_losses`)."""
-    static_background: bool = True
+    """Open-loop predictions start from the encoded poses without a gradient into the
+    encoder (not in the thesis; see `sequence_losses`)."""
+    detach_anchor: bool = False
+    """Nor does their flow loss reach the anchor frame's masks and pose (not in the
+    thesis; see `sequence_losses`)."""
+    transition_pose_weight: float = 0.0
+    """Weight of a loss training the transition to predict the encoded poses (not in the
+    thesis: its consistency loss trains the encoder only; see `sequence_losses`)."""
+    static_background: bool = False
     """Mask 0 is the background: its pose is the identity, not encoded (not in the thesis:
     see `sequence_losses`). The pose vector then holds K − 1 poses."""
-    se3_kind: str = "rotation_6d"
-    """The poses' parameterisation (`se3.PARAMETER_SIZES`). The thesis's axis-angle
-    cannot follow a pole turning through 360° continuously (see `learned_systems.se3`)."""
+    se3_kind: str = "axis_angle"
+    """The poses' parameterisation (`se3.PARAMETER_SIZES`). "rotation_6d" follows a pole
+    turning through 360° continuously, which axis-angle cannot, but the transition's
+    predicted 6-D vectors drift in scale (the transforms ignore it): in a 2500-iteration
+    run their pose consistency loss grew to 1e13 and the encoder collapsed."""
     pose_origin: tuple[float, float, float] = (0.0, 0.0, 1.5)
     """Where every pose's translation starts, camera frame (m): the scene's centre (the
     cart-pole's rail is 1.5 m in front of its camera), so that the poses' rotations start
@@ -351,15 +358,22 @@ class DynamicsNet(nn.Module):
         loss = self.config.encoder_flow_weight * encoder_flow
         if not warmup:
             scaled = controls[:, :-1] * self.config.control_scale
-            detached = self.config.detach_transition_inputs
-            inputs = poses.detach() if detached else poses
+            c = self.config
+            inputs = poses.detach() if c.detach_transition_inputs else poses
             predicted = open_loop(self.transition, inputs, scaled)  # frames 2..T-1
             flow = torch.stack(
-                [flow_loss(predicted[:, i], i + 2, detached) for i in range(predicted.shape[1])]
+                [
+                    flow_loss(predicted[:, i], i + 2, c.detach_anchor)
+                    for i in range(predicted.shape[1])
+                ]
             ).mean()
             pose_loss = (predicted.detach() - poses[:, 2:]).pow(2).sum(-1).mean()
             losses.update(flow_loss=flow, pose_loss=pose_loss)
-            loss = loss + flow + self.config.consistency_weight * pose_loss
+            loss = loss + flow + c.consistency_weight * pose_loss
+            if c.transition_pose_weight:
+                prediction = (predicted - poses[:, 2:].detach()).pow(2).sum(-1).mean()
+                losses["transition_pose_loss"] = prediction
+                loss = loss + c.transition_pose_weight * prediction
         losses["loss"] = loss
         return losses
 
@@ -435,7 +449,7 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
     for field, before in (
         ("se3_kind", "axis_angle"),
         ("static_background", False),
-    ):
+    ):  # detach_anchor and transition_pose_weight default to what those runs did
         config.setdefault(field, before)  # written before the field existed
     model = DynamicsNet(DynamicsNetConfig(**config))
     model.load_state_dict(payload["model"])

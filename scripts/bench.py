@@ -217,14 +217,19 @@ def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
 def mppi_rates(repeats: int) -> dict[str, float]:
     """MPPI commands per second on the cart-pole: the simulator as the model at the
     thesis's 50 x 20 rollouts (and our 50 x 30), and Dynamics-Nets' transitions (untrained:
-    the time does not depend on the weights; P = 18, TransitionConfig defaults) at
+    the time does not depend on the weights; those of the default DynamicsNetConfig) at
     20000 x 8."""
     import dataclasses as dc
 
     import torch
 
     from learned_systems.cartpole_control import GROUND_TRUTH_MPPI, CartPoleCost, SimulatorRollouts
-    from learned_systems.dynamics_nets import TransitionConfig, make_transition, pose_space_rollout
+    from learned_systems.dynamics_nets import (
+        DynamicsNet,
+        DynamicsNetConfig,
+        make_transition,
+        pose_space_rollout,
+    )
     from learned_systems.mppi import MPPI
 
     def rate(mppi: MPPI, state: torch.Tensor) -> float:
@@ -235,7 +240,7 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     for horizon in (20, 30):
         config = dc.replace(GROUND_TRUTH_MPPI, horizon=horizon)
         rates[f"simulator, 50 x {horizon}"] = rate(MPPI(simulator, 1, config), torch.zeros(4))
-    config = TransitionConfig()
+    config = DynamicsNet(DynamicsNetConfig()).transition.config
     for kind in ("linear", "recurrent"):
         transition = make_transition(kind, config)
         cost = pose_space_rollout(transition, torch.zeros(config.pose_dim))

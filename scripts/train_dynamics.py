@@ -45,6 +45,7 @@ METRIC_FIELDS = [
     "encoder_flow_loss",
     "flow_loss",
     "pose_loss",
+    "transition_pose_loss",
     "val_encoder_flow_loss",
     "val_flow_loss",
 ]
@@ -87,6 +88,18 @@ def parse_args(argv=None) -> argparse.Namespace:
         action=argparse.BooleanOptionalAction,
         default=DynamicsNetConfig.static_background,
         help="mask 0 is the background, its pose the identity",
+    )
+    parser.add_argument(
+        "--detach-anchor",
+        action=argparse.BooleanOptionalAction,
+        default=DynamicsNetConfig.detach_anchor,
+        help="the predictions' flow loss does not reach the anchor frame's masks and pose",
+    )
+    parser.add_argument(
+        "--transition-pose-weight",
+        type=float,
+        default=DynamicsNetConfig.transition_pose_weight,
+        help="weight of the transition's loss on predicting the encoded poses",
     )
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
@@ -187,6 +200,8 @@ def main(argv=None) -> int:
         gamma_every=args.gamma_every,
         se3_kind=args.se3_kind,
         static_background=args.static_background,
+        detach_anchor=args.detach_anchor,
+        transition_pose_weight=args.transition_pose_weight,
     )
     model = DynamicsNet(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)

@@ -214,22 +214,23 @@ def test_static_background_holds_no_pose_and_never_moves():
     from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
 
     small = dict(width=4, fc_width=16, hidden=8, se3_kind="axis_angle")
-    model = DynamicsNet(DynamicsNetConfig(**small))
+    model = DynamicsNet(DynamicsNetConfig(static_background=True, **small))
     assert model.num_poses == 2 and model.transition.config.pose_dim == 12
     poses = torch.tensor([[1.0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, np.pi / 2]])
     transforms = model.part_transforms(poses)[0]
     point = torch.tensor([1.0, 0.0, 0.0])
     moved = torch.stack([T[:, :3] @ point + T[:, 3] for T in transforms])
     torch.testing.assert_close(moved, torch.tensor([[1.0, 0, 0], [2.0, 0, 0], [0.0, 1, 0]]))
-    assert DynamicsNet(DynamicsNetConfig(static_background=False, **small)).num_poses == 3
+    assert DynamicsNet(DynamicsNetConfig(**small)).num_poses == 3
 
 
 def test_encoded_6d_rotations_are_canonical_and_predictions_train_the_transition_alone(
     cartpole_data,
 ):
     """Encoded 6-D rotations are the orthonormal columns of R less e1, e2 (whatever the
-    head's raw output); with the encoder flow and consistency terms at 0, the open-loop
-    predictions' flow loss reaches the transition and nothing of the encoder."""
+    head's raw output); with the encoder flow and consistency terms at 0 and the anchor
+    detached, the open-loop predictions' flow loss reaches the transition and nothing of
+    the encoder."""
     from learned_systems.datasets import Sequences
     from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
     from learned_systems.se3 import se3_from_params
@@ -237,7 +238,13 @@ def test_encoded_6d_rotations_are_canonical_and_predictions_train_the_transition
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
     config = DynamicsNetConfig(
-        width=4, fc_width=16, hidden=8, encoder_flow_weight=0.0, consistency_weight=0.0
+        width=4,
+        fc_width=16,
+        hidden=8,
+        encoder_flow_weight=0.0,
+        consistency_weight=0.0,
+        se3_kind="rotation_6d",
+        detach_anchor=True,
     )
     model = DynamicsNet(config)
     torch.nn.init.normal_(model.encoder.poses.out.weight, std=0.5)
@@ -256,6 +263,27 @@ def test_encoded_6d_rotations_are_canonical_and_predictions_train_the_transition
         rtol=0,
     )
     model.sequence_losses(batch)["loss"].backward()
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in model.encoder.parameters())
+    assert model.transition.h_lin[-1].weight.grad.abs().sum() > 0
+
+
+def test_transition_pose_loss_is_the_consistency_value_with_the_gradient_reversed(
+    cartpole_data,
+):
+    """The transition's pose loss has the consistency loss's value, ‖prediction −
+    encoding‖², but trains the transition and not the encoder."""
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+
+    data = Sequences(cartpole_data, "all")
+    batch = torch.utils.data.default_collate([data[0], data[1]])
+    model = DynamicsNet(
+        DynamicsNetConfig(width=4, fc_width=16, hidden=8, transition_pose_weight=1.0)
+    )
+    torch.nn.init.normal_(model.encoder.poses.out.weight, std=0.1)
+    losses = model.sequence_losses(batch)
+    assert losses["transition_pose_loss"].item() == pytest.approx(losses["pose_loss"].item())
+    losses["transition_pose_loss"].backward()
     assert all(p.grad is None or p.grad.abs().sum() == 0 for p in model.encoder.parameters())
     assert model.transition.h_lin[-1].weight.grad.abs().sum() > 0
 

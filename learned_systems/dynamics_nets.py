@@ -234,8 +234,11 @@ class DynamicsNetConfig:
     """Weight of a loss training the transition to predict the encoded poses (not in the
     thesis: its consistency loss trains the encoder only; see `sequence_losses`)."""
     static_background: bool = False
-    """Mask 0 is the background: its pose is the identity, not encoded (not in the thesis:
-    see `sequence_losses`). The pose vector then holds K − 1 poses."""
+    """Mask 0 is the background: its pose is the identity, not encoded (not in the
+    thesis); the pose vector then holds K − 1 poses. On the cart-pole it took the whole
+    background and halved the encoder flow loss of a 600-iteration warm-up, but left the
+    third mask empty, and without `transition_pose_weight` the predictions of that mask's
+    pose, which no flow constrains, drifted until the training diverged."""
     se3_kind: str = "axis_angle"
     """The poses' parameterisation (`se3.PARAMETER_SIZES`). "rotation_6d" follows a pole
     turning through 360° continuously, which axis-angle cannot, but the transition's
@@ -323,16 +326,20 @@ class DynamicsNet(nn.Module):
           untrained encoder, fly far off, and the encoder answers by making every frame's
           poses equal (std 6e-5 across a sequence): the flow loss stays at no motion.
 
-        With `detach_transition_inputs` (ours) the predictions' flow loss trains the
-        transition alone. Measured on the cart-pole, 200 iterations on from the end of the
-        warm-up (validation encoder flow loss 0.049; no motion 0.114): with the anchor's
-        masks and pose detached too, it ended at 0.049 and the predictions at 0.099;
-        with only the transition's inputs detached, the untrained predictions' gradient
-        through the masks undid the encoder (0.11, predictions 0.12). With the inputs
-        not detached either, an earlier session measured 0.108-0.12.
+        With `detach_transition_inputs` (ours) the predictions start from the encoded poses
+        without a gradient into the encoder: measured over 400 iterations after the
+        warm-up, the validation flow loss fell to 0.088-0.097 against no motion's 0.114
+        with it, and stayed at 0.108-0.12 without it. With `detach_anchor` (ours) their
+        flow loss does not reach the anchor's masks and pose either: with a static
+        background, 200 iterations on from the end of the warm-up (encoder flow 0.049)
+        ended at 0.049 (predictions 0.099) with it and 0.11 (0.12) without it.
+
+        * transition_pose_loss (ours, when `transition_pose_weight` > 0): the consistency's
+          value with the gradient reversed, ‖prediction − encoding (no gradient)‖²: it ties
+          the predictions of poses no flow constrains (an empty mask's) to the encoder.
 
         loss = encoder_flow_weight · encoder_flow_loss (+ flow_loss + consistency_weight ·
-        pose_loss unless `warmup`)."""
+        pose_loss + transition_pose_weight · transition_pose_loss unless `warmup`)."""
         from learned_systems.losses import normalized_3d_loss
         from learned_systems.se3 import blend_transforms, compose, inverse
 

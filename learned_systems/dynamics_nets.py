@@ -237,8 +237,9 @@ class DynamicsNetConfig:
     """Mask 0 is the background: its pose is the identity, not encoded (not in the
     thesis); the pose vector then holds K − 1 poses. On the cart-pole it took the whole
     background and halved the encoder flow loss of a 600-iteration warm-up, but left the
-    third mask empty, and without `transition_pose_weight` the predictions of that mask's
-    pose, which no flow constrains, drifted until the training diverged."""
+    third mask empty; in full runs, once the transition joined, every pixel slid to the
+    background (without `transition_pose_weight`, after the predictions of the empty
+    mask's pose, which no flow constrains, diverged; with it, without)."""
     se3_kind: str = "axis_angle"
     """The poses' parameterisation (`se3.PARAMETER_SIZES`). "rotation_6d" follows a pole
     turning through 360° continuously, which axis-angle cannot, but the transition's

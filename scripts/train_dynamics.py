@@ -53,54 +53,56 @@ METRIC_FIELDS = [
 the validation ones but every --val-every)."""
 
 
+MODEL_OPTIONS = [
+    # flag, DynamicsNetConfig field, help, extra add_argument keywords
+    ("--transition", "transition", "the pose-space transition", {"choices": sorted(TRANSITIONS)}),
+    ("--width", "width", "encoder width", {}),
+    ("--num-masks", "num_masks", "K", {}),
+    (
+        "--warmup",
+        "warmup_iterations",
+        "iterations on the encoder flow loss alone before the transition's losses join",
+        {},
+    ),
+    ("--encoder-flow-weight", "encoder_flow_weight", "weight of the encoder flow loss", {}),
+    ("--gamma-every", "gamma_every", "iterations per +1 on the mask-sharpening exponent", {}),
+    (
+        "--se3-kind",
+        "se3_kind",
+        "the poses' parameterisation (axis_angle: the thesis's)",
+        {"choices": sorted(PARAMETER_SIZES)},
+    ),
+    ("--static-background", "static_background", "mask 0 is the background, at rest", {}),
+    (
+        "--detach-anchor",
+        "detach_anchor",
+        "the predictions' flow loss does not reach the anchor frame's masks and pose",
+        {},
+    ),
+    (
+        "--transition-pose-weight",
+        "transition_pose_weight",
+        "weight of the transition's loss on predicting the encoded poses",
+        {},
+    ),
+]
+"""The model's options: defaults and types from DynamicsNetConfig (a bool is a
+--flag / --no-flag pair)."""
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data", type=Path, required=True)
-    parser.add_argument("--transition", choices=sorted(TRANSITIONS), default="linear")
     parser.add_argument("--iterations", type=int, default=1500)
     parser.add_argument("--batch-size", type=int, default=8, help="sequences per step")
     parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--width", type=int, default=DynamicsNetConfig.width)
-    parser.add_argument(
-        "--warmup",
-        type=int,
-        default=DynamicsNetConfig.warmup_iterations,
-        help="iterations on the encoder flow loss alone before the transition's losses join",
-    )
-    parser.add_argument(
-        "--encoder-flow-weight", type=float, default=DynamicsNetConfig.encoder_flow_weight
-    )
-    parser.add_argument("--num-masks", type=int, default=DynamicsNetConfig.num_masks, help="K")
-    parser.add_argument(
-        "--gamma-every",
-        type=int,
-        default=DynamicsNetConfig.gamma_every,
-        help="iterations per +1 on the mask-sharpening exponent",
-    )
-    parser.add_argument(
-        "--se3-kind",
-        choices=sorted(PARAMETER_SIZES),
-        default=DynamicsNetConfig.se3_kind,
-        help="the poses' parameterisation (axis_angle: the thesis's)",
-    )
-    parser.add_argument(
-        "--static-background",
-        action=argparse.BooleanOptionalAction,
-        default=DynamicsNetConfig.static_background,
-        help="mask 0 is the background, its pose the identity",
-    )
-    parser.add_argument(
-        "--detach-anchor",
-        action=argparse.BooleanOptionalAction,
-        default=DynamicsNetConfig.detach_anchor,
-        help="the predictions' flow loss does not reach the anchor frame's masks and pose",
-    )
-    parser.add_argument(
-        "--transition-pose-weight",
-        type=float,
-        default=DynamicsNetConfig.transition_pose_weight,
-        help="weight of the transition's loss on predicting the encoded poses",
-    )
+    for flag, field, help_text, extra in MODEL_OPTIONS:
+        default = getattr(DynamicsNetConfig, field)
+        if isinstance(default, bool):
+            extra = {"action": argparse.BooleanOptionalAction, **extra}
+        elif "choices" not in extra:
+            extra = {"type": type(default), **extra}
+        parser.add_argument(flag, dest=field, default=default, help=help_text, **extra)
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -191,18 +193,7 @@ def main(argv=None) -> int:
     except DatasetError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    config = DynamicsNetConfig(
-        transition=args.transition,
-        width=args.width,
-        warmup_iterations=args.warmup,
-        encoder_flow_weight=args.encoder_flow_weight,
-        num_masks=args.num_masks,
-        gamma_every=args.gamma_every,
-        se3_kind=args.se3_kind,
-        static_background=args.static_background,
-        detach_anchor=args.detach_anchor,
-        transition_pose_weight=args.transition_pose_weight,
-    )
+    config = DynamicsNetConfig(**{field: getattr(args, field) for _, field, _, _ in MODEL_OPTIONS})
     model = DynamicsNet(config)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -304,7 +304,7 @@ class DynamicsNet(nn.Module):
         """(pose vectors (N, P·N_poses), masks (N, K, H, W)) of clouds (N, 3, H, W). 6-D
         rotations are returned canonical (their orthonormalised columns), since the
         parameterisation ignores their scale: left free, it drifted without bound in
-        training once the transition joined (pose consistency 1e4 within 200 iterations)."""
+        training once the transition joined (pose consistency 2e4 within 200 iterations)."""
         params, masks = self.encoder.pose_parameters(clouds)
         if self.config.se3_kind == "rotation_6d":
             from learned_systems.se3 import rotation_6d_to_matrix
@@ -353,11 +353,11 @@ class DynamicsNet(nn.Module):
         start_inverse = inverse(self.part_transforms(poses[:, anchor]))
 
         def flow_loss(pose: torch.Tensor, frame: int, detached: bool = False) -> torch.Tensor:
-            start, masks = (start_inverse, anchor_masks)
+            start, weights = (start_inverse, anchor_masks)
             if detached:
-                start, masks = start.detach(), masks.detach()
+                start, weights = start.detach(), weights.detach()
             change = compose(self.part_transforms(pose), start)
-            flow = blend_transforms(cloud, masks, change) - cloud
+            flow = blend_transforms(cloud, weights, change) - cloud
             return normalized_3d_loss(flow, flows[:, frame], valid)
 
         frames = [f for f in range(t) if f != anchor]
@@ -454,11 +454,13 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
         )
     config = payload["config"]
     config["pose_origin"] = tuple(config["pose_origin"])
-    for field, before in (
-        ("se3_kind", "axis_angle"),
-        ("static_background", False),
-    ):  # detach_anchor and transition_pose_weight default to what those runs did
-        config.setdefault(field, before)  # written before the field existed
+    earlier = {  # fields added after format 2: what checkpoints without them were
+        "se3_kind": "axis_angle",  # trained with, whatever the defaults become
+        "static_background": False,
+        "detach_anchor": False,
+        "transition_pose_weight": 0.0,
+    }
+    config = {**earlier, **config}
     model = DynamicsNet(DynamicsNetConfig(**config))
     model.load_state_dict(payload["model"])
     return model.to(device).eval()

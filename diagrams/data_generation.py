@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import dataclasses as dc
 import multiprocessing
+import time
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +60,8 @@ from diagrams.station import (
 
 DATA_SCENARIOS = ("baxter", "boxes_single", "boxes_multiple", "cartpole")
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.1, "test": 0.1}
+META_WRITE_S = 2.0
+"""s between rewrites of meta.json while generating."""
 
 
 @dc.dataclass
@@ -716,11 +719,22 @@ def generate_dataset(
         desc=f"generating {config.scenario}",
     )
 
-    def record(index, n, digest):
-        file = f"shards/seq_{index:05d}.npz"
-        meta.sequences.append(SequenceEntry(index, file, n, split_of(config.seed, index), digest))
+    last_write = time.monotonic()
+
+    def save_meta():
         meta.sequences.sort(key=lambda s: s.index)
         write_meta(out, meta)
+
+    def record(index, n, digest):
+        """Adds a written shard; meta.json is rewritten at most every META_WRITE_S (each
+        rewrite is O(sequences): rewriting it per shard made 25K sequences 5x slower), so
+        a run cut short regenerates the shards of its last seconds."""
+        nonlocal last_write
+        file = f"shards/seq_{index:05d}.npz"
+        meta.sequences.append(SequenceEntry(index, file, n, split_of(config.seed, index), digest))
+        if time.monotonic() - last_write > META_WRITE_S:
+            save_meta()
+            last_write = time.monotonic()
         bar.update(min(n, max(frames - bar.n, 0)))
 
     pool = None
@@ -748,5 +762,6 @@ def generate_dataset(
         if pool is not None:
             pool.close()
             pool.join()
+        save_meta()
         bar.close()
     return meta

@@ -344,6 +344,7 @@ def test_cartpole_script_runs_ground_truth_and_refuses_a_learned_model_without_c
 def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     """scripts/train_dynamics.py end to end on the tiny data set: a warm-up iteration, two
     joint ones, validation, the run folder's files; a missing data set exits 2."""
+    import csv
     import json
     import subprocess
     import sys
@@ -361,6 +362,12 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     results = json.loads((out / "results.json").read_text())
     assert results["iterations"] == 3 and results["val_no_motion_flow_loss"] > 0
     assert np.isfinite(results["final_val_flow_loss"])
+    # a row per iteration: the warm-up's without the transition's losses, validation at 2, 3
+    with open(out / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["iteration"] for r in rows] == ["1", "2", "3"]
+    assert rows[0]["flow_loss"] == "" and rows[1]["flow_loss"] != ""
+    assert [r["val_flow_loss"] != "" for r in rows] == [False, True, True]
     assert load_dynamics_net(out / "checkpoints" / "last.pt").config.warmup_iterations == 1
     missing = ["--data", str(tmp_path / "none"), "--out", str(out)]
     bad = subprocess.run(script + missing, capture_output=True, text=True, timeout=600)

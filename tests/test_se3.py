@@ -79,14 +79,13 @@ def test_rotation_6d_is_orthonormal_and_follows_a_full_turn_continuously():
     R = se3.rotation_6d_to_matrix(offsets)
     torch.testing.assert_close(R @ R.transpose(-1, -2), torch.eye(3, dtype=F64).expand(64, 3, 3))
     torch.testing.assert_close(torch.linalg.det(R), torch.ones(64, dtype=F64))
-    # Rz(θ)'s columns (cos, sin, 0), (−sin, cos, 0) as offsets from e1, e2: smooth in θ
-    # over the whole turn, where the axis-angle (0, 0, θ) jumps from π to −π
+    # Rz(θ) over the whole turn from its columns (cos, sin, 0), (−sin, cos, 0) as offsets
+    # from e1, e2, which are smooth in θ (the axis-angle (0, 0, θ) jumps from π to −π)
     theta = torch.linspace(-np.pi, np.pi, 721, dtype=F64)
     c, s, zero = torch.cos(theta), torch.sin(theta), torch.zeros_like(theta)
     offsets = torch.stack([c - 1, s, zero, -s, c - 1, zero], dim=-1)
     expected = torch.from_numpy(Rotation.from_euler("z", theta.numpy()[:, None]).as_matrix())
     torch.testing.assert_close(se3.rotation_6d_to_matrix(offsets), expected)
-    assert offsets.diff(dim=0).abs().max() < 2 * np.pi / 720
 
 
 def test_compose_inverse_and_transform_points():

@@ -106,8 +106,8 @@ CONFIGS = {
     ),
 }
 """`paper`: the thesis's sizes (64 x 64 images, lr 5e-5, batch 32); `cpu`: slimmer widths,
-32 x 32 images, 2 decoded frames, a larger learning rate and batch 16 (see
-scripts/bench.py --sections ivg for what each costs)."""
+32 x 32 images, 2 decoded frames, a larger learning rate and batch 16 (what each costs:
+in time, scripts/bench.py --sections ivg; in learning, scripts/ivg_reductions.py)."""
 
 
 def make_config(name: str, **overrides) -> IVGConfig:
@@ -437,6 +437,61 @@ def random_batch(config: IVGConfig, batch: int = 4, seed: int = 0) -> dict:
     }
 
 
+def open_loop(model: IVGModel, latents: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """The model's open-loop rollout from the encoded h^H with the true actions a^H..a^{H+N-1}:
+    the predicted latents h^H .. h^{H+N}, (B, N + 1, D), from encoder latents (B, L, D)."""
+    H, N = model.config.history, model.config.model_horizon
+    predicted = [latents[:, H - 1]]
+    for t in range(H - 1, H - 1 + N):
+        predicted.append(model.transition(predicted[-1], actions[:, t]))
+    return torch.stack(predicted, 1)
+
+
+@torch.no_grad()
+def prediction_errors(model: IVGModel, batch: dict, image_size: int | None = None) -> dict:
+    """Held-out errors of the open-loop rollout (open_loop) against what happened, per
+    predicted step averaged over the batch: `reward` (squared error summed over the M
+    channels, steps H..H+N-1), `proprio` (summed over its 17 values, steps H..H+N) and, for
+    a pixel model, `image` (mean squared error of the decoded probabilities in [0, 1] over
+    every predicted frame, whatever `decoded_frames` says) and `image_imagined` (frames
+    H+1..H+N only), both average-pooled to `image_size` (default: the model's) so that
+    models of different resolutions are compared on the same pixels."""
+    c = model.config
+    H, N = c.history, c.model_horizon
+    obs, actions = batch["observations"], batch["actions"]
+    predicted = open_loop(model, model.encoder(obs)[0], actions)
+    steps, seen = slice(H - 1, H - 1 + N), slice(H - 1, H + N)
+    reward = model.reward(torch.cat([predicted[:, :-1], actions[:, steps]], -1))
+    out = {
+        "reward": float((reward - batch["rewards"][:, steps]).pow(2).sum(-1).mean()),
+        "proprio": float(
+            (model.decoder(predicted, images=False)["proprio"] - obs["proprio"][:, seen])
+            .pow(2)
+            .sum(-1)
+            .mean()
+        ),
+    }
+    if c.pixels:
+        size = image_size or c.image_size
+        probabilities = pool_images(torch.sigmoid(model.decoder.image(predicted)), size)
+        error = (probabilities - pool_images(obs["images"][:, seen], size)).pow(2)
+        out["image"] = float(error.mean())
+        out["image_imagined"] = float(error[:, 1:].mean())
+    return out
+
+
+def pool_images(images: torch.Tensor, size: int) -> torch.Tensor:
+    """(..., C, S, S) images average-pooled to (..., C, size, size); S a multiple of size."""
+    side = images.shape[-1]
+    if side % size:
+        raise ValueError(f"cannot pool {side} x {side} images to {size} x {size}")
+    if side == size:
+        return images
+    lead = images.shape[:-3]
+    pooled = F.avg_pool2d(images.reshape(-1, *images.shape[-3:]), side // size)
+    return pooled.reshape(*lead, *pooled.shape[-3:])
+
+
 def losses(model: IVGModel, target: IVGModel, batch: dict) -> dict[str, torch.Tensor]:
     """Model loss (eq. 4.7-4.11 with V-trace targets from `target`) and policy loss
     (eq. 4.24, or SVG(0)'s -Q when policy_horizon = 0) for one batch (see module doc).
@@ -468,11 +523,7 @@ def losses(model: IVGModel, target: IVGModel, batch: dict) -> dict[str, torch.Te
         )
         next_targets = torch.cat([targets[:, 1:], target_values[:, -1:]], 1)
         q_targets = reg_rewards[:, steps] + c.discount * next_targets
-    # Open-loop rollout from h^H with the true actions: predicted latents h^H .. h^{H+N}.
-    predicted = [latents[:, H - 1]]
-    for t in range(H - 1, H - 1 + N):
-        predicted.append(model.transition(predicted[-1], actions[:, t]))
-    predicted = torch.stack(predicted, 1)  # (B, N + 1, D)
+    predicted = open_loop(model, latents, actions)
     seen = slice(H - 1, H + N)
     recon = model.decoder(predicted, images=False)
     parts = {

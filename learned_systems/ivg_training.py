@@ -169,9 +169,11 @@ def make_env(task: str, config: IVGConfig, episode_steps: int = 200):
     return TabletopEnv(task, env_config, cameras=config.pixels)
 
 
-def run_episode(env, acting: Acting, seed: int, task: int = 0, record=None) -> dict:
-    """One episode with `acting`; returns its data (numpy arrays, see ReplayBuffer) and
-    statistics. `record(observation, action, result)` is called at every step if given."""
+def run_episode(env, acting, seed: int, task: int = 0, record=None) -> dict:
+    """One episode with `acting` (an Acting, or any behaviour with its reset() and call);
+    returns its data (numpy arrays, see ReplayBuffer; images when the environment has
+    cameras) and statistics. `record(observation, action, result)` is called at every step
+    if given."""
     observation = env.reset(seed=seed)
     acting.reset()
     data = collections.defaultdict(list)
@@ -179,7 +181,7 @@ def run_episode(env, acting: Acting, seed: int, task: int = 0, record=None) -> d
     while True:
         action, sample, log_prob = acting(observation, task)
         for key in ("proprio", "features", "images"):
-            if key in observation and (key != "images" or acting.model.config.pixels):
+            if key in observation:
                 data[key].append(observation[key])
         result = env.step(action)
         if record is not None:
@@ -193,8 +195,6 @@ def run_episode(env, acting: Acting, seed: int, task: int = 0, record=None) -> d
             failure = result.failure
             break
     episode = {k: np.stack(v) for k, v in data.items()}
-    if not acting.model.config.pixels:
-        episode.pop("images", None)
     episode["task"] = task
     return {
         "data": episode,

@@ -17,6 +17,8 @@ from learned_systems.ivg import (
     kl_penalty,
     losses,
     make_config,
+    pool_images,
+    prediction_errors,
     random_batch,
     vtrace_targets,
 )
@@ -255,6 +257,33 @@ def test_acting_encodes_the_last_h_observations():
     np.testing.assert_allclose(action, np.clip(expected, -1, 1), atol=1e-6)
 
 
+def test_prediction_errors_are_the_model_losses_open_loop_terms():
+    config = tiny_config(pixels=True, image_size=16, conv_width=4, decoder_width=8)
+    model, target = IVGModel(config).eval(), IVGModel(config).eval()
+    batch = random_batch(config, batch=3)
+    errors = prediction_errors(model, batch)
+    parts = losses(model, target, batch)
+    assert errors["reward"] == pytest.approx(float(parts["reward"]), rel=1e-5)
+    assert errors["proprio"] == pytest.approx(float(parts["proprio"]), rel=1e-5)
+    # A decoder that predicts the true frames exactly has zero image error at any pooling.
+    H, N = config.history, config.model_horizon
+    truth = batch["observations"]["images"][:, H - 1 : H + N].clone()
+    model.decoder.image.forward = lambda latent: torch.logit(truth.clamp(1e-6, 1 - 1e-6))
+    for size in (16, 8):
+        exact = prediction_errors(model, batch, image_size=size)
+        assert exact["image"] < 1e-10 and exact["image_imagined"] < 1e-10
+
+
+def test_pool_images_averages_blocks_and_rejects_other_sizes():
+    images = torch.arange(2 * 6 * 4 * 4, dtype=torch.float32).reshape(2, 1, 6, 4, 4)
+    pooled = pool_images(images, 2)
+    assert pooled.shape == (2, 1, 6, 2, 2)
+    assert pooled[1, 0, 5, 1, 0] == images[1, 0, 5, 2:, :2].mean()
+    assert pool_images(images, 4) is images
+    with pytest.raises(ValueError, match="cannot pool"):
+        pool_images(images, 3)
+
+
 # ---------------------------------------------------------------------------- training runs
 
 
@@ -411,3 +440,39 @@ def test_a_pixel_agent_acts_from_the_cameras_and_shows_its_predictions(tmp_path)
     assert rows[0]["steps"] == "10"
     for name in ("predictions.png", "video.png", "Reach-R.mcap"):
         assert (tmp_path / name).stat().st_size > 0, name
+
+
+def test_the_reductions_script_trains_each_variant_on_the_same_data(tmp_path):
+    out = tmp_path / "reductions"
+    args = ["--image-size", "16", "--episodes", "2", "--held-out", "1", "--episode-steps", "20"]
+    args += ["--seconds", "1.5", "--eval-every", "0.5", "--eval-sequences", "4", "--out", str(out)]
+    only = ["--only", "cpu", "cpu, 16x16 images"]
+    script = [sys.executable, "scripts/ivg_reductions.py"]
+    result = subprocess.run(script + args + only, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    rows = list(csv.DictReader(open(out / "metrics.csv")))
+    for variant in ("cpu", "cpu, 16x16 images"):
+        mine = [r for r in rows if r["variant"] == variant]
+        assert mine[0]["updates"] == "0" and len(mine) >= 3
+        assert float(mine[-1]["seconds"]) >= 1.5
+        updates = [int(r["updates"]) for r in mine]
+        assert updates == sorted(updates) and updates[-1] > 0
+        assert all(np.isfinite(float(r[k])) for r in mine for k in ("reward", "image"))
+    for name in ("config.json", "summary.json", "table.md", "curves.png", "held_out.mcap"):
+        assert (out / name).stat().st_size > 0, name
+    assert len(list((out / "checkpoints").glob("*.pt"))) == 2
+    again = subprocess.run(script + args, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 2 and "not empty" in again.stderr
+
+
+def test_the_noisy_behaviour_reports_its_gaussian_log_probability(monkeypatch):
+    monkeypatch.syspath_prepend("scripts")
+    from ivg_reductions import NoisyBehaviour
+
+    behaviour = NoisyBehaviour(None, lambda env: np.full(5, 0.8), noise=0.5, seed=0)
+    behaviour.reset()
+    for _ in range(3):
+        action, sample, log_prob = behaviour({})
+        expected = torch.distributions.Normal(0.8, 0.5).log_prob(torch.as_tensor(sample)).sum()
+        assert log_prob == pytest.approx(float(expected), rel=1e-6)
+        np.testing.assert_array_equal(action, np.clip(sample, -1, 1))

@@ -240,6 +240,17 @@ class DynamicsNetConfig:
     third mask empty; in full runs, once the transition joined, every pixel slid to the
     background (without `transition_pose_weight`, after the predictions of the empty
     mask's pose, which no flow constrains, diverged; with it, without)."""
+    residual_part_weight: float = 0.0
+    """Weight of our residual-part loss (see `sequence_losses`): the last mask's pose also
+    fits the moving points that the mask before it explains worst. On the cart-pole, with
+    a static background from iteration 300, it gave the pole a mask of its own in one of
+    three warm-ups (README), which nothing else tried did."""
+    pose_init_std: float = 0.0
+    """Standard deviation of the pose head's initial weights (0: zero, every pose starts
+    at `pose_origin` whatever the cloud; the warm-up that gave the pole its mask used 0.01)."""
+    residual_part_start: int = 300
+    """Iteration from which the residual-part loss applies (before it, the previous part
+    takes the moving scene)."""
     se3_kind: str = "axis_angle"
     """The poses' parameterisation (`se3.PARAMETER_SIZES`). "rotation_6d" follows a pole
     turning through 360° continuously, which axis-angle cannot, but the transition's
@@ -281,6 +292,8 @@ class DynamicsNet(nn.Module):
             self.encoder.poses.out.bias.view(self.num_poses, -1)[:, :3] = torch.tensor(
                 config.pose_origin
             )
+            if config.pose_init_std:
+                self.encoder.poses.out.weight.normal_(0.0, config.pose_init_std)
         self.sharpener = self.encoder.sharpener
         self.transition = make_transition(
             config.transition,
@@ -314,7 +327,9 @@ class DynamicsNet(nn.Module):
             params = torch.cat([params[..., :3], (columns - identity).flatten(-2)], dim=-1)
         return params.flatten(1), masks
 
-    def sequence_losses(self, batch: dict, anchor: int = 1, warmup: bool = False) -> dict:
+    def sequence_losses(
+        self, batch: dict, anchor: int = 1, warmup: bool = False, residual_part: bool = False
+    ) -> dict:
         """The losses of a batch of sequences (clouds (B, T, 3, H, W), controls (B, T, 1),
         flows (B, T, 3, H, W) from frame `anchor`):
 
@@ -339,9 +354,18 @@ class DynamicsNet(nn.Module):
           value with the gradient reversed, ‖prediction − encoding (no gradient)‖²: it ties
           the predictions of poses no flow constrains (an empty mask's) to the encoder.
 
-        loss = encoder_flow_weight · encoder_flow_loss (+ flow_loss + consistency_weight ·
-        pose_loss + transition_pose_weight · transition_pose_loss unless `warmup`)."""
-        from learned_systems.losses import normalized_3d_loss
+        * residual_part_loss (ours, when `residual_part` and `residual_part_weight` > 0): on
+          each frame, the normalized 3D error of the last mask's pose change alone on every
+          moving anchor point, weighted by that point's error under the previous mask's
+          pose change (no gradient through the weights; they sum to 1 per sequence). The
+          last pose thus fits what the previous one leaves unexplained, without its mask,
+          so that it is not held at rest by the static points its mask still covers (the
+          pinning that kept the pole in the cart's mask).
+
+        loss = encoder_flow_weight · encoder_flow_loss (+ residual_part_weight ·
+        residual_part_loss) (+ flow_loss + consistency_weight · pose_loss +
+        transition_pose_weight · transition_pose_loss unless `warmup`)."""
+        from learned_systems.losses import MOVING, normalized_3d_loss, residual_fit_loss
         from learned_systems.se3 import blend_transforms, compose, inverse
 
         clouds, controls, flows = batch["clouds"], batch["controls"], batch["flows"]
@@ -360,10 +384,20 @@ class DynamicsNet(nn.Module):
             flow = blend_transforms(cloud, weights, change) - cloud
             return normalized_3d_loss(flow, flows[:, frame], valid)
 
+        def residual_part_loss(frame: int) -> torch.Tensor:
+            change = compose(self.part_transforms(poses[:, frame]), start_inverse)
+            target = flows[:, frame].flatten(2)
+            moving = (target.norm(dim=1) > MOVING) & valid.flatten(1)
+            return residual_fit_loss(cloud.flatten(2), target, moving, change[:, -2], change[:, -1])
+
         frames = [f for f in range(t) if f != anchor]
         encoder_flow = torch.stack([flow_loss(poses[:, f], f) for f in frames]).mean()
         losses = {"encoder_flow_loss": encoder_flow}
         loss = self.config.encoder_flow_weight * encoder_flow
+        if residual_part and self.config.residual_part_weight:
+            residual = torch.stack([residual_part_loss(f) for f in frames]).mean()
+            losses["residual_part_loss"] = residual
+            loss = loss + self.config.residual_part_weight * residual
         if not warmup:
             scaled = controls[:, :-1] * self.config.control_scale
             c = self.config
@@ -419,6 +453,22 @@ def pose_space_fit(model: DynamicsNet, data, limit: int = 200) -> dict:
     return fit
 
 
+def mask_weights_by_label(model: DynamicsNet, batch: dict, anchor: int = 1) -> dict:
+    """{true label name: [its pixels' mean weight on each mask]} on a batch of sequences
+    (`datasets.Sequences`, labels of the anchor frame): which mask took which part."""
+    with torch.no_grad():
+        _, masks = model.encode(batch["clouds"][:, anchor])
+    names = ("background", "cart", "pole")
+    return {
+        name: [
+            round(float(masks[:, k][batch["labels"] == label].mean()), 3)
+            for k in range(masks.shape[1])
+        ]
+        for label, name in enumerate(names)
+        if (batch["labels"] == label).any()
+    }
+
+
 CHECKPOINT_FORMAT = 2
 
 
@@ -459,6 +509,9 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
         "static_background": False,
         "detach_anchor": False,
         "transition_pose_weight": 0.0,
+        "residual_part_weight": 0.0,
+        "residual_part_start": 300,
+        "pose_init_std": 0.0,
     }
     config = {**earlier, **config}
     model = DynamicsNet(DynamicsNetConfig(**config))

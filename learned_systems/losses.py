@@ -19,10 +19,42 @@ def normalized_3d_loss(
     """L_x = (1/N) Σ_j ‖x̂_j − x̃_j‖² / (α ‖f̃_j‖ + β) over valid points, N = moving points.
 
     flow, target (B, 3, H, W) m; valid (B, H, W) bool (points with depth)."""
-    magnitude = target.norm(dim=1)
-    error = (flow - target).pow(2).sum(1) / (alpha * magnitude + beta)
-    moving = ((magnitude > MOVING) & valid).sum().clamp_min(1)
+    error = normalized_errors(flow, target, alpha, beta)
+    moving = ((target.norm(dim=1) > MOVING) & valid).sum().clamp_min(1)
     return (error * valid).sum() / moving
+
+
+def normalized_errors(
+    flow: torch.Tensor, target: torch.Tensor, alpha: float = 0.5, beta: float = 1e-3, dim: int = 1
+) -> torch.Tensor:
+    """Each point's ‖x̂ − x̃‖² / (α ‖f̃‖ + β) (the normalized 3D loss's terms), the xyz of
+    the flows along `dim`."""
+    return (flow - target).pow(2).sum(dim) / (alpha * target.norm(dim=dim) + beta)
+
+
+def residual_fit_loss(
+    points: torch.Tensor,
+    target: torch.Tensor,
+    moving: torch.Tensor,
+    reference: torch.Tensor,
+    candidate: torch.Tensor,
+) -> torch.Tensor:
+    """How badly the rigid motion `candidate` explains what `reference` leaves unexplained:
+    Σ_j w_j e_j(candidate), e_j a point's normalized 3D error under a motion alone and
+    w_j ∝ e_j(reference) over the moving points (no gradient through w; Σ w = 1 per
+    batch element), averaged over the batch. Zero when the candidate moves every point
+    the reference gets wrong exactly as it really moves.
+
+    points, target (B, 3, N) m (the points and their true flow); moving (B, N) bool;
+    reference, candidate (B, 3, 4) transforms of the points."""
+    from learned_systems.se3 import transform_points
+
+    def errors(T: torch.Tensor) -> torch.Tensor:
+        return normalized_errors(transform_points(T, points) - points, target)
+
+    weights = errors(reference).detach() * moving
+    weights = weights / weights.sum(1, keepdim=True).clamp_min(1e-12)
+    return (weights * errors(candidate)).sum(1).mean()
 
 
 def pose_consistency_loss(poses, deltas, encoded_next) -> torch.Tensor:

@@ -32,6 +32,7 @@ from learned_systems.dynamics_nets import (
     TRANSITIONS,
     DynamicsNet,
     DynamicsNetConfig,
+    mask_weights_by_label,
     pose_space_fit,
     save_dynamics_net,
 )
@@ -46,6 +47,7 @@ METRIC_FIELDS = [
     "flow_loss",
     "pose_loss",
     "transition_pose_loss",
+    "residual_part_loss",
     "val_encoder_flow_loss",
     "val_flow_loss",
 ]
@@ -85,6 +87,19 @@ MODEL_OPTIONS = [
         "weight of the transition's loss on predicting the encoded poses",
         {},
     ),
+    (
+        "--residual-part-weight",
+        "residual_part_weight",
+        "weight of the loss fitting the last pose to what the previous one leaves unexplained",
+        {},
+    ),
+    (
+        "--residual-part-start",
+        "residual_part_start",
+        "iteration from which the residual-part loss applies",
+        {},
+    ),
+    ("--pose-init-std", "pose_init_std", "std of the pose head's initial weights", {}),
 ]
 """The model's options: defaults and types from DynamicsNetConfig (a bool is a
 --flag / --no-flag pair)."""
@@ -218,7 +233,11 @@ def main(argv=None) -> int:
             batches = iter(loader)
             batch = next(batches)
         model.train()
-        losses = model.sequence_losses(batch, warmup=iteration < config.warmup_iterations)
+        losses = model.sequence_losses(
+            batch,
+            warmup=iteration < config.warmup_iterations,
+            residual_part=iteration >= config.residual_part_start,
+        )
         optimizer.zero_grad()
         losses["loss"].backward()
         optimizer.step()
@@ -250,6 +269,7 @@ def main(argv=None) -> int:
         "final_val_encoder_flow_loss": rows[-1].get("val_encoder_flow_loss"),
         "val_no_motion_flow_loss": no_motion,
         "pose_space_fit": {k: v for k, v in fit.items() if not k.startswith("_")},
+        "mask_weights_by_label": mask_weights_by_label(model, val_batch),
     }
     (args.out / "results.json").write_text(json.dumps(results, indent=2))
     print(json.dumps(results, indent=2))

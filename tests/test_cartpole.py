@@ -205,6 +205,36 @@ def test_encoder_flow_loss_starts_at_no_motion_and_warmup_leaves_the_transition_
     assert all(p.grad is None for p in model.transition.parameters())
 
 
+def test_the_residual_part_loss_joins_when_asked_and_trains_the_last_pose(cartpole_data):
+    import dataclasses as dc
+
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+
+    data = Sequences(cartpole_data, "all")
+    batch = torch.utils.data.default_collate([data[0], data[1]])
+    config = DynamicsNetConfig(
+        width=4, fc_width=16, hidden=8, static_background=True, residual_part_weight=2.0
+    )
+    model = DynamicsNet(config)
+    assert "residual_part_loss" not in model.sequence_losses(batch, warmup=True)
+    losses = model.sequence_losses(batch, warmup=True, residual_part=True)
+    encoder_flow, residual = losses["encoder_flow_loss"], losses["residual_part_loss"]
+    assert losses["loss"].item() == pytest.approx((encoder_flow + 2.0 * residual).item())
+    # The untrained encoder gives every frame the same poses: both parts are at rest, so
+    # the weights are the moving points' no-motion errors and the value is their mean
+    # square error, weighted by themselves, which exceeds the encoder flow loss (their mean).
+    assert residual.item() > encoder_flow.item() > 0
+    residual.backward()
+    spread = DynamicsNet(dc.replace(config, pose_init_std=0.01)).encoder.poses.out.weight
+    assert model.encoder.poses.out.weight.abs().sum() == 0  # zero by default
+    assert spread.std().item() == pytest.approx(0.01, rel=0.1)
+    head = model.encoder.poses.out.weight.grad.view(
+        model.num_poses, -1, *model.encoder.poses.out.weight.shape[1:]
+    )
+    assert head[-1].abs().sum() > 0 and head[0].abs().sum() == 0  # the last pose only
+
+
 def test_static_background_holds_no_pose_and_never_moves():
     """With a static background the pose vector holds K − 1 poses, and mask 0's transform
     is the identity whatever the poses: the two others here are (1, 0, 0) translations and

@@ -113,6 +113,34 @@ def test_normalized_loss_by_hand():
     assert normalized_3d_loss(flow, target, valid).item() == pytest.approx(expected)
 
 
+def test_residual_fit_loss_weights_what_the_reference_misses():
+    """Two moving points, a (cart) moving 1 cm in x and b (pole) moving 1 cm in y, and a
+    static one: the reference moves like a, so the weights fall on b alone; a candidate
+    moving like b scores 0, one moving like a scores b's error under a's motion by hand."""
+    from learned_systems.losses import residual_fit_loss
+
+    points = torch.tensor([[[0.0, 1.0, 2.0], [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]])
+    target = torch.tensor([[[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.0]]])
+    moving = torch.tensor([[True, True, False]])
+
+    def shift(x, y):
+        T = torch.eye(3, 4)[None].clone()
+        T[0, :2, 3] = torch.tensor([x, y])
+        return T
+
+    like_a = shift(0.01, 0.0).requires_grad_(True)
+    like_b = shift(0.0, 0.01).requires_grad_(True)
+    assert residual_fit_loss(points, target, moving, like_a, like_b).item() == pytest.approx(0)
+    wrong = residual_fit_loss(points, target, moving, like_a, like_a)
+    expected = (0.01**2 + 0.01**2) / (0.5 * 0.01 + 1e-3)  # b's error under a's motion
+    assert wrong.item() == pytest.approx(expected, rel=1e-5)
+    wrong.backward()
+    assert like_a.grad is not None and like_a.grad.abs().sum() > 0  # as the candidate only
+    reference = shift(0.01, 0.0).requires_grad_(True)
+    residual_fit_loss(points, target, moving, reference, like_b + 0.001).backward()
+    assert reference.grad is None or reference.grad.abs().sum() == 0
+
+
 def test_sharpening_schedule_and_its_state():
     sharpener = WeightSharpener(ModelConfig(gamma_every=10, sigma_every=20))
     assert (sharpener.gamma, sharpener.sigma) == (1.0, 0.0)

@@ -243,8 +243,8 @@ class DynamicsNetConfig:
     residual_part_weight: float = 0.0
     """Weight of our residual-part loss (see `sequence_losses`): the last mask's pose also
     fits the moving points that the mask before it explains worst. On the cart-pole, with
-    a static background from iteration 300, it gave the pole a mask of its own in one of
-    three warm-ups (README), which nothing else tried did."""
+    a static background from iteration 300, it gave the pole a mask of its own in two
+    warm-ups of four (README), which nothing else tried did."""
     pose_init_std: float = 0.0
     """Standard deviation of the pose head's initial weights (0: zero, every pose starts
     at `pose_origin` whatever the cloud; the warm-up that gave the pole its mask used 0.01)."""

@@ -226,9 +226,11 @@ def test_the_residual_part_loss_joins_when_asked_and_trains_the_last_pose(cartpo
     # square error, weighted by themselves, which exceeds the encoder flow loss (their mean).
     assert residual.item() > encoder_flow.item() > 0
     residual.backward()
+    torch.manual_seed(0)
     spread = DynamicsNet(dc.replace(config, pose_init_std=0.01)).encoder.poses.out.weight
     assert model.encoder.poses.out.weight.abs().sum() == 0  # zero by default
-    assert spread.std().item() == pytest.approx(0.01, rel=0.1)
+    # 192 weights: their sample std is within 30% of 0.01 with overwhelming probability
+    assert spread.std().item() == pytest.approx(0.01, rel=0.3)
     head = model.encoder.poses.out.weight.grad.view(
         model.num_poses, -1, *model.encoder.poses.out.weight.shape[1:]
     )

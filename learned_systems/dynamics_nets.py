@@ -245,12 +245,13 @@ class DynamicsNetConfig:
     fits the moving points that the mask before it explains worst. On the cart-pole, with
     a static background from iteration 300, it gave the pole a mask of its own in two
     warm-ups of four (README), which nothing else tried did."""
-    pose_init_std: float = 0.0
-    """Standard deviation of the pose head's initial weights (0: zero, every pose starts
-    at `pose_origin` whatever the cloud; the warm-up that gave the pole its mask used 0.01)."""
     residual_part_start: int = 300
     """Iteration from which the residual-part loss applies (before it, the previous part
     takes the moving scene)."""
+    pose_init_std: float = 0.0
+    """Standard deviation of the pose head's initial weights (0: zero, every pose starts
+    at `pose_origin` whatever the cloud; the warm-ups that gave the pole its mask used
+    0.01)."""
     se3_kind: str = "axis_angle"
     """The poses' parameterisation (`se3.PARAMETER_SIZES`). "rotation_6d" follows a pole
     turning through 360° continuously, which axis-angle cannot, but the transition's

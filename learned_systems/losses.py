@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from learned_systems.se3 import compose
+from learned_systems.se3 import compose, transform_points
 
 MOVING = 1e-3  # m: a point moves if its true flow is longer than 1 mm (thesis tables)
 
@@ -47,7 +47,6 @@ def residual_fit_loss(
 
     points, target (B, 3, N) m (the points and their true flow); moving (B, N) bool;
     reference, candidate (B, 3, 4) transforms of the points."""
-    from learned_systems.se3 import transform_points
 
     def errors(T: torch.Tensor) -> torch.Tensor:
         return normalized_errors(transform_points(T, points) - points, target)

@@ -176,7 +176,7 @@ def at_size(episodes: list[dict], size: int) -> list[dict]:
 
 def train_variant(label: str, config: IVGConfig, train, held_out, args, log: CsvLog) -> list[dict]:
     """Trains one learner for args.seconds (evaluation time not counted), evaluating every
-    args.eval_every seconds and at the end; returns the evaluation rows."""
+    args.eval_every seconds, at the MILESTONES and at the end; returns the evaluation rows."""
     torch.manual_seed(args.seed)
     learner = Learner(config)
     replay = ReplayBuffer(10**9, config.sequence_length, seed=args.seed)
@@ -242,7 +242,7 @@ def summarise(results: dict[str, list[dict]], out: Path, common_size: int) -> di
             "updates_per_s": rows[-1]["updates"] / rows[-1]["seconds"],
             "at_end": {k: rows[-1][k] for k in ERRORS if k in rows[-1]},
             "at_common_updates": {k: at_updates(rows, common)[k] for k in ERRORS if k in rows[-1]},
-            "common_updates_row": at_updates(rows, common)["updates"],
+            "common_updates": common,
             "before_training": {k: rows[0][k] for k in ERRORS if k in rows[0]},
         }
         for label, rows in results.items()

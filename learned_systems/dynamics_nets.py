@@ -244,7 +244,7 @@ class DynamicsNetConfig:
     """Weight of our residual-part loss (see `sequence_losses`): the last mask's pose also
     fits the moving points that the mask before it explains worst. On the cart-pole, with
     a static background from iteration 300, it gave the pole a mask of its own in two
-    warm-ups of four (README), which nothing else tried did."""
+    warm-ups of six (README), which nothing else tried did."""
     residual_part_start: int = 300
     """Iteration from which the residual-part loss applies (before it, the previous part
     takes the moving scene)."""

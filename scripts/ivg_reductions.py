@@ -9,10 +9,11 @@ well its model predicts, open loop over the N imagined steps, the rewards (what 
 gradient differentiates), the proprioception and the camera images (compared at 32 x 32,
 the 64 x 64 predictions average-pooled), against updates and against seconds.
 
-The data: `--episodes` episodes of the task at `--image-size` (64: the paper's), acted by
-the scripted controller on the true state plus Gaussian noise of `--noise` (so rewards
-vary and the behaviour's log-probabilities are known), and `--held-out` more for the
-evaluation. Variants at half the resolution see the images average-pooled by 2.
+The data: `--episodes` episodes of the task at `--image-size` (64: the paper's), acted in
+turn by the scripted controller on the true state plus Gaussian noise of `--noise` and
+by N(0, 1) actions (an untrained agent's policy), so that rewards vary and the
+behaviour's log-probabilities are known, and `--held-out` more for the evaluation.
+Variants at half the resolution see the images average-pooled by 2.
 
     python scripts/ivg_reductions.py --task Reach-R --seconds 240 --out runs/ivg_reductions
 
@@ -236,14 +237,18 @@ def at_updates(rows: list[dict], updates: int) -> dict:
 def summarise(results: dict[str, list[dict]], out: Path, common_size: int) -> dict:
     least = min(rows[-1]["updates"] for rows in results.values())
     common = max((m for m in MILESTONES if m <= least), default=0)
+
+    def errors(row: dict) -> dict:
+        return {k: row[k] for k in ERRORS if k in row}
+
     summary = {
         label: {
             "updates": rows[-1]["updates"],
             "updates_per_s": rows[-1]["updates"] / rows[-1]["seconds"],
-            "at_end": {k: rows[-1][k] for k in ERRORS if k in rows[-1]},
-            "at_common_updates": {k: at_updates(rows, common)[k] for k in ERRORS if k in rows[-1]},
+            "at_end": errors(rows[-1]),
+            "at_common_updates": errors(at_updates(rows, common)),
             "common_updates": common,
-            "before_training": {k: rows[0][k] for k in ERRORS if k in rows[0]},
+            "before_training": errors(rows[0]),
         }
         for label, rows in results.items()
     }

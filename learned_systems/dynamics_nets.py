@@ -7,8 +7,11 @@ them out batched (`pose_space_rollout`):
 * Linear (eq. 3.11): state s = (p, v), v the finite-differenced pose rate;
       w, b, o = h_lin(p, v);  a = w u + b;  v' = v + α a;  p' = p + α v' + o
   with α the time step. The acceleration is linear in the control u.
-* Recurrent: state s = (p, h), h a GRU's hidden state; the GRU reads (p, u) and a head
-  maps its output to the pose change: p' = p + Δp(h').
+* Recurrent: state s = (p, v, h), h a GRU's hidden state; the GRU reads (p, v, u) and a
+  head maps its output to a correction of the coasting step: p' = p + α v + Δp(h'),
+  v' = (p' − p) / α. (The thesis's GRU reads (p, u); without v, ours stayed at the
+  no-motion level on the cart-pole: it had to recover velocities from differences of
+  1e-2 between absolute poses in its memory.)
 
 `train_sequences` fits a transition to pose sequences by open-loop multi-step prediction
 (backpropagation through time), the way Dynamics-Nets are trained across sequences.
@@ -81,13 +84,14 @@ class LinearTransition(nn.Module):
 
 
 class RecurrentTransition(nn.Module):
-    """A GRU over (p, u) and a zero-initialised head to Δp (see module doc)."""
+    """A GRU over (p, v, u) and a zero-initialised head to the correction Δp of the
+    coasting step (see module doc): an untrained model coasts, like the Linear one."""
 
     def __init__(self, config: TransitionConfig):
         super().__init__()
         self.config = config
         p, m, h = config.pose_dim, config.control_dim, config.hidden
-        self.inputs = nn.Sequential(nn.Linear(p + m, h), nn.ELU())
+        self.inputs = nn.Sequential(nn.Linear(2 * p + m, h), nn.ELU())
         self.gru = nn.GRUCell(h, h)
         self.head = nn.Linear(h, p)
         nn.init.zeros_(self.head.weight)
@@ -95,27 +99,33 @@ class RecurrentTransition(nn.Module):
 
     @property
     def state_dim(self) -> int:
-        return self.config.pose_dim + self.config.hidden
+        return 2 * self.config.pose_dim + self.config.hidden
 
     def initial_state(self, previous_pose: torch.Tensor, pose: torch.Tensor) -> torch.Tensor:
-        """s = (p_t, h) with h from one GRU step over the previous pose at zero control."""
-        zero = torch.zeros(pose.shape[0], self.config.control_dim, device=pose.device)
+        """s = (p_t, (p_t − p_{t−1}) / α, h = 0) from two consecutive pose vectors."""
+        rate = (pose - previous_pose) / self.config.alpha
         hidden = torch.zeros(pose.shape[0], self.config.hidden, device=pose.device)
-        hidden = self.gru(self.inputs(torch.cat([previous_pose, zero], -1)), hidden)
-        return torch.cat([pose, hidden], dim=-1)
+        return torch.cat([pose, rate, hidden], dim=-1)
+
+    def _memory(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
+        """The GRU's next hidden state after reading (p, v, u)."""
+        p2 = 2 * self.config.pose_dim
+        return self.gru(self.inputs(torch.cat([state[:, :p2], control], -1)), state[:, p2:])
 
     def observe(self, state: torch.Tensor, control: torch.Tensor, pose: torch.Tensor):
-        """The state at a new measured pose: the GRU reads the previous pose and the control
-        applied since, and the measured pose replaces the predicted one."""
+        """The state at a new measured pose: the GRU reads the previous pose, rate and the
+        control applied since; the measured pose and its finite-differenced rate replace
+        the predicted ones."""
         p_dim = self.config.pose_dim
-        hidden = self.gru(self.inputs(torch.cat([state[:, :p_dim], control], -1)), state[:, p_dim:])
-        return torch.cat([pose, hidden], dim=-1)
+        rate = (pose - state[:, :p_dim]) / self.config.alpha
+        return torch.cat([pose, rate, self._memory(state, control)], dim=-1)
 
     def forward(self, state: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
-        p_dim = self.config.pose_dim
-        pose, hidden = state[:, :p_dim], state[:, p_dim:]
-        hidden = self.gru(self.inputs(torch.cat([pose, control], -1)), hidden)
-        return torch.cat([pose + self.head(hidden), hidden], dim=-1)
+        p_dim, alpha = self.config.pose_dim, self.config.alpha
+        pose, rate = state[:, :p_dim], state[:, p_dim : 2 * p_dim]
+        hidden = self._memory(state, control)
+        next_pose = pose + alpha * rate + self.head(hidden)
+        return torch.cat([next_pose, (next_pose - pose) / alpha, hidden], dim=-1)
 
 
 TRANSITIONS = {"linear": LinearTransition, "recurrent": RecurrentTransition}
@@ -243,8 +253,9 @@ class DynamicsNetConfig:
     residual_part_weight: float = 0.0
     """Weight of our residual-part loss (see `sequence_losses`): the last mask's pose also
     fits the moving points that the mask before it explains worst. On the cart-pole, with
-    a static background from iteration 300, it gave the pole a mask of its own in two
-    warm-ups of six (README), which nothing else tried did."""
+    a static background from iteration 300, it gave the pole a mask of its own in three
+    warm-ups of seven (README; the shipped model's encoder is one), which nothing else
+    tried did."""
     residual_part_start: int = 300
     """Iteration from which the residual-part loss applies (before it, the previous part
     takes the moving scene)."""
@@ -470,7 +481,9 @@ def mask_weights_by_label(model: DynamicsNet, batch: dict, anchor: int = 1) -> d
     }
 
 
-CHECKPOINT_FORMAT = 2
+CHECKPOINT_FORMAT = 3
+"""3: the Recurrent transition reads the pose rate (format 2's Linear checkpoints load as
+they are; its Recurrent ones are refused)."""
 
 
 def save_dynamics_net(path, model: DynamicsNet, iteration: int, optimizer=None) -> None:
@@ -498,14 +511,15 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
     payload = torch.load(path, map_location=device, weights_only=False)
     if not isinstance(payload, dict) or payload.get("kind") != "dynamics_net":
         raise ValueError(f"{path} is not a Dynamics-Net checkpoint")
-    if payload.get("format_version") != CHECKPOINT_FORMAT:
-        raise ValueError(
-            f"{path} has format version {payload.get('format_version')}; "
-            f"this code reads {CHECKPOINT_FORMAT}"
-        )
     config = payload["config"]
+    version = payload.get("format_version")
+    if version not in (2, CHECKPOINT_FORMAT) or (version == 2 and config["transition"] != "linear"):
+        raise ValueError(
+            f"{path} has format version {version} ({config.get('transition')} transition); "
+            f"this code reads {CHECKPOINT_FORMAT} and format 2's Linear ones"
+        )
     config["pose_origin"] = tuple(config["pose_origin"])
-    earlier = {  # fields added after format 2: what checkpoints without them were
+    earlier = {  # fields added within format 2: what checkpoints without them were
         "se3_kind": "axis_angle",  # trained with, whatever the defaults become
         "static_background": False,
         "detach_anchor": False,

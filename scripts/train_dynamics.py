@@ -7,8 +7,13 @@ Example:
   python scripts/train_dynamics.py --data data/cartpole --transition linear \\
       --iterations 1500 --out runs/dynamics_linear
 
+A second stage can train a transition on a trained encoder, held fixed:
+  python scripts/train_dynamics.py --data data/cartpole --encoder-from \\
+      runs/warmup/checkpoints/iteration_001600.pt --freeze-encoder --warmup 0 ...
+
 The run folder holds config.json, metrics.csv (losses per iteration, validation every
---val-every), loss.png, checkpoints/last.pt, and, at the end, pose_space.png (the learned
+--val-every, with the masks' split of the true labels), loss.png, checkpoints/last.pt and
+iteration_N.pt at each validation, and, at the end, pose_space.png (the learned
 pose dimensions against the true cart position and pole angle, thesis Fig. 3.12) with
 the fits' R^2 in results.json.
 """
@@ -32,6 +37,7 @@ from learned_systems.dynamics_nets import (
     TRANSITIONS,
     DynamicsNet,
     DynamicsNetConfig,
+    load_dynamics_net,
     mask_weights_by_label,
     pose_space_fit,
     save_dynamics_net,
@@ -50,9 +56,14 @@ METRIC_FIELDS = [
     "residual_part_loss",
     "val_encoder_flow_loss",
     "val_flow_loss",
+    "val_masks",
 ]
 """metrics.csv, a row per iteration (the flow and pose losses empty during the warm-up,
-the validation ones but every --val-every)."""
+the validation ones but every --val-every; val_masks says, per true label, its pixels'
+largest mean weight on a mask and which mask: "background 1.00@0 cart 0.98@1 ...")."""
+
+ENCODER_FIELDS = ("num_masks", "width", "fc_width", "se3_kind", "static_background", "pose_origin")
+"""The DynamicsNetConfig fields --encoder-from takes from its checkpoint."""
 
 
 MODEL_OPTIONS = [
@@ -118,11 +129,47 @@ def parse_args(argv=None) -> argparse.Namespace:
         elif "choices" not in extra:
             extra = {"type": type(default), **extra}
         parser.add_argument(flag, dest=field, default=default, help=help_text, **extra)
+    parser.add_argument(
+        "--encoder-from",
+        type=Path,
+        help="start the encoder (weights and sharpening schedule) from this Dynamics-Net "
+        f"checkpoint, with its {', '.join(ENCODER_FIELDS)}",
+    )
+    parser.add_argument(
+        "--freeze-encoder",
+        action="store_true",
+        help="train the transition only, on the --encoder-from encoder's poses and masks "
+        "(held in eval mode); needs --warmup 0",
+    )
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     parser.add_argument("--out", type=Path, required=True)
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.freeze_encoder and (args.encoder_from is None or args.warmup_iterations):
+        parser.error("--freeze-encoder needs --encoder-from and --warmup 0")
+    return args
+
+
+def build_model(args: argparse.Namespace) -> DynamicsNet:
+    """The DynamicsNet of the command line, its encoder from --encoder-from if given (the
+    encoder's fields from that checkpoint; ValueError if it is not a Dynamics-Net's)."""
+    fields = {field: getattr(args, field) for _, field, _, _ in MODEL_OPTIONS}
+    if args.encoder_from is None:
+        return DynamicsNet(DynamicsNetConfig(**fields))
+    source = load_dynamics_net(args.encoder_from)
+    fields.update({f: getattr(source.config, f) for f in ENCODER_FIELDS})
+    model = DynamicsNet(DynamicsNetConfig(**fields))
+    model.encoder.load_state_dict(source.encoder.state_dict())
+    if args.freeze_encoder:
+        model.encoder.requires_grad_(False)
+    return model
+
+
+def mask_summary(weights: dict) -> str:
+    """mask_weights_by_label's {label: [weight per mask]} as "label w@k ..." with each
+    label's largest weight and its mask."""
+    return " ".join(f"{name} {max(w):.2f}@{int(np.argmax(w))}" for name, w in weights.items())
 
 
 def plot_pose_space(fit: dict, path: Path) -> None:
@@ -208,9 +255,14 @@ def main(argv=None) -> int:
     except DatasetError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    config = DynamicsNetConfig(**{field: getattr(args, field) for _, field, _, _ in MODEL_OPTIONS})
-    model = DynamicsNet(config)
-    optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
+    try:
+        model = build_model(args)
+    except (OSError, ValueError) as error:
+        print(f"error: --encoder-from: {error}", file=sys.stderr)
+        return 2
+    config = model.config
+    trained = [p for p in model.parameters() if p.requires_grad]
+    optimizer = torch.optim.Adam(trained, lr=args.lr)
     args.out.mkdir(parents=True, exist_ok=True)
     resolved = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
     resolved["model"] = dc.asdict(config)
@@ -233,6 +285,8 @@ def main(argv=None) -> int:
             batches = iter(loader)
             batch = next(batches)
         model.train()
+        if args.freeze_encoder:
+            model.encoder.eval()
         losses = model.sequence_losses(
             batch,
             warmup=iteration < config.warmup_iterations,
@@ -241,7 +295,8 @@ def main(argv=None) -> int:
         optimizer.zero_grad()
         losses["loss"].backward()
         optimizer.step()
-        model.sharpener.step()
+        if not args.freeze_encoder:  # a frozen encoder's masks stay as trained
+            model.sharpener.step()
         row = {"iteration": iteration + 1, "wall_s": time.perf_counter() - start}
         row.update({k: v.item() for k, v in losses.items()})
         if (iteration + 1) % args.val_every == 0 or iteration + 1 == args.iterations:
@@ -250,7 +305,13 @@ def main(argv=None) -> int:
                 val_losses = model.sequence_losses(val_batch)
             row["val_flow_loss"] = val_losses["flow_loss"].item()
             row["val_encoder_flow_loss"] = val_losses["encoder_flow_loss"].item()
-            save_dynamics_net(args.out / "checkpoints" / "last.pt", model, iteration + 1, optimizer)
+            row["val_masks"] = mask_summary(mask_weights_by_label(model, val_batch))
+            for name in ("last.pt", f"iteration_{iteration + 1:06d}.pt"):
+                save_dynamics_net(args.out / "checkpoints" / name, model, iteration + 1, optimizer)
+            bar.write(
+                f"iteration {iteration + 1}: val {val_losses['flow_loss'].item():.4f} "
+                f"encoder {row['val_encoder_flow_loss']:.4f} masks {row['val_masks']}"
+            )
         rows.append(row)
         metrics.write(row)
         bar.set_postfix_str(

@@ -320,17 +320,18 @@ def test_transition_pose_loss_is_the_consistency_value_with_the_gradient_reverse
     assert model.transition.h_lin[-1].weight.grad.abs().sum() > 0
 
 
-def test_shipped_dynamics_net_pose_space_follows_the_cart(cartpole_data):
+def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_data):
     """The Fig. 3.12 check on the shipped Linear Dynamics-Net, on freshly generated
     sequences: one learned pose dimension alone follows the true cart position (|r| > 0.95;
-    0.98-0.99 on three seeds). Its pole is not captured yet (the pole shares the cart's
-    mask; |r| 0.3-0.6 with sin or cos of the angle), so that is not asserted."""
+    0.995-0.998 on data seeds 0-2), another the cosine of the pole angle (|r| > 0.9;
+    0.965-0.989; the model shipped before its pole had a mask of its own: 0.3-0.6)."""
     from learned_systems.datasets import Sequences
     from learned_systems.dynamics_nets import load_dynamics_net, pose_space_fit
 
     model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
     fit = pose_space_fit(model, Sequences(cartpole_data, "all"))
     assert fit["cart_x"]["best_corr"] > 0.95
+    assert fit["pole_cos"]["best_corr"] > 0.9
 
 
 def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
@@ -400,7 +401,54 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     assert [r["iteration"] for r in rows] == ["1", "2", "3"]
     assert rows[0]["flow_loss"] == "" and rows[1]["flow_loss"] != ""
     assert [r["val_flow_loss"] != "" for r in rows] == [False, True, True]
-    assert load_dynamics_net(out / "checkpoints" / "last.pt").config.warmup_iterations == 1
+    assert rows[1]["val_masks"].startswith("background ")
+    first = load_dynamics_net(out / "checkpoints" / "last.pt")
+    assert first.config.warmup_iterations == 1
+    assert (out / "checkpoints" / "iteration_000002.pt").is_file()
     missing = ["--data", str(tmp_path / "none"), "--out", str(out)]
     bad = subprocess.run(script + missing, capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "error:" in bad.stderr
+    # a second stage: a Recurrent transition on the first run's encoder, held fixed
+    stage = ["--data", str(cartpole_data), "--iterations", "2", "--batch-size", "2"]
+    stage += ["--encoder-from", str(out / "checkpoints" / "last.pt"), "--freeze-encoder"]
+    stage += ["--warmup", "0", "--transition", "recurrent", "--out", str(tmp_path / "stage")]
+    result = subprocess.run(script + stage, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    second = load_dynamics_net(tmp_path / "stage" / "checkpoints" / "last.pt")
+    assert second.config.transition == "recurrent" and second.config.width == 4
+    for name, value in first.encoder.state_dict().items():
+        assert torch.equal(value, second.encoder.state_dict()[name]), name
+    alone = ["--data", str(cartpole_data), "--freeze-encoder", "--warmup", "0", "--out", str(out)]
+    unfrozen = subprocess.run(script + alone, capture_output=True, text=True, timeout=600)
+    assert unfrozen.returncode == 2 and "--freeze-encoder needs" in unfrozen.stderr
+    stage[stage.index("--encoder-from") + 1] = str(tmp_path / "none.pt")
+    absent = subprocess.run(script + stage, capture_output=True, text=True, timeout=600)
+    assert absent.returncode == 2 and "error: --encoder-from" in absent.stderr
+
+
+def test_dynamics_net_checkpoints_refuse_other_formats(tmp_path):
+    """A format-2 Linear checkpoint loads; a format-2 Recurrent one (its GRU did not read
+    the pose rate) and an unknown format are refused with the version named."""
+    from learned_systems.dynamics_nets import (
+        DynamicsNet,
+        DynamicsNetConfig,
+        load_dynamics_net,
+        save_dynamics_net,
+    )
+
+    for kind, version, loads in (
+        ("linear", 2, True),
+        ("recurrent", 2, False),
+        ("linear", 1, False),
+    ):
+        path = tmp_path / f"{kind}_{version}.pt"
+        model = DynamicsNet(DynamicsNetConfig(transition=kind, width=4, fc_width=16, hidden=8))
+        save_dynamics_net(path, model, iteration=0)
+        payload = torch.load(path, weights_only=False)
+        payload["format_version"] = version
+        torch.save(payload, path)
+        if loads:
+            assert load_dynamics_net(path).config.transition == kind
+        else:
+            with pytest.raises(ValueError, match=f"format version {version}"):
+                load_dynamics_net(path)

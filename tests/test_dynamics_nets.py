@@ -36,7 +36,10 @@ def test_untrained_transitions_coast_and_states_start_from_two_poses():
     assert nxt[0, :3].tolist() == pytest.approx((p1 + 0.02 * state[:, 3:])[0].tolist())
     recurrent = RecurrentTransition(config)
     state = recurrent.initial_state(p0, p1)
-    assert torch.equal(recurrent(state, torch.randn(1, 2))[:, :3], p1)  # zero head: p' = p
+    assert state[0, 3:6].tolist() == pytest.approx([1.0, 0.0, -2.0])
+    coasted = recurrent(state, torch.randn(1, 2))  # zero head: p' = p + α v, v' = v
+    assert coasted[0, :3].tolist() == pytest.approx(nxt[0, :3].tolist())
+    assert coasted[0, 3:6].tolist() == pytest.approx([1.0, 0.0, -2.0])
     with pytest.raises(ValueError, match="unknown transition"):
         make_transition("lstm", config)
 

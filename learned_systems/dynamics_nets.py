@@ -152,6 +152,12 @@ def open_loop(transition: nn.Module, poses: torch.Tensor, controls: torch.Tensor
     return torch.stack(predicted, dim=1)
 
 
+def pose_prediction_loss(predicted: torch.Tensor, poses: torch.Tensor) -> torch.Tensor:
+    """‖prediction − encoding‖² per frame, averaged: `open_loop`'s predictions (B, T − 2, P)
+    against the sequences' poses (B, T, P) of frames 2..T−1."""
+    return (predicted - poses[:, 2:]).pow(2).sum(-1).mean()
+
+
 def multi_step_error(
     transition: nn.Module, poses: torch.Tensor, controls: torch.Tensor
 ) -> torch.Tensor:
@@ -339,6 +345,11 @@ class DynamicsNet(nn.Module):
             params = torch.cat([params[..., :3], (columns - identity).flatten(-2)], dim=-1)
         return params.flatten(1), masks
 
+    def scaled_controls(self, controls: torch.Tensor) -> torch.Tensor:
+        """The controls (B, T, m) of a sequence as its transition sees them: the T − 1 that
+        move each frame to the next, times control_scale."""
+        return controls[:, :-1] * self.config.control_scale
+
     def sequence_losses(
         self, batch: dict, anchor: int = 1, warmup: bool = False, residual_part: bool = False
     ) -> dict:
@@ -411,21 +422,20 @@ class DynamicsNet(nn.Module):
             losses["residual_part_loss"] = residual
             loss = loss + self.config.residual_part_weight * residual
         if not warmup:
-            scaled = controls[:, :-1] * self.config.control_scale
             c = self.config
             inputs = poses.detach() if c.detach_transition_inputs else poses
-            predicted = open_loop(self.transition, inputs, scaled)  # frames 2..T-1
+            predicted = open_loop(self.transition, inputs, self.scaled_controls(controls))
             flow = torch.stack(
                 [
                     flow_loss(predicted[:, i], i + 2, c.detach_anchor)
                     for i in range(predicted.shape[1])
                 ]
             ).mean()
-            pose_loss = (predicted.detach() - poses[:, 2:]).pow(2).sum(-1).mean()
+            pose_loss = pose_prediction_loss(predicted.detach(), poses)
             losses.update(flow_loss=flow, pose_loss=pose_loss)
             loss = loss + flow + c.consistency_weight * pose_loss
             if c.transition_pose_weight:
-                prediction = (predicted - poses[:, 2:].detach()).pow(2).sum(-1).mean()
+                prediction = pose_prediction_loss(predicted, poses.detach())
                 losses["transition_pose_loss"] = prediction
                 loss = loss + c.transition_pose_weight * prediction
         losses["loss"] = loss

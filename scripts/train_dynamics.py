@@ -7,7 +7,8 @@ Example:
   python scripts/train_dynamics.py --data data/cartpole --transition linear \\
       --iterations 1500 --out runs/dynamics_linear
 
-A second stage can train a transition on a trained encoder, held fixed:
+A second stage can train a transition on a trained encoder, held fixed (with --pose-only,
+on the encoder's poses of the training split, encoded once):
   python scripts/train_dynamics.py --data data/cartpole --encoder-from \\
       runs/warmup/checkpoints/iteration_001600.pt --freeze-encoder --warmup 0 ...
 
@@ -39,6 +40,8 @@ from learned_systems.dynamics_nets import (
     DynamicsNetConfig,
     load_dynamics_net,
     mask_weights_by_label,
+    open_loop,
+    pose_prediction_loss,
     pose_space_fit,
     save_dynamics_net,
 )
@@ -141,6 +144,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="train the transition only, on the --encoder-from encoder's poses and masks "
         "(held in eval mode); needs --warmup 0",
     )
+    parser.add_argument(
+        "--pose-only",
+        action="store_true",
+        help="with --freeze-encoder: encode the training split once and train the transition "
+        "on its pose predictions alone (transition_pose_loss; no images per iteration)",
+    )
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -148,7 +157,21 @@ def parse_args(argv=None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.freeze_encoder and (args.encoder_from is None or args.warmup_iterations):
         parser.error("--freeze-encoder needs --encoder-from and --warmup 0")
+    if args.pose_only and not args.freeze_encoder:
+        parser.error("--pose-only needs --freeze-encoder")
     return args
+
+
+@torch.no_grad()
+def encode_split(model: DynamicsNet, data: Sequences) -> tuple[torch.Tensor, torch.Tensor]:
+    """(poses (N, T, P), the transition's controls (N, T − 1, m)) of every sequence."""
+    poses, controls = [], []
+    model.eval()
+    for batch in tqdm(torch.utils.data.DataLoader(data, 64), desc="encoding", unit="batch"):
+        b, t = batch["clouds"].shape[:2]
+        poses.append(model.encode(batch["clouds"].flatten(0, 1))[0].view(b, t, -1))
+        controls.append(model.scaled_controls(batch["controls"]))
+    return torch.cat(poses), torch.cat(controls)
 
 
 def build_model(args: argparse.Namespace) -> DynamicsNet:
@@ -229,6 +252,7 @@ def plot_losses(rows: list[dict], path: Path, no_motion: float) -> None:
         ("flow_loss", "flow loss (train)"),
         ("encoder_flow_loss", "encoder flow loss (train)"),
         ("pose_loss", "pose consistency (train)"),
+        ("transition_pose_loss", "transition pose prediction (train)"),
     ):
         ax.semilogy(it, [max(r.get(key, nan), 1e-9) for r in rows], lw=0.6, label=label)
     for key, label in (
@@ -277,21 +301,28 @@ def main(argv=None) -> int:
     metrics = CsvLog(args.out / "metrics.csv", METRIC_FIELDS)
     rows, start = [], time.perf_counter()
     batches = iter(loader)
+    encoded = encode_split(model, train) if args.pose_only else None
     bar = tqdm(range(args.iterations), desc=f"dynamics-net ({args.transition})", unit="it")
     for iteration in bar:
-        try:
-            batch = next(batches)
-        except StopIteration:
-            batches = iter(loader)
-            batch = next(batches)
         model.train()
         if args.freeze_encoder:
             model.encoder.eval()
-        losses = model.sequence_losses(
-            batch,
-            warmup=iteration < config.warmup_iterations,
-            residual_part=iteration >= config.residual_part_start,
-        )
+        if encoded is not None:
+            index = torch.randint(len(encoded[0]), (args.batch_size,), generator=generator)
+            poses, controls = encoded[0][index], encoded[1][index]
+            prediction = pose_prediction_loss(open_loop(model.transition, poses, controls), poses)
+            losses = {"transition_pose_loss": prediction, "loss": prediction}
+        else:
+            try:
+                batch = next(batches)
+            except StopIteration:
+                batches = iter(loader)
+                batch = next(batches)
+            losses = model.sequence_losses(
+                batch,
+                warmup=iteration < config.warmup_iterations,
+                residual_part=iteration >= config.residual_part_start,
+            )
         optimizer.zero_grad()
         losses["loss"].backward()
         optimizer.step()
@@ -315,8 +346,11 @@ def main(argv=None) -> int:
         rows.append(row)
         metrics.write(row)
         bar.set_postfix_str(
-            f"flow {row.get('flow_loss', float('nan')):.3f} "
-            f"encoder flow {row['encoder_flow_loss']:.3f}"
+            " ".join(
+                f"{key.removesuffix('_loss').replace('_', ' ')} {row[key]:.4f}"
+                for key in ("flow_loss", "encoder_flow_loss", "transition_pose_loss")
+                if key in row
+            )
         )
     plot_losses(rows, args.out / "loss.png", no_motion)
     model.eval()

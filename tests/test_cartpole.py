@@ -421,6 +421,19 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     alone = ["--data", str(cartpole_data), "--freeze-encoder", "--warmup", "0", "--out", str(out)]
     unfrozen = subprocess.run(script + alone, capture_output=True, text=True, timeout=600)
     assert unfrozen.returncode == 2 and "--freeze-encoder needs" in unfrozen.stderr
+    # --pose-only: the transition alone on the encoded training split
+    pose_only = stage[:-1] + [str(tmp_path / "pose_only"), "--pose-only"]
+    result = subprocess.run(script + pose_only, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    with open(tmp_path / "pose_only" / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert float(rows[0]["transition_pose_loss"]) >= 0 and rows[0]["flow_loss"] == ""
+    third = load_dynamics_net(tmp_path / "pose_only" / "checkpoints" / "last.pt")
+    for name, value in first.encoder.state_dict().items():
+        assert torch.equal(value, third.encoder.state_dict()[name]), name
+    loose = [a for a in pose_only if a != "--freeze-encoder"]
+    refused = subprocess.run(script + loose, capture_output=True, text=True, timeout=600)
+    assert refused.returncode == 2 and "--pose-only needs" in refused.stderr
     stage[stage.index("--encoder-from") + 1] = str(tmp_path / "none.pt")
     absent = subprocess.run(script + stage, capture_output=True, text=True, timeout=600)
     assert absent.returncode == 2 and "error: --encoder-from" in absent.stderr

@@ -427,8 +427,10 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     with open(tmp_path / "pose_only" / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
-    assert float(rows[0]["transition_pose_loss"]) >= 0 and rows[0]["flow_loss"] == ""
+    assert np.isfinite(float(rows[0]["transition_pose_loss"])) and rows[0]["flow_loss"] == ""
     third = load_dynamics_net(tmp_path / "pose_only" / "checkpoints" / "last.pt")
+    for trained in (second, third):  # the zero-initialised head moved: the transition trained
+        assert trained.transition.head.weight.abs().sum() > 0
     for name, value in first.encoder.state_dict().items():
         assert torch.equal(value, third.encoder.state_dict()[name]), name
     loose = [a for a in pose_only if a != "--freeze-encoder"]

@@ -112,9 +112,13 @@ class MPPIController(LeafSystem):
 
 
 class PoseStateEstimator(LeafSystem):
-    """A Dynamics-Net's state from the camera: every DT, encodes the point cloud into the
+    """A Dynamics-Net's state from the camera: encodes the current point cloud into the
     pose vector and updates the transition's state with it (`observe`: the finite-
     differenced rate for the Linear model, the GRU's memory for the Recurrent one).
+
+    The output is the state at the current frame (direct feedthrough from the cloud, so
+    a controller updating at the same time acts on this frame, as the ground-truth one
+    acts on the true state); every DT it is kept as the previous state for the next.
 
     Ports: inputs point_cloud (3, H, W), force (1, the control applied since the last
     frame); output state (the transition's state)."""
@@ -122,33 +126,46 @@ class PoseStateEstimator(LeafSystem):
     def __init__(self, model, shape: tuple[int, int]):
         super().__init__()
         self.model = model
-        transition = model.transition
         self._scale = model.config.control_scale
         self._cloud = self.DeclareAbstractInputPort(
             "point_cloud", AbstractValue.Make(np.zeros((3, *shape), np.float32))
         )
         self._force = self.DeclareVectorInputPort("force", 1)
-        self._state = self.DeclareDiscreteState(transition.state_dim)
+        size = model.transition.state_dim
+        self._previous = self.DeclareDiscreteState(size)
         self._started = self.DeclareDiscreteState(1)
+        self._output = self.DeclareVectorOutputPort(
+            "state",
+            size,
+            self._calc_state,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._cloud.get_index()),
+                self.input_port_ticket(self._force.get_index()),
+                self.discrete_state_ticket(self._previous),
+                self.discrete_state_ticket(self._started),
+            },
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(DT, 0.0, self._update)
-        self.DeclareStateOutputPort("state", self._state)
 
     @torch.no_grad()
-    def _update(self, context, discrete_state):
+    def _calc_state(self, context, output):
         cloud = torch.from_numpy(np.asarray(self._cloud.Eval(context), np.float32))[None]
         pose, _ = self.model.encode(cloud)
-        previous = torch.from_numpy(
-            np.array(context.get_discrete_state(self._state).value(), np.float32)
-        )[None]
         transition = self.model.transition
         if context.get_discrete_state(self._started).value()[0] == 0:
             state = transition.initial_state(pose, pose)  # at rest until a second frame
         else:
+            previous = torch.from_numpy(
+                np.array(context.get_discrete_state(self._previous).value(), np.float32)
+            )[None]
             force = torch.tensor(
                 [[self._force.Eval(context)[0] * self._scale]], dtype=torch.float32
             )
             state = transition.observe(previous, force, pose)
-        discrete_state.set_value(self._state, state[0].numpy().astype(float))
+        output.SetFromVector(state[0].numpy().astype(float))
+
+    def _update(self, context, discrete_state):
+        discrete_state.set_value(self._previous, self._output.Eval(context))
         discrete_state.set_value(self._started, [1.0])
 
 

@@ -5,8 +5,12 @@ and rotation vector per pose). Both transitions step a state vector, so that MPP
 them out batched (`pose_space_rollout`):
 
 * Linear (eq. 3.11): state s = (p, v), v the finite-differenced pose rate;
-      w, b, o = h_lin(p, v);  a = w u + b;  v' = v + α a;  p' = p + α v' + o
-  with α the time step. The acceleration is linear in the control u.
+      w, b, o = h_lin(p, v);  a = c (w u + b);  v' = v + α a;  p' = p + α v' + o
+  with α the time step and c = `acceleration_scale` (1: the thesis's equation). The
+  acceleration is linear in the control u. With c = 1 and α = 0.02, h_lin must output
+  w ~ 20 for the cart-pole's force (a one-step pose change α² w u); from a zero last
+  layer, Adam got there too slowly: after 2000 iterations the force's effect was 1/6 of
+  the data's. c = 1/α (h_lin outputs per-step rate changes) learned it (README).
 * Recurrent: state s = (p, v, h), h a GRU's hidden state; the GRU reads (p, v, u) and a
   head maps its output to a correction of the coasting step: p' = p + α v + Δp(h'),
   v' = (p' − p) / α. (The thesis's GRU reads (p, u); without v, ours stayed at the
@@ -37,6 +41,9 @@ class TransitionConfig:
     on 2 cores, 64 at ~10 Hz."""
     alpha: float = 0.02
     """α of eq. 3.11: the time step (s)."""
+    acceleration_scale: float = 1.0
+    """c in a = c (w u + b) (module doc): 1 is eq. 3.11; 1/α has h_lin output rate
+    changes per step."""
 
 
 class LinearTransition(nn.Module):
@@ -78,7 +85,7 @@ class LinearTransition(nn.Module):
         pose, rate = state[:, :p_dim], state[:, p_dim:]
         w, b, o = self.parameters_of(state)
         acceleration = (w * control[:, None, :]).sum(-1) + b
-        next_rate = rate + alpha * acceleration
+        next_rate = rate + (alpha * self.config.acceleration_scale) * acceleration
         next_pose = pose + alpha * next_rate + o
         return torch.cat([next_pose, next_rate], dim=-1)
 
@@ -229,6 +236,9 @@ class DynamicsNetConfig:
     fc_width: int = 64
     hidden: int = 32
     alpha: float = 0.02
+    acceleration_scale: float = 50.0
+    """The Linear transition's c (module doc): 1/α. With the thesis's 1, the force's
+    effect on the cart-pole's poses trained to 1/6 of the data's in 2000 iterations."""
     control_dim: int = 1
     control_scale: float = 0.01
     """The transition sees control x control_scale (cart-pole: force / 100 N, in [-1, 1])."""
@@ -316,7 +326,11 @@ class DynamicsNet(nn.Module):
         self.transition = make_transition(
             config.transition,
             TransitionConfig(
-                self.pose_size * self.num_poses, config.control_dim, config.hidden, config.alpha
+                self.pose_size * self.num_poses,
+                config.control_dim,
+                config.hidden,
+                config.alpha,
+                config.acceleration_scale,
             ),
         )
 
@@ -529,7 +543,7 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
             f"this code reads {CHECKPOINT_FORMAT} and format 2's Linear ones"
         )
     config["pose_origin"] = tuple(config["pose_origin"])
-    earlier = {  # fields added within format 2: what checkpoints without them were
+    earlier = {  # fields added since format 2: what checkpoints without them were
         "se3_kind": "axis_angle",  # trained with, whatever the defaults become
         "static_background": False,
         "detach_anchor": False,
@@ -537,6 +551,7 @@ def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
         "residual_part_weight": 0.0,
         "residual_part_start": 300,
         "pose_init_std": 0.0,
+        "acceleration_scale": 1.0,
     }
     config = {**earlier, **config}
     model = DynamicsNet(DynamicsNetConfig(**config))

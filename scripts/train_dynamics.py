@@ -73,6 +73,12 @@ MODEL_OPTIONS = [
     # flag, DynamicsNetConfig field, help, extra add_argument keywords
     ("--transition", "transition", "the pose-space transition", {"choices": sorted(TRANSITIONS)}),
     ("--width", "width", "encoder width", {}),
+    (
+        "--acceleration-scale",
+        "acceleration_scale",
+        "the Linear transition's c in a = c (w u + b) (1: the thesis's eq. 3.11)",
+        {},
+    ),
     ("--num-masks", "num_masks", "K", {}),
     (
         "--warmup",

@@ -334,6 +334,57 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
     assert fit["pole_cos"]["best_corr"] > 0.9
 
 
+def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on():
+    """At each control update a controller reads the encoding of the frame of the true
+    state that the ground-truth controller reads, and the rate from the frame before
+    (at rest on the first): no frame of lag."""
+    from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+    from learned_systems.cartpole_control import PoseStateEstimator, encode_goal
+    from learned_systems.dynamics_nets import load_dynamics_net
+
+    class Recorder(LeafSystem):
+        """What a controller updating every DT sees: the estimate and the true state."""
+
+        def __init__(self, size):
+            super().__init__()
+            self.seen = []
+            self.DeclareVectorInputPort("estimate", size)
+            self.DeclareVectorInputPort("true_state", 4)
+            self.DeclarePeriodicDiscreteUpdateEvent(DT, 0.0, self._record)
+
+        def _record(self, context, discrete_state):
+            inputs = [np.array(self.get_input_port(i).Eval(context)) for i in (0, 1)]
+            self.seen.append(inputs)
+
+    model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_cartpole_station())
+    cloud = station.GetOutputPort("camera0.point_cloud")
+    estimator = builder.AddSystem(
+        PoseStateEstimator(model, tuple(cloud.Allocate().get_value().shape[1:]))
+    )
+    recorder = builder.AddSystem(Recorder(model.transition.state_dim))
+    builder.Connect(cloud, estimator.GetInputPort("point_cloud"))
+    builder.Connect(estimator.get_output_port(), recorder.get_input_port(0))
+    builder.Connect(station.GetOutputPort("state"), recorder.get_input_port(1))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    for system in (station, estimator):  # the cart pushed: every frame differs
+        system.GetInputPort("force").FixValue(system.GetMyMutableContextFromRoot(context), [50.0])
+    simulator.AdvanceTo(3.5 * DT)
+    p_dim, alpha = model.transition.config.pose_dim, model.config.alpha
+    assert len(recorder.seen) == 4
+    poses = []
+    for k, (estimate, true_state) in enumerate(recorder.seen):
+        poses.append(encode_goal(model, true_state).numpy())
+        np.testing.assert_allclose(estimate[:p_dim], poses[-1], atol=1e-5)
+        rate = 0.0 if k == 0 else (poses[-1] - poses[-2]) / alpha
+        np.testing.assert_allclose(estimate[p_dim:], rate, atol=1e-3)
+    assert np.abs(poses[-1] - poses[0]).max() > 1e-3
+
+
 def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
     from learned_systems.cartpole_control import learned_controller
     from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
@@ -443,7 +494,9 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
 
 def test_dynamics_net_checkpoints_refuse_other_formats(tmp_path):
     """A format-2 Linear checkpoint loads; a format-2 Recurrent one (its GRU did not read
-    the pose rate) and an unknown format are refused with the version named."""
+    the pose rate) and an unknown format are refused with the version named. A checkpoint
+    from before `acceleration_scale` loads with eq. 3.11's c = 1, which it was trained
+    with."""
     from learned_systems.dynamics_nets import (
         DynamicsNet,
         DynamicsNetConfig,
@@ -461,9 +514,16 @@ def test_dynamics_net_checkpoints_refuse_other_formats(tmp_path):
         save_dynamics_net(path, model, iteration=0)
         payload = torch.load(path, weights_only=False)
         payload["format_version"] = version
+        del payload["config"]["acceleration_scale"]
         torch.save(payload, path)
         if loads:
-            assert load_dynamics_net(path).config.transition == kind
+            loaded = load_dynamics_net(path)
+            assert loaded.config.transition == kind
+            assert (
+                loaded.transition.config.acceleration_scale
+                == 1.0
+                != model.config.acceleration_scale
+            )
         else:
             with pytest.raises(ValueError, match=f"format version {version}"):
                 load_dynamics_net(path)

@@ -24,6 +24,9 @@ def test_linear_transition_is_eq_3_11():
     out = model(state, torch.tensor([[2.0]]))
     # a = w u + b = (2.1, 6); v' = v + 0.1 a = (0.71, -0.4); p' = p + 0.1 v' + o
     assert out[0].tolist() == pytest.approx([1.081, 1.98, 0.71, -0.4])
+    model.config.acceleration_scale = 2.0  # a = 2 (w u + b) = (4.2, 12); v' = (0.92, 0.2)
+    out = model(state, torch.tensor([[2.0]]))
+    assert out[0].tolist() == pytest.approx([1.102, 2.04, 0.92, 0.2])
 
 
 def test_untrained_transitions_coast_and_states_start_from_two_poses():
@@ -44,13 +47,14 @@ def test_untrained_transitions_coast_and_states_start_from_two_poses():
         make_transition("lstm", config)
 
 
-def oscillator_sequences(n=256, steps=10, dt=0.05, seed=0):
-    """Two decoupled damped oscillators driven by one control: p'' = -4 p - 0.2 p' + B u."""
+def oscillator_sequences(n=256, steps=10, dt=0.05, seed=0, gain=(1.0, -2.0)):
+    """Two decoupled damped oscillators driven by one control: p'' = -4 p - 0.2 p' + B u,
+    B = `gain`."""
     g = torch.Generator().manual_seed(seed)
     p = torch.randn(n, 2, generator=g)
     v = torch.randn(n, 2, generator=g)
     controls = torch.rand(n, steps - 1, 1, generator=g) * 2 - 1
-    B = torch.tensor([1.0, -2.0])
+    B = torch.tensor(gain)
     poses = [p]
     for t in range(steps - 1):
         v = v + dt * (-4 * p - 0.2 * v + B * controls[:, t])
@@ -87,3 +91,25 @@ def test_open_loop_checks_its_inputs_and_the_pose_space_cost_sums_distances():
     controls = torch.ones(4, 3, 1)
     # an untrained model stays at rest: 3 steps of |p|² = 1 plus 0.5 · 1 per step
     assert cost(state, controls).tolist() == pytest.approx([4.5] * 4)
+
+
+def test_acceleration_scale_lets_a_small_step_learn_a_strong_control():
+    """At α = 0.02 a control's one-step pose change is α² B: with eq. 3.11's c = 1, h_lin
+    must grow w to B = (20, -40) from a zero last layer, which 300 Adam steps do not do;
+    with c = 1/α it learns B (measured: 1.3, -1.5 against 20.3, -40.2)."""
+    dt, gain = 0.02, (20.0, -40.0)
+    poses, controls = oscillator_sequences(dt=dt, gain=gain)
+    learned = {}
+    for scale in (1.0, 1 / dt):
+        torch.manual_seed(0)
+        model = LinearTransition(
+            TransitionConfig(pose_dim=2, control_dim=1, alpha=dt, acceleration_scale=scale)
+        )
+        train_sequences(model, poses, controls, iterations=300, lr=3e-3)
+        state = model.initial_state(poses[:, 0], poses[:, 1])
+        with torch.no_grad():
+            push, rest = torch.ones(len(state), 1), torch.zeros(len(state), 1)
+            pushed = model(state, push) - model(state, rest)
+        learned[scale] = pushed[:, :2].mean(0) / dt**2  # = c · w, the learned B
+    assert learned[1 / dt].tolist() == pytest.approx(gain, rel=0.1)
+    assert (learned[1.0].abs() < 0.25 * torch.tensor(gain).abs()).all()

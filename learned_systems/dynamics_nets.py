@@ -237,8 +237,9 @@ class DynamicsNetConfig:
     hidden: int = 32
     alpha: float = 0.02
     acceleration_scale: float = 50.0
-    """The Linear transition's c (module doc): 1/α. With the thesis's 1, the force's
-    effect on the cart-pole's poses trained to 1/6 of the data's in 2000 iterations."""
+    """The Linear transition's c (module doc): 1/α at the default α (set it with α). With
+    the thesis's 1, the force's effect on the cart-pole's poses trained to 1/6 of the
+    data's in 2000 iterations."""
     control_dim: int = 1
     control_scale: float = 0.01
     """The transition sees control x control_scale (cart-pole: force / 100 N, in [-1, 1])."""

@@ -1,7 +1,7 @@
 # Baxter on its pedestal, right arm driven by joint velocities, seen by an external RGB-D
 # camera with the intrinsics of the thesis's data (640x480 halved to 320x240).
 plant_config:
-  time_step: 0.001
+  time_step: 0.005
   discrete_contact_approximation: sap
 directives:
 - add_model:

@@ -218,7 +218,9 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     """MPPI commands per second on the cart-pole: the simulator as the model at the
     thesis's 50 x 20 rollouts (and our 50 x 30), and Dynamics-Nets' transitions (untrained:
     the time does not depend on the weights; those of the default DynamicsNetConfig) at
-    20000 x 8."""
+    20000 x 8; the Linear one also through its `forward` instead of `rollout_step`. The
+    settings take turns, one command each per round (this machine's speed drifts), and
+    each rate is 1 / the median of `repeats` rounds after one to warm up."""
     import dataclasses as dc
 
     import torch
@@ -230,24 +232,32 @@ def mppi_rates(repeats: int) -> dict[str, float]:
         make_transition,
         pose_space_rollout,
     )
-    from learned_systems.mppi import MPPI
+    from learned_systems.mppi import MPPI, batched_rollout
 
-    def rate(mppi: MPPI, state: torch.Tensor) -> float:
-        return calls_per_second(lambda: mppi.command(state), repeats)
-
-    rates = {}
+    commands = {}
     simulator = SimulatorRollouts(CartPoleCost())
     for horizon in (20, 30):
         config = dc.replace(GROUND_TRUTH_MPPI, horizon=horizon)
-        rates[f"simulator, 50 x {horizon}"] = rate(MPPI(simulator, 1, config), torch.zeros(4))
+        commands[f"simulator, 50 x {horizon}"] = (MPPI(simulator, 1, config), torch.zeros(4))
     config = DynamicsNet(DynamicsNetConfig()).transition.config
+    pose_dim = config.pose_dim
+    mppi_config = dc.replace(GROUND_TRUTH_MPPI, samples=20000, horizon=8)
     for kind in ("linear", "recurrent"):
         transition = make_transition(kind, config)
-        cost = pose_space_rollout(transition, torch.zeros(config.pose_dim))
-        mppi_config = dc.replace(GROUND_TRUTH_MPPI, samples=20000, horizon=8)
         state = torch.zeros(transition.state_dim)
-        rates[f"{kind} transition, 20000 x 8"] = rate(MPPI(cost, 1, mppi_config), state)
-    return rates
+        cost = pose_space_rollout(transition, torch.zeros(pose_dim))
+        commands[f"{kind} transition, 20000 x 8"] = (MPPI(cost, 1, mppi_config), state)
+        if kind == "linear":  # the same rollouts through forward (rollout_step's baseline)
+            cost = batched_rollout(transition, lambda s, u: (s[:, :pose_dim] ** 2).sum(-1))
+            commands["linear, forward, 20000 x 8"] = (MPPI(cost, 1, mppi_config), state)
+    times = {label: [] for label in commands}
+    for round_ in range(repeats + 1):
+        for label, (mppi, state) in commands.items():
+            start = time.perf_counter()
+            mppi.command(state)
+            if round_:
+                times[label].append(time.perf_counter() - start)
+    return {label: 1.0 / float(np.median(t)) for label, t in times.items()}
 
 
 def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, float]]:
@@ -305,6 +315,7 @@ def main() -> None:
     parser.add_argument("--servo-steps", type=int, default=90, help="control steps per servo run")
     parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
     parser.add_argument("--repeats", type=int, default=3, help="tabletop runs per setting")
+    parser.add_argument("--mppi-repeats", type=int, default=9, help="MPPI rounds per setting")
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=SECTIONS)
     args = parser.parse_args()
     if "tabletop" in args.sections:
@@ -321,8 +332,11 @@ def main() -> None:
     if "mppi" in args.sections:
         import torch
 
-        print(f"cart-pole MPPI, commands per second ({torch.get_num_threads()} torch threads)")
-        rates = mppi_rates(args.repeats)
+        print(
+            f"cart-pole MPPI, commands per second ({torch.get_num_threads()} torch threads, "
+            f"median of {args.mppi_repeats} interleaved rounds)"
+        )
+        rates = mppi_rates(args.mppi_repeats)
         base = rates["simulator, 50 x 20"]
         print(f"{'model, rollouts x length':<40}{'Hz':>8}{'x simulator 50 x 20':>22}")
         for label, hz in rates.items():

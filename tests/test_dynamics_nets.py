@@ -13,6 +13,7 @@ from learned_systems.dynamics_nets import (
     pose_space_rollout,
     train_sequences,
 )
+from learned_systems.mppi import batched_rollout
 
 
 def test_linear_transition_is_eq_3_11():
@@ -27,6 +28,31 @@ def test_linear_transition_is_eq_3_11():
     model.config.acceleration_scale = 2.0  # a = 2 (w u + b) = (4.2, 12); v' = (0.92, 0.2)
     out = model(state, torch.tensor([[2.0]]))
     assert out[0].tolist() == pytest.approx([1.102, 2.04, 0.92, 0.2])
+    stepped = model.rollout_step()(state.clone(), torch.tensor([[2.0]]))
+    assert stepped[0].tolist() == pytest.approx([1.102, 2.04, 0.92, 0.2])
+
+
+@pytest.mark.parametrize("control_dim", [1, 2])
+def test_linear_rollout_step_is_forward_in_place(control_dim):
+    config = TransitionConfig(pose_dim=4, control_dim=control_dim, hidden=8)
+    config.acceleration_scale = 1 / config.alpha
+    model = LinearTransition(config)
+    torch.manual_seed(0)
+    with torch.no_grad():
+        for parameter in model.parameters():
+            parameter.normal_(0.0, 0.5)
+    states, controls = torch.randn(5, 8), torch.randn(5, control_dim)
+    expected = model(states, controls)
+    stepped = states.clone()
+    assert model.rollout_step()(stepped, controls).data_ptr() == stepped.data_ptr()
+    torch.testing.assert_close(stepped, expected, rtol=1e-5, atol=1e-5)
+    start, goal = states[0].clone(), torch.randn(4)
+    plans = torch.randn(6, 3, control_dim)
+    through_forward = batched_rollout(model, lambda s, u: ((s[:, :4] - goal) ** 2).sum(-1))(
+        start, plans
+    )
+    torch.testing.assert_close(pose_space_rollout(model, goal)(start, plans), through_forward)
+    assert torch.equal(start, states[0])  # the rollouts stepped copies
 
 
 def test_untrained_transitions_coast_and_states_start_from_two_poses():

@@ -94,6 +94,13 @@ class DatasetConfig:
     simulator) or 'physics' (the PD-driven station under gravity)."""
     seed: int = 0
     motion: ArmMotionConfig = dc.field(default_factory=ArmMotionConfig)
+    upright_fraction: float = 0.15
+    """Cart-pole only: the share of sequences that start near upright (thesis: "we also
+    added a few samples showing the cart being balanced")."""
+    upright_forces: str = "lqr"
+    """Cart-pole only, the near-upright sequences' forces: 'lqr' (balanced by an LQR on the
+    true model, with noise on its force) or 'random' (the other sequences' random forces:
+    the pole falls uncorrected, so a model can see the instability)."""
 
     def validate(self) -> None:
         if self.scenario not in DATA_SCENARIOS:
@@ -104,6 +111,10 @@ class DatasetConfig:
             raise DatasetError(f"motion kind must be thesis or babbling, not {self.motion.kind!r}")
         if not 1 <= self.k < self.frames_per_sequence:
             raise DatasetError("k must be at least 1 and below frames_per_sequence")
+        if not 0.0 <= self.upright_fraction <= 1.0:
+            raise DatasetError(f"upright_fraction must be in [0, 1], not {self.upright_fraction}")
+        if self.upright_forces not in ("lqr", "random"):
+            raise DatasetError(f"upright_forces must be lqr or random, not {self.upright_forces!r}")
 
 
 def sequence_rng(seed: int, index: int, stream: int = 0) -> np.random.Generator:
@@ -531,17 +542,14 @@ class BoxGenerator:
 
 # --------------------------------------------------------------------------- cart-pole
 
-CARTPOLE_BALANCING_FRACTION = 0.15
-"""Share of cart-pole sequences that start near upright under LQR balancing (thesis: "we
-also added a few samples showing the cart being balanced")."""
-
 
 class CartPoleGenerator:
     """Cart-pole sequences (thesis 3.7.2): a random initial state (cart x in +-0.6 m, any
     pole angle, x' in +-1 m/s, pole rate in +-4 rad/s) and random forces, uniform in
-    +-MAX_FORCE, each held 1-5 steps; or, for CARTPOLE_BALANCING_FRACTION of them, a state
-    near upright balanced by an LQR on the true model, with noise on its force. The control
-    of frame n is the force applied from frame n to n + 1 (N)."""
+    +-MAX_FORCE, each held 1-5 steps; or, for `upright_fraction` of them, a state near
+    upright, balanced by an LQR on the true model with noise on its force
+    (`upright_forces='lqr'`) or left to fall under the random forces ('random'). The
+    control of frame n is the force applied from frame n to n + 1 (N)."""
 
     def __init__(self, config: DatasetConfig):
         from diagrams.cartpole import MAX_FORCE, make_cartpole_station, upright_state
@@ -576,8 +584,9 @@ class CartPoleGenerator:
 
         rng = sequence_rng(self.config.seed, index)
         n = self.config.frames_per_sequence
-        balancing = rng.uniform() < CARTPOLE_BALANCING_FRACTION
-        if balancing:
+        upright = rng.uniform() < self.config.upright_fraction
+        balancing = upright and self.config.upright_forces == "lqr"
+        if upright:
             x0 = self.upright + rng.normal(0, [0.2, 0.15, 0.2, 0.3])
         else:
             x0 = rng.uniform([-0.6, -np.pi, -1.0, -4.0], [0.6, np.pi, 1.0, 4.0])
@@ -701,6 +710,10 @@ def generate_dataset(
     meta = generator.meta()
     if (out / "meta.json").exists():
         existing = read_meta(out)
+        defaults = dc.asdict(DatasetConfig())  # for fields added after a set was written
+        existing.generator = {
+            k: defaults[k] for k in meta.generator if k not in existing.generator
+        } | existing.generator
         if existing.settings() != meta.settings():
             changed = sorted(
                 k for k in meta.settings() if meta.settings()[k] != existing.settings().get(k)

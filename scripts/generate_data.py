@@ -62,6 +62,19 @@ def parse_args(argv=None):
         help="Baxter: IK targets + single-joint perturbations, or babbling",
     )
     parser.add_argument(
+        "--upright-fraction",
+        type=float,
+        default=0.15,
+        help="cart-pole: share of sequences starting near upright",
+    )
+    parser.add_argument(
+        "--upright-forces",
+        choices=["lqr", "random"],
+        default="lqr",
+        help="cart-pole: near-upright sequences balanced by an LQR, or left to fall under "
+        "random forces",
+    )
+    parser.add_argument(
         "--stats-pairs",
         type=int,
         default=200,
@@ -106,6 +119,8 @@ def main(argv=None) -> int:
         dynamics=args.dynamics,
         seed=args.seed,
         motion=ArmMotionConfig(kind=args.motion),
+        upright_fraction=args.upright_fraction,
+        upright_forces=args.upright_forces,
     )
     start = time.perf_counter()
     try:

@@ -1,6 +1,8 @@
 """The cart-pole station and MPPI: physics against hand-derived values, MPPI on a double
 integrator, and the ground-truth MPPI balancing the real plant."""
 
+import dataclasses as dc
+import json
 from pathlib import Path
 
 import numpy as np
@@ -142,6 +144,48 @@ def cartpole_data(tmp_path_factory):
     config = DatasetConfig(scenario="cartpole", frames_per_sequence=5, k=1, fps=50.0)
     generate_dataset(config, out, frames=60, progress=False)
     return out
+
+
+def test_near_upright_sequences_are_balanced_or_left_to_fall(tmp_path):
+    """The same seeds start from the same near-upright states; an LQR keeps them up, the
+    random forces (held 1-5 steps) let them fall (0.4 s at the 4.6 /s instability)."""
+    from diagrams.data_generation import (
+        DatasetConfig,
+        DatasetError,
+        generate_dataset,
+        make_generator,
+    )
+
+    def run(forces):
+        config = DatasetConfig(
+            scenario="cartpole", frames_per_sequence=20, upright_fraction=1.0,
+            upright_forces=forces,
+        )  # fmt: skip
+        generator = make_generator(config)
+        return [generator.sequence(i) for i in range(3)]
+
+    def lean(sequence):  # |θ − π| per frame, rad
+        return np.abs(sequence["joint_positions"][:, 1] - np.pi)
+
+    balanced, falling = run("lqr"), run("random")
+    for up, down in zip(balanced, falling, strict=True):
+        assert np.array_equal(up["joint_positions"][0], down["joint_positions"][0])
+        assert lean(up)[0] < 0.6 and lean(up)[-1] < 0.2
+        held = np.diff(np.flatnonzero(np.diff(down["commands"][:, 0])))  # run lengths
+        assert np.all((held >= 1) & (held <= 5))
+    assert np.mean([lean(s)[-1] for s in falling]) > 2 * np.mean([lean(s)[-1] for s in balanced])
+    with pytest.raises(DatasetError, match="upright_forces"):
+        DatasetConfig(scenario="cartpole", upright_forces="pid").validate()
+    # a set written before these settings existed extends with their defaults
+    config = DatasetConfig(scenario="cartpole", frames_per_sequence=5, k=1, fps=50.0)
+    generate_dataset(config, tmp_path, frames=5, progress=False)
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    for key in ("upright_fraction", "upright_forces"):
+        del meta["generator"][key]
+    (tmp_path / "meta.json").write_text(json.dumps(meta))
+    assert generate_dataset(config, tmp_path, frames=10, progress=False).num_frames == 10
+    with pytest.raises(DatasetError, match="generator"):
+        generate_dataset(dc.replace(config, upright_forces="random"), tmp_path, 15, progress=False)
 
 
 def test_cartpole_sequences_carry_exact_multi_step_flow(cartpole_data):

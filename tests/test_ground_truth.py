@@ -74,8 +74,14 @@ def test_flow_system_moves_points_onto_their_links():
     flow_system = add_flow_ground_truth(builder, station, scenario, "camera0", k=2, period=1 / 30)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    simulator.AdvanceTo(0.3 + 1e-9)  # 10 frames; the system just stored frame 9 (t = 0.3)
-    context = simulator.get_context()
+    plant = station.GetSubsystemByName("plant")
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    simulator.AdvanceTo(0.3)  # the state frame 9 (t = 0.3) is rendered from
+    frame_positions = plant.GetPositions(plant_context).copy()
+    simulator.AdvanceTo(0.3 + 1e-9)  # 10 frames; the system just stored frame 9
+    # the plant stepped on in the same event (5 ms, mm at these speeds): back to frame 9
+    plant.SetPositions(plant_context, frame_positions)
     system_context = flow_system.GetMyContextFromRoot(context)
     flow = flow_system.GetOutputPort("flow").Eval(system_context)
     visible = flow_system.GetOutputPort("visibility").Eval(system_context)
@@ -84,7 +90,6 @@ def test_flow_system_moves_points_onto_their_links():
     station_context = station.GetMyContextFromRoot(context)
     query = station.GetOutputPort("query_object").Eval(station_context)
     X_WC = station.GetOutputPort("camera0.X_WC").Eval(station_context)
-    plant = station.GetSubsystemByName("plant")
     arm = bodies_then > 0
     assert np.linalg.norm(flow[:, arm], axis=0).mean() > 0.005  # it moved
     assert visible[arm].mean() > 0.8

@@ -173,6 +173,10 @@ class RecurrentTransition(nn.Module):
         next_pose = pose + alpha * rate + self.head(hidden)
         return torch.cat([next_pose, (next_pose - pose) / alpha, hidden], dim=-1)
 
+    def rollout_step(self) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
+        """The step for rollouts: `forward` itself (it returns new states)."""
+        return self
+
 
 TRANSITIONS = {"linear": LinearTransition, "recurrent": RecurrentTransition}
 
@@ -249,8 +253,8 @@ def pose_space_rollout(
 ):
     """An MPPI rollout cost in the learned pose space: Σ_t ‖p_t − p_goal‖² (+ control_cost
     ‖u‖²) along the transition's predictions (thesis: latent-space losses); the transition
-    sees the controls times `control_scale`. The Linear transition steps in place
-    (`LinearTransition.rollout_step`), others through `forward`."""
+    sees the controls times `control_scale`; it steps by its `rollout_step()` (the Linear
+    one in place)."""
     from learned_systems.mppi import batched_rollout
 
     p_dim = transition.config.pose_dim
@@ -260,10 +264,7 @@ def pose_space_rollout(
         return (error * error).sum(-1) + control_cost * (controls * controls).sum(-1)
 
     def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
-        if isinstance(transition, LinearTransition):
-            step = transition.rollout_step()
-        else:
-            step = transition
+        step = transition.rollout_step()  # per call: the weights may have been trained since
         return batched_rollout(
             lambda states, controls: step(states, control_scale * controls), cost
         )(state, controls)

@@ -64,13 +64,13 @@ def parse_args(argv=None):
     parser.add_argument(
         "--upright-fraction",
         type=float,
-        default=0.15,
+        default=DatasetConfig.upright_fraction,
         help="cart-pole: share of sequences starting near upright",
     )
     parser.add_argument(
         "--upright-forces",
         choices=["lqr", "random"],
-        default="lqr",
+        default=DatasetConfig.upright_forces,
         help="cart-pole: near-upright sequences balanced by an LQR, or left to fall under "
         "random forces",
     )

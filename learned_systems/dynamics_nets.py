@@ -216,6 +216,28 @@ def multi_step_error(
         return ((open_loop(transition, poses, controls) - poses[:, 2:]) ** 2).mean(dim=(0, 2))
 
 
+def random_windows(
+    poses: torch.Tensor,
+    controls: torch.Tensor,
+    batch_size: int,
+    window: int | None = None,
+    generator: torch.Generator | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """A training batch of `batch_size` sequences drawn with replacement from pose
+    sequences (N, T, P) with controls (N, T − 1, m): whole sequences, or with `window`
+    W (3 <= W <= T) a run of W consecutive frames from each, starting at a random frame:
+    (poses (B, W, P), the W − 1 controls between them (B, W − 1, m))."""
+    frames = poses.shape[1]
+    window = frames if window is None else window
+    if not 3 <= window <= frames:
+        raise ValueError(f"window must be 3 .. {frames} frames (the sequences'), not {window}")
+    index = torch.randint(len(poses), (batch_size,), generator=generator)
+    start = torch.randint(frames - window + 1, (batch_size, 1), generator=generator)
+    frame = start + torch.arange(window)  # (B, W)
+    rows = index[:, None]
+    return poses[rows, frame], controls[rows, frame[:, :-1]]
+
+
 def train_sequences(
     transition: nn.Module,
     poses: torch.Tensor,
@@ -224,18 +246,18 @@ def train_sequences(
     batch_size: int = 32,
     lr: float = 1e-3,
     seed: int = 0,
+    window: int | None = None,
     progress: Callable[[int, float], None] | None = None,
 ) -> list[float]:
     """Fits `transition` to pose sequences (N, T, P) with controls (N, T − 1, m) by the
-    open-loop multi-step loss (every predicted step counts); returns the loss curve."""
+    open-loop multi-step loss (every predicted step counts), over whole sequences or
+    `window`-frame runs of them (`random_windows`); returns the loss curve."""
     generator = torch.Generator().manual_seed(seed)
     optimizer = torch.optim.Adam(transition.parameters(), lr=lr)
     losses = []
     for iteration in range(iterations):
-        index = torch.randint(len(poses), (min(batch_size, len(poses)),), generator=generator)
-        loss = (
-            (open_loop(transition, poses[index], controls[index]) - poses[index, 2:]) ** 2
-        ).mean()
+        batch = random_windows(poses, controls, min(batch_size, len(poses)), window, generator)
+        loss = pose_prediction_loss(open_loop(transition, *batch), batch[0])
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()

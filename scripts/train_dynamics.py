@@ -40,9 +40,11 @@ from learned_systems.dynamics_nets import (
     DynamicsNetConfig,
     load_dynamics_net,
     mask_weights_by_label,
+    multi_step_error,
     open_loop,
     pose_prediction_loss,
     pose_space_fit,
+    random_windows,
     save_dynamics_net,
 )
 from learned_systems.se3 import PARAMETER_SIZES
@@ -156,6 +158,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="with --freeze-encoder: encode the training split once and train the transition "
         "on its pose predictions alone (transition_pose_loss; no images per iteration)",
     )
+    parser.add_argument(
+        "--window",
+        type=int,
+        metavar="W",
+        help="with --pose-only: train on runs of W consecutive frames from random starts "
+        "(W - 2 predicted steps; MPPI's horizon + 2) instead of whole sequences",
+    )
     parser.add_argument("--val-every", type=int, default=250)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -165,6 +174,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         parser.error("--freeze-encoder needs --encoder-from and --warmup 0")
     if args.pose_only and not args.freeze_encoder:
         parser.error("--pose-only needs --freeze-encoder")
+    if args.window is not None and not args.pose_only:
+        parser.error("--window needs --pose-only")
     return args
 
 
@@ -285,6 +296,10 @@ def main(argv=None) -> int:
     except DatasetError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    if args.window is not None and not 3 <= args.window <= train.frames:
+        message = f"error: --window must be 3 .. {train.frames} (the sequences' frames)"
+        print(message, file=sys.stderr)
+        return 2
     try:
         model = build_model(args)
     except (OSError, ValueError) as error:
@@ -314,8 +329,7 @@ def main(argv=None) -> int:
         if args.freeze_encoder:
             model.encoder.eval()
         if encoded is not None:
-            index = torch.randint(len(encoded[0]), (args.batch_size,), generator=generator)
-            poses, controls = encoded[0][index], encoded[1][index]
+            poses, controls = random_windows(*encoded, args.batch_size, args.window, generator)
             prediction = pose_prediction_loss(open_loop(model.transition, poses, controls), poses)
             losses = {"transition_pose_loss": prediction, "loss": prediction}
         else:
@@ -372,6 +386,9 @@ def main(argv=None) -> int:
         "pose_space_fit": {k: v for k, v in fit.items() if not k.startswith("_")},
         "mask_weights_by_label": mask_weights_by_label(model, val_batch),
     }
+    if args.pose_only:  # the transition's open-loop error on the encoded validation split
+        error = multi_step_error(model.transition, *encode_split(model, val))
+        results["val_pose_error_by_step"] = error.tolist()
     (args.out / "results.json").write_text(json.dumps(results, indent=2))
     print(json.dumps(results, indent=2))
     print(f"run folder: {args.out}")

@@ -516,10 +516,16 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     alone = ["--data", str(cartpole_data), "--freeze-encoder", "--warmup", "0", "--out", str(out)]
     unfrozen = subprocess.run(script + alone, capture_output=True, text=True, timeout=600)
     assert unfrozen.returncode == 2 and "--freeze-encoder needs" in unfrozen.stderr
-    # --pose-only: the transition alone on the encoded training split
-    pose_only = stage[:-1] + [str(tmp_path / "pose_only"), "--pose-only"]
+    # --pose-only: the transition alone on the encoded training split, on 3-frame windows
+    pose_only = stage[:-1] + [str(tmp_path / "pose_only"), "--pose-only", "--window", "3"]
     result = subprocess.run(script + pose_only, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
+    errors = json.loads((tmp_path / "pose_only" / "results.json").read_text())
+    assert len(errors["val_pose_error_by_step"]) == 3  # 5-frame sequences: 3 predicted steps
+    too_long = subprocess.run(
+        script + pose_only[:-1] + ["6"], capture_output=True, text=True, timeout=600
+    )
+    assert too_long.returncode == 2 and "--window must be 3 .. 5" in too_long.stderr
     with open(tmp_path / "pose_only" / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
     assert np.isfinite(float(rows[0]["transition_pose_loss"])) and rows[0]["flow_loss"] == ""

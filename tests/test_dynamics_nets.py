@@ -11,6 +11,7 @@ from learned_systems.dynamics_nets import (
     multi_step_error,
     open_loop,
     pose_space_rollout,
+    random_windows,
     train_sequences,
 )
 from learned_systems.mppi import batched_rollout
@@ -89,23 +90,47 @@ def oscillator_sequences(n=256, steps=10, dt=0.05, seed=0, gain=(1.0, -2.0)):
     return torch.stack(poses, 1), controls
 
 
-@pytest.mark.parametrize("kind,factor", [("linear", 10.0), ("recurrent", 2.0)])
-def test_sequence_training_reduces_the_multi_step_error(kind, factor):
+@pytest.mark.parametrize(
+    "kind,factor,window", [("linear", 10.0, None), ("linear", 10.0, 5), ("recurrent", 2.0, None)]
+)
+def test_sequence_training_reduces_the_multi_step_error(kind, factor, window):
+    """Over whole 10-frame sequences (8 predicted steps) or 5-frame windows of them (3),
+    the open-loop error at the longest trained horizon falls, on held-out sequences too."""
     torch.manual_seed(0)
     poses, controls = oscillator_sequences()
     model = make_transition(
         kind, TransitionConfig(pose_dim=2, control_dim=1, hidden=32, alpha=0.05)
     )
+    horizon = -1 if window is None else window - 3  # multi_step_error's index: step - 1
     before = multi_step_error(model, poses, controls)
-    losses = train_sequences(model, poses, controls, iterations=400, lr=3e-3)
+    losses = train_sequences(model, poses, controls, iterations=400, lr=3e-3, window=window)
     after = multi_step_error(model, poses, controls)
     assert losses[-1] < losses[0]
-    assert after[-1] * factor < before[-1]  # at the longest horizon (8 steps)
+    assert after[horizon] * factor < before[horizon]
     held_out = oscillator_sequences(seed=1)
     assert (
-        multi_step_error(model, *held_out)[-1] * factor
-        < multi_step_error(make_transition(kind, model.config), *held_out)[-1]
+        multi_step_error(model, *held_out)[horizon] * factor
+        < multi_step_error(make_transition(kind, model.config), *held_out)[horizon]
     )
+
+
+def test_random_windows_are_consecutive_frames_with_the_controls_between_them():
+    sequences, frames = 4, 7
+    poses = (100 * torch.arange(sequences)[:, None] + torch.arange(frames)).float()[..., None]
+    controls = poses[:, :-1] + 0.5  # control t moves frame t to t + 1
+    generator = torch.Generator().manual_seed(0)
+    window_poses, window_controls = random_windows(poses, controls, 200, 3, generator)
+    assert window_poses.shape == (200, 3, 1) and window_controls.shape == (200, 2, 1)
+    first = window_poses[:, 0, 0]
+    assert torch.equal(window_poses[..., 0], first[:, None] + torch.arange(3))
+    assert torch.equal(window_controls[..., 0], first[:, None] + torch.arange(2) + 0.5)
+    assert set((first % 100).int().tolist()) == {0, 1, 2, 3, 4}  # every start is drawn
+    assert set((first // 100).int().tolist()) == {0, 1, 2, 3}
+    whole, _ = random_windows(poses, controls, 8, None, generator)
+    assert torch.equal(whole[:, :, 0] % 100, torch.arange(frames).float().expand(8, -1))
+    for window in (2, 8):
+        with pytest.raises(ValueError, match="window must be 3 .. 7"):
+            random_windows(poses, controls, 8, window)
 
 
 def test_open_loop_checks_its_inputs_and_the_pose_space_cost_sums_distances():

@@ -30,6 +30,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from diagrams.model_assets import MODELS_DIR
+
+SHIPPED_DYNAMICS_NET = MODELS_DIR / "checkpoints" / "dynamics_linear_cpu.pt"
+"""The shipped cart-pole Dynamics-Net (Linear transition; models/checkpoints/README.md)."""
+
 
 @dc.dataclass
 class TransitionConfig:
@@ -91,40 +96,52 @@ class LinearTransition(nn.Module):
 
     @torch.no_grad()
     def rollout_step(self) -> Callable[[torch.Tensor, torch.Tensor], torch.Tensor]:
-        """`forward` for rollouts (no autograd): step(states (N, 2P), controls (N, m))
-        advances `states` in place and returns it. h_lin's last layer is folded with
-        eq. 3.11's constants into one (h, 2P (1 + m)) matrix, so that a step is three
-        matrix products and three in-place updates:
+        """`forward` for rollouts (no autograd): step(states (N, 2P), controls (N, m)) ->
+        the next states (N, 2P). h_lin's biases and eq. 3.11's constants are folded into
+        its weights, and the states live feature-major in a (2P + 1, N) buffer of the
+        step's (one per N; its last row is ones, for the first layer's bias), so that a
+        step is three matrix products that write their rows in place and no bias copies:
 
-            s' = s + (α v, 0) + h W_0 + Σ_j u_j h W_j
+            s' = s + (α v, 0) + [h, 1] W_0 + Σ_j u_j [h, 1] W_j
 
-        (W_0 the columns of α c b + o and c b, W_j those of α c w_j and c w_j): 1.2-1.3×
-        the speed of `forward` in 20000 x 8 MPPI rollouts (`make bench`, side by side)."""
+        (W_0 the columns of α c b + o and c b, W_j those of α c w_j and c w_j; h the
+        second hidden layer). The states returned are a view of that buffer; a states
+        tensor that is not the last view returned (a rollout's start) is copied in
+        first, so the caller's start state is left untouched. 1.2x the speed of the
+        row-major in-place step in 20000 x 8 MPPI rollouts (`make bench`)."""
         c = self.config
-        p, m, alpha = c.pose_dim, c.control_dim, c.alpha
+        p, m, h, alpha = c.pose_dim, c.control_dim, c.hidden, c.alpha
         scale = alpha * c.acceleration_scale
         first, second, last = self.h_lin[0], self.h_lin[2], self.h_lin[4]
         rows = torch.cat([last.weight, last.bias[:, None]], dim=1)  # (P m + 2P, h + 1)
         w = rows[: p * m].view(p, m, -1)
         b, o = rows[p * m : p * m + p], rows[p * m + p :]
-        blocks = [alpha * scale * b + o, scale * b]
-        for j in range(m):
-            blocks += [alpha * scale * w[:, j], scale * w[:, j]]
-        folded = torch.cat(blocks).T  # (h + 1, 2P (1 + m))
-        weight, bias = folded[:-1].contiguous(), folded[-1].contiguous()
-        w1, b1 = first.weight.T.contiguous(), first.bias
-        w2, b2 = second.weight.T.contiguous(), second.bias
+        blocks = [torch.cat([alpha * scale * b + o, scale * b])]  # (2P, h + 1) each
+        blocks += [torch.cat([alpha * scale * w[:, j], scale * w[:, j]]) for j in range(m)]
+        folded = torch.cat(blocks, dim=1)  # (2P, (1 + m)(h + 1)), times [h, 1; u h, u]
+        w1 = torch.cat([first.weight, first.bias[:, None]], dim=1)  # (h, 2P + 1)
+        w2 = torch.cat([second.weight, second.bias[:, None]], dim=1)  # (h, h + 1)
+        buffers: dict[tuple, tuple[torch.Tensor, ...]] = {}
 
         def step(states: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
-            hidden = torch.addmm(b1, states, w1).relu_()
-            hidden = torch.addmm(b2, hidden, w2).relu_()
-            out = torch.addmm(bias, hidden, weight)
-            states[:, :p].add_(states[:, p:], alpha=alpha)
-            states.add_(out[:, : 2 * p])
+            key = (states.shape[0], states.device)
+            if key not in buffers:
+                n = states.shape[0]
+                state = torch.ones(2 * p + 1, n, device=states.device)
+                first_hidden = torch.ones(h + 1, n, device=states.device)
+                hiddens = torch.ones((1 + m) * (h + 1), n, device=states.device)
+                buffers[key] = state, first_hidden, hiddens
+            state, first_hidden, hiddens = buffers[key]
+            if states.data_ptr() != state.data_ptr():
+                state[: 2 * p].copy_(states.T)
+            torch.mm(w1, state, out=first_hidden[:h]).relu_()
+            torch.mm(w2, first_hidden, out=hiddens[:h]).relu_()  # row h stays ones
             for j in range(m):
-                block = out[:, 2 * p * (j + 1) : 2 * p * (j + 2)]
-                states.addcmul_(block, controls[:, j : j + 1])
-            return states
+                rows_j = hiddens[(j + 1) * (h + 1) : (j + 2) * (h + 1)]
+                torch.mul(hiddens[: h + 1], controls[:, j], out=rows_j)
+            state[:p].add_(state[p : 2 * p], alpha=alpha)
+            state[: 2 * p].addmm_(folded, hiddens)
+            return state[: 2 * p].T
 
         return step
 
@@ -275,21 +292,24 @@ def pose_space_rollout(
 ):
     """An MPPI rollout cost in the learned pose space: Σ_t ‖p_t − p_goal‖² (+ control_cost
     ‖u‖²) along the transition's predictions (thesis: latent-space losses); the transition
-    sees the controls times `control_scale`; it steps by its `rollout_step()` (the Linear
-    one in place)."""
+    sees the controls times `control_scale` (> 0); it steps by its `rollout_step()`."""
     from learned_systems.mppi import batched_rollout
 
+    if control_scale <= 0:
+        raise ValueError(f"control_scale must be positive, not {control_scale}")
     p_dim = transition.config.pose_dim
+    scaled_control_cost = control_cost / control_scale**2  # the cost sees scaled controls
 
-    def cost(states, controls):
-        error = states[:, :p_dim] - goal_pose
-        return (error * error).sum(-1) + control_cost * (controls * controls).sum(-1)
+    def cost(states, scaled_controls):
+        total = (states[:, :p_dim] - goal_pose).square_().sum(-1)
+        if control_cost:
+            total += scaled_control_cost * scaled_controls.square().sum(-1)
+        return total
 
     def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         step = transition.rollout_step()  # per call: the weights may have been trained since
-        return batched_rollout(
-            lambda states, controls: step(states, control_scale * controls), cost
-        )(state, controls)
+        scaled = controls if control_scale == 1 else control_scale * controls
+        return batched_rollout(step, cost)(state, scaled)
 
     return rollout
 

@@ -216,9 +216,10 @@ def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
 
 def mppi_rates(repeats: int) -> dict[str, float]:
     """MPPI commands per second on the cart-pole: the simulator as the model at the
-    thesis's 50 x 20 rollouts (and our 50 x 30), and Dynamics-Nets' transitions (untrained:
-    the time does not depend on the weights; those of the default DynamicsNetConfig) at
-    20000 x 8; the Linear one also through its `forward` instead of `rollout_step`. The
+    thesis's 50 x 20 rollouts (and our 50 x 30), and Dynamics-Nets' transitions at
+    20000 x 8, of the shipped checkpoint's sizes (the Linear one the shipped weights, the
+    Recurrent one untrained: the time does not depend on the weights), the Linear one also
+    through its `forward` instead of `rollout_step`. The
     settings take turns, one command each per round (this machine's speed drifts), and
     each rate is 1 / the median of `repeats` rounds after one to warm up."""
     import dataclasses as dc
@@ -227,8 +228,8 @@ def mppi_rates(repeats: int) -> dict[str, float]:
 
     from learned_systems.cartpole_control import GROUND_TRUTH_MPPI, CartPoleCost, SimulatorRollouts
     from learned_systems.dynamics_nets import (
-        DynamicsNet,
-        DynamicsNetConfig,
+        SHIPPED_DYNAMICS_NET,
+        load_dynamics_net,
         make_transition,
         pose_space_rollout,
     )
@@ -239,11 +240,12 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     for horizon in (20, 30):
         config = dc.replace(GROUND_TRUTH_MPPI, horizon=horizon)
         commands[f"simulator, 50 x {horizon}"] = (MPPI(simulator, 1, config), torch.zeros(4))
-    config = DynamicsNet(DynamicsNetConfig()).transition.config
+    shipped = load_dynamics_net(SHIPPED_DYNAMICS_NET).transition
+    config = shipped.config
     pose_dim = config.pose_dim
     mppi_config = dc.replace(GROUND_TRUTH_MPPI, samples=20000, horizon=8)
     for kind in ("linear", "recurrent"):
-        transition = make_transition(kind, config)
+        transition = shipped if kind == "linear" else make_transition(kind, config)
         state = torch.zeros(transition.state_dim)
         cost = pose_space_rollout(transition, torch.zeros(pose_dim))
         commands[f"{kind} transition, 20000 x 8"] = (MPPI(cost, 1, mppi_config), state)

@@ -15,7 +15,6 @@ from learned_systems.cartpole_control import CartPoleCost, CartPoleLoop, ground_
 from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
 
 CART_MASS, POLE_MASS, POLE_LENGTH, G = 10.0, 1.0, 0.5, 9.81
-SHIPPED_DYNAMICS_NET = Path(__file__).parents[1] / "models/checkpoints/dynamics_linear_cpu.pt"
 
 
 @pytest.fixture(scope="module")
@@ -370,7 +369,11 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
     0.995-0.998 on data seeds 0-2), another the cosine of the pole angle (|r| > 0.9;
     0.965-0.989; the model shipped before its pole had a mask of its own: 0.3-0.6)."""
     from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import load_dynamics_net, pose_space_fit
+    from learned_systems.dynamics_nets import (
+        SHIPPED_DYNAMICS_NET,
+        load_dynamics_net,
+        pose_space_fit,
+    )
 
     model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
     fit = pose_space_fit(model, Sequences(cartpole_data, "all"))
@@ -385,7 +388,7 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on():
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
     from learned_systems.cartpole_control import PoseStateEstimator, encode_goal
-    from learned_systems.dynamics_nets import load_dynamics_net
+    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET, load_dynamics_net
 
     class Recorder(LeafSystem):
         """What a controller updating every DT sees: the estimate and the true state."""

@@ -34,7 +34,7 @@ def test_linear_transition_is_eq_3_11():
 
 
 @pytest.mark.parametrize("control_dim", [1, 2])
-def test_linear_rollout_step_is_forward_in_place(control_dim):
+def test_linear_rollout_step_is_forward(control_dim):
     config = TransitionConfig(pose_dim=4, control_dim=control_dim, hidden=8)
     config.acceleration_scale = 1 / config.alpha
     model = LinearTransition(config)
@@ -42,18 +42,24 @@ def test_linear_rollout_step_is_forward_in_place(control_dim):
     with torch.no_grad():
         for parameter in model.parameters():
             parameter.normal_(0.0, 0.5)
-    states, controls = torch.randn(5, 8), torch.randn(5, control_dim)
-    expected = model(states, controls)
-    stepped = states.clone()
-    assert model.rollout_step()(stepped, controls).data_ptr() == stepped.data_ptr()
-    torch.testing.assert_close(stepped, expected, rtol=1e-5, atol=1e-5)
+    states, controls = torch.randn(5, 8), torch.randn(2, 5, control_dim)
+    original = states.clone()
+    step = model.rollout_step()
+    once = step(states, controls[0])
+    torch.testing.assert_close(once, model(states, controls[0]), rtol=1e-5, atol=1e-5)
+    twice = step(once, controls[1])  # steps on from its own last states
+    expected = model(model(states, controls[0]), controls[1])
+    torch.testing.assert_close(twice, expected, rtol=1e-5, atol=1e-5)
+    assert torch.equal(states, original)  # the caller's states are copied, not stepped
+    again = step(states, controls[0])  # a new start of the same size starts over
+    torch.testing.assert_close(again, model(states, controls[0]), rtol=1e-5, atol=1e-5)
     start, goal = states[0].clone(), torch.randn(4)
     plans = torch.randn(6, 3, control_dim)
     through_forward = batched_rollout(model, lambda s, u: ((s[:, :4] - goal) ** 2).sum(-1))(
         start, plans
     )
     torch.testing.assert_close(pose_space_rollout(model, goal)(start, plans), through_forward)
-    assert torch.equal(start, states[0])  # the rollouts stepped copies
+    assert torch.equal(start, states[0])
 
 
 def test_untrained_transitions_coast_and_states_start_from_two_poses():
@@ -142,6 +148,15 @@ def test_open_loop_checks_its_inputs_and_the_pose_space_cost_sums_distances():
     controls = torch.ones(4, 3, 1)
     # an untrained model stays at rest: 3 steps of |p|² = 1 plus 0.5 · 1 per step
     assert cost(state, controls).tolist() == pytest.approx([4.5] * 4)
+    pushed = LinearTransition(TransitionConfig(pose_dim=1, control_dim=1, alpha=0.1))
+    with torch.no_grad():  # w = 1, b = o = 0: a = scale · u
+        pushed.h_lin[-1].bias.copy_(torch.tensor([1.0, 0.0, 0.0]))
+    start, push = torch.tensor([1.0, 0.0]), torch.ones(1, 1, 1)
+    for scale, pose in ((1.0, 1.01), (2.0, 1.02)):  # v' = 0.1 scale, p' = 1 + 0.1 v'
+        cost = pose_space_rollout(pushed, torch.zeros(1), control_cost=0.5, control_scale=scale)
+        assert cost(start, push).item() == pytest.approx(pose**2 + 0.5)  # ‖u‖² unscaled
+    with pytest.raises(ValueError, match="control_scale must be positive"):
+        pose_space_rollout(pushed, torch.zeros(1), control_scale=0.0)
 
 
 def test_acceleration_scale_lets_a_small_step_learn_a_strong_control():

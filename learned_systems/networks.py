@@ -75,6 +75,20 @@ def fc_block(cin: int, cout: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(cin, cout), nn.PReLU(cout))
 
 
+def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
+    """F.max_pool2d(x, 2, ceil_mode=True). For inputs that need no gradient, computed as
+    two pairwise maxima (the same values, without argmax indices: 0.13 against 0.81 ms for
+    a 12x60x80 map at batch 1, one thread, 3-13x in general); with autograd, max_pool2d,
+    whose backward is 2x faster than the maxima's."""
+    if x.requires_grad:
+        return F.max_pool2d(x, 2, ceil_mode=True)
+    h, w = x.shape[-2:]
+    if h % 2 or w % 2:
+        x = F.pad(x, (0, w % 2, 0, h % 2), value=float("-inf"))
+    rows = torch.maximum(x[..., 0::2, :], x[..., 1::2, :])
+    return torch.maximum(rows[..., 0::2], rows[..., 1::2])
+
+
 class ConvEncoder(nn.Module):
     """5 conv + max-pool stages; returns every stage's features (for skip-adds)."""
 
@@ -89,7 +103,7 @@ class ConvEncoder(nn.Module):
     def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
         features = []
         for stage in self.stages:
-            x = F.max_pool2d(stage(x), 2, ceil_mode=True)
+            x = max_pool_2x2(stage(x))
             features.append(x)
         return features
 
@@ -232,13 +246,27 @@ class PoseEncoder(nn.Module):
         """(pose parameters (B, K, P) of `se3_kind`, masks (B, K, H, W)): the poses before
         their conversion to transforms (Dynamics-Nets work on these vectors)."""
         features = self.encoder(cloud)
-        masks = torch.softmax(self.decoder(features, cloud.shape[-2:]), dim=1)
-        if self.config.sharpening:
-            masks = self.sharpener(masks)
+        return self._pose_head(features, joint_angles), self._masks(features, cloud.shape[-2:])
+
+    def poses_alone(self, cloud: torch.Tensor, joint_angles: torch.Tensor | None = None):
+        """The poses (B, N, 3, 4) of `forward` without running the mask decoder (at 60x80
+        the decoder is half of the encoder's time): for controllers that need no masks."""
+        params = self._pose_head(self.encoder(cloud), joint_angles)
+        return se3_from_params(params, self.config.se3_kind)
+
+    def masks_alone(self, cloud: torch.Tensor) -> torch.Tensor:
+        """The masks (B, K, H, W) of `forward`."""
+        return self._masks(self.encoder(cloud), cloud.shape[-2:])
+
+    def _masks(self, features: list[torch.Tensor], size) -> torch.Tensor:
+        masks = torch.softmax(self.decoder(features, size), dim=1)
+        return self.sharpener(masks) if self.config.sharpening else masks
+
+    def _pose_head(self, features: list[torch.Tensor], joint_angles: torch.Tensor | None):
         inputs = pooled(features[-1])
         if self.use_joints:
             inputs = torch.cat([inputs, joint_angles], dim=1)
-        return self.poses.params(inputs), masks
+        return self.poses.params(inputs)
 
 
 class PoseTransition(nn.Module):

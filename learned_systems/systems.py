@@ -7,6 +7,7 @@ Clouds arrive at the camera's resolution (3, H, W) and are subsampled by an inte
 stay exact, as in `learned_systems.datasets`).
 
   PoseEncoderSystem      point_cloud -> estimate (PoseEstimate), poses (K, 3, 4), masks
+                         (the masks on demand: controllers need only the poses)
   OraclePoseEncoder      joint_state, X_WC -> estimate with the true link poses
   PoseTransitionSystem   estimate, control -> next_poses (K, 3, 4)
   FlowPredictorSystem    point_cloud, control -> flow (3, h, w) (an SE3-Net or Flow model)
@@ -52,15 +53,14 @@ MIN_VALID_FRACTION = 0.05
 
 @dc.dataclass
 class PoseEstimate:
-    """What an encoder made of one frame. `poses` (K, 3, 4), `masks` (K, h, w) and
-    `cloud` (3, h, w, the subsampled input, camera frame, m) are None when not `ok`;
-    `joint_positions` (rad) only comes from the oracle."""
+    """What an encoder made of one frame. `poses` (K, 3, 4) and `cloud` (3, h, w, the
+    subsampled input, camera frame, m) are None when not `ok`; `joint_positions` (rad)
+    only comes from the oracle."""
 
     time: float = float("nan")
     ok: bool = False
     reason: str = "no frame yet"
     poses: np.ndarray | None = None
-    masks: np.ndarray | None = None
     cloud: np.ndarray | None = None
     joint_positions: np.ndarray | None = None
 
@@ -147,7 +147,9 @@ class _CloudNetworkSystem(_Profiled):
 
 class PoseEncoderSystem(_CloudNetworkSystem):
     """point_cloud (3, H, W) -> estimate (PoseEstimate), poses (K, 3, 4), masks (K, h, w),
-    by an SE3-Pose-Net encoder every `period` s."""
+    by an SE3-Pose-Net encoder every `period` s. The update runs the encoder without its
+    mask decoder; the masks port decodes the estimate's cloud when it is evaluated (once
+    per estimate: a logger's rate, not the controller's), zeros for a lost frame."""
 
     def __init__(
         self,
@@ -178,9 +180,7 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         self.DeclareAbstractOutputPort(
             "masks",
             lambda: AbstractValue.Make(no_masks.copy()),
-            lambda c, o: o.set_value(
-                no_masks if self._read(c).masks is None else self._read(c).masks
-            ),
+            lambda c, o: o.set_value(self._masks_of(self._read(c), no_masks)),
             prerequisites_of_calc=ticket,
         )
         self._warn = _Warner("PoseEncoderSystem")
@@ -195,11 +195,24 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         if problem is not None:
             return PoseEstimate(time=t, reason=problem)
         with torch.no_grad():
-            poses, masks = self.network(torch.from_numpy(small)[None].to(self.device))
-        poses, masks = poses[0].cpu().numpy(), masks[0].cpu().numpy()
-        if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(masks))):
+            poses = self.network.poses_alone(torch.from_numpy(small)[None].to(self.device))
+        poses = poses[0].cpu().numpy()
+        if not np.all(np.isfinite(poses)):
             return PoseEstimate(time=t, reason="encoder output is not finite")
-        return PoseEstimate(t, True, "", poses, masks, small)
+        return PoseEstimate(t, True, "", poses, small)
+
+    def _masks_of(self, estimate: PoseEstimate, no_masks: np.ndarray) -> np.ndarray:
+        """The masks (K, h, w) of an estimate's cloud; `no_masks` for a lost frame or
+        non-finite masks (warned)."""
+        if not estimate.ok:
+            return no_masks
+        with torch.no_grad():
+            cloud = torch.from_numpy(estimate.cloud)[None].to(self.device)
+            masks = self.network.masks_alone(cloud)[0].cpu().numpy()
+        if not np.all(np.isfinite(masks)):
+            self._warn("encoder masks are not finite")
+            return no_masks
+        return masks
 
     def _encode_input(self, context) -> PoseEstimate:
         # timed with the rendering that the cloud's evaluation triggers

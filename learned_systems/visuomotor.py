@@ -367,18 +367,18 @@ class ServoLoop:
 
     def _mask_stream(self, period: float) -> Stream:
         def encode(values, t_ns):
-            estimate = values[0]
+            estimate, masks = values
             if not estimate.ok:
                 cloud, labels = np.zeros((3, 1, 1), np.float32), np.zeros((1, 1))
             else:
-                cloud, labels = estimate.cloud, np.argmax(estimate.masks, axis=0)
+                cloud, labels = estimate.cloud, np.argmax(masks, axis=0)
             return encode_point_cloud(cloud, labels, CAMERA, t_ns)
 
         from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 
         return Stream(
             "/servo/masks",
-            [self.encoder.GetOutputPort("estimate")],
+            [self.encoder.GetOutputPort("estimate"), self.encoder.GetOutputPort("masks")],
             encode,
             PointCloud,
             period,

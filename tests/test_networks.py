@@ -8,7 +8,7 @@ import torch
 
 from diagrams.data_generation import DatasetConfig, generate_dataset
 from learned_systems.losses import normalized_3d_loss, training_loss
-from learned_systems.networks import ModelConfig, WeightSharpener, make_model
+from learned_systems.networks import ModelConfig, WeightSharpener, make_model, max_pool_2x2
 from learned_systems.se3 import blend_transforms, se3_from_params
 from learned_systems.training import (
     PRESETS,
@@ -65,6 +65,31 @@ def test_initial_models_predict_zero_flow(name):
     assert out["flow"].abs().max() < 1e-6
     if "masks" in out:
         torch.testing.assert_close(out["masks"].sum(1), torch.ones(8, 16, 16))
+
+
+@pytest.mark.parametrize("shape", [(2, 3, 6, 8), (1, 4, 5, 7), (1, 1, 1, 1)])
+def test_max_pool_without_gradients_is_max_pool2d(shape):
+    x = torch.randn(*shape)
+    expected = torch.nn.functional.max_pool2d(x, 2, ceil_mode=True)
+    assert torch.equal(max_pool_2x2(x), expected)  # odd sizes: the last row/column alone
+    tied = torch.zeros(1, 1, 2, 2, requires_grad=True)  # with autograd: max_pool2d, whose
+    max_pool_2x2(tied).sum().backward()  # gradient goes to one of tied inputs (not 1/4 each)
+    assert sorted(tied.grad.flatten().tolist()) == [0.0, 0.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize("name", ["se3posenet", "se3posenet_ja"])
+def test_pose_encoder_gives_poses_or_masks_alone_as_forward_does(name):
+    encoder = make_model(name, SMALL).encoder.eval()
+    torch.manual_seed(0)
+    with torch.no_grad():
+        for parameter in encoder.poses.out.parameters():  # move the poses off the identity
+            parameter.normal_(0.0, 0.1)
+        batch = rigid_boxes()
+        joints = batch.get("joint_angles") if name.endswith("_ja") else None
+        poses, masks = encoder(batch["cloud"], joints)
+        torch.testing.assert_close(encoder.poses_alone(batch["cloud"], joints), poses)
+        torch.testing.assert_close(encoder.masks_alone(batch["cloud"]), masks)
+    assert poses.shape == (8, 3, 3, 4) and masks.shape == (8, 3, 16, 16)
 
 
 @pytest.mark.parametrize("name", ["se3posenet", "se3net", "flow"])

@@ -152,8 +152,14 @@ class NanEncoder(nn.Module):
         self.config = ModelConfig(num_masks=2)
 
     def forward(self, cloud, joint_angles=None):
+        return self.poses_alone(cloud), self.masks_alone(cloud)
+
+    def poses_alone(self, cloud, joint_angles=None):
+        return torch.full((cloud.shape[0], 2, 3, 4), float("nan"))
+
+    def masks_alone(self, cloud):
         b, _, h, w = cloud.shape
-        return torch.full((b, 2, 3, 4), float("nan")), torch.full((b, 2, h, w), float("nan"))
+        return torch.full((b, 2, h, w), float("nan"))
 
 
 def encoder_servo_diagram(cloud: np.ndarray):
@@ -187,6 +193,31 @@ def test_bad_encoder_output_or_lost_frame_gives_zero_velocity(cloud, reason, cap
     np.testing.assert_array_equal(diagram.get_output_port().Eval(context), np.zeros(7))
     assert servo.faults >= 6
     assert any(reason in record.getMessage() for record in caplog.records)
+
+
+def test_pose_encoder_system_decodes_masks_only_when_asked():
+    """The update encodes the poses alone; the masks port decodes the estimate's own
+    (subsampled) frame; a lost frame has zero masks."""
+    network = make_model("se3posenet", ModelConfig(num_masks=3, width=4, fc_width=16)).encoder
+    encoder = PoseEncoderSystem(network, (16, 16), 2)
+    context = encoder.CreateDefaultContext()
+    rng = np.random.default_rng(0)
+    cloud = np.stack([rng.normal(0, 0.2, (16, 16)), rng.normal(0, 0.2, (16, 16)),
+                      rng.uniform(1, 2, (16, 16))]).astype(np.float32)  # fmt: skip
+    for frame, ok in ((cloud, True), (np.zeros_like(cloud), False)):
+        encoder.get_input_port().FixValue(context, frame)
+        state = context.get_mutable_abstract_state(0)
+        state.set_value(encoder.encode(frame))
+        estimate = encoder.GetOutputPort("estimate").Eval(context)
+        masks = encoder.GetOutputPort("masks").Eval(context)
+        assert estimate.ok == ok and masks.shape == (3, 8, 8)
+        if ok:
+            with torch.no_grad():
+                poses, expected = network.eval()(torch.from_numpy(cloud[:, ::2, ::2].copy())[None])
+            np.testing.assert_allclose(estimate.poses, poses[0].numpy(), atol=1e-6)
+            np.testing.assert_allclose(masks, expected[0].numpy(), atol=1e-6)
+        else:
+            assert not masks.any()
 
 
 @pytest.fixture(scope="module")

@@ -107,8 +107,8 @@ class LinearTransition(nn.Module):
         (W_0 the columns of α c b + o and c b, W_j those of α c w_j and c w_j; h the
         second hidden layer). The states returned are a view of that buffer; a states
         tensor that is not the last view returned (a rollout's start) is copied in
-        first, so the caller's start state is left untouched. 1.2x the speed of the
-        row-major in-place step in 20000 x 8 MPPI rollouts (`make bench`)."""
+        first, so the caller's start state is left untouched. 20000 x 8 MPPI rollouts:
+        1.2-1.3x the speed of stepping row-major states in place (README)."""
         c = self.config
         p, m, h, alpha = c.pose_dim, c.control_dim, c.hidden, c.alpha
         scale = alpha * c.acceleration_scale
@@ -124,12 +124,13 @@ class LinearTransition(nn.Module):
         buffers: dict[tuple, tuple[torch.Tensor, ...]] = {}
 
         def step(states: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
-            key = (states.shape[0], states.device)
+            key = (states.shape[0], states.device, states.dtype)
             if key not in buffers:
+                like = {"device": states.device, "dtype": states.dtype}
                 n = states.shape[0]
-                state = torch.ones(2 * p + 1, n, device=states.device)
-                first_hidden = torch.ones(h + 1, n, device=states.device)
-                hiddens = torch.ones((1 + m) * (h + 1), n, device=states.device)
+                state = torch.ones(2 * p + 1, n, **like)
+                first_hidden = torch.ones(h + 1, n, **like)
+                hiddens = torch.ones((1 + m) * (h + 1), n, **like)
                 buffers[key] = state, first_hidden, hiddens
             state, first_hidden, hiddens = buffers[key]
             if states.data_ptr() != state.data_ptr():
@@ -303,7 +304,7 @@ def pose_space_rollout(
     def cost(states, scaled_controls):
         total = (states[:, :p_dim] - goal_pose).square_().sum(-1)
         if control_cost:
-            total += scaled_control_cost * scaled_controls.square().sum(-1)
+            total = total + scaled_control_cost * scaled_controls.square().sum(-1)
         return total
 
     def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:

@@ -119,9 +119,9 @@ def batched_rollout(
             total = torch.zeros(part.shape[0], device=controls.device)
             for t in range(part.shape[1]):
                 states = dynamics(states, part[:, t])
-                total += running_cost(states, part[:, t])
+                total = total + running_cost(states, part[:, t])
             if terminal_cost is not None:
-                total += terminal_cost(states)
+                total = total + terminal_cost(states)
             costs.append(total)
         return torch.cat(costs)
 

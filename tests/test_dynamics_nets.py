@@ -33,16 +33,16 @@ def test_linear_transition_is_eq_3_11():
     assert stepped[0].tolist() == pytest.approx([1.102, 2.04, 0.92, 0.2])
 
 
-@pytest.mark.parametrize("control_dim", [1, 2])
-def test_linear_rollout_step_is_forward(control_dim):
+@pytest.mark.parametrize("control_dim,dtype", [(1, torch.float32), (2, torch.float64)])
+def test_linear_rollout_step_is_forward(control_dim, dtype):
     config = TransitionConfig(pose_dim=4, control_dim=control_dim, hidden=8)
     config.acceleration_scale = 1 / config.alpha
-    model = LinearTransition(config)
+    model = LinearTransition(config).to(dtype)
     torch.manual_seed(0)
     with torch.no_grad():
         for parameter in model.parameters():
             parameter.normal_(0.0, 0.5)
-    states, controls = torch.randn(5, 8), torch.randn(2, 5, control_dim)
+    states, controls = torch.randn(5, 8, dtype=dtype), torch.randn(2, 5, control_dim, dtype=dtype)
     original = states.clone()
     step = model.rollout_step()
     once = step(states, controls[0])
@@ -53,8 +53,8 @@ def test_linear_rollout_step_is_forward(control_dim):
     assert torch.equal(states, original)  # the caller's states are copied, not stepped
     again = step(states, controls[0])  # a new start of the same size starts over
     torch.testing.assert_close(again, model(states, controls[0]), rtol=1e-5, atol=1e-5)
-    start, goal = states[0].clone(), torch.randn(4)
-    plans = torch.randn(6, 3, control_dim)
+    start, goal = states[0].clone(), torch.randn(4, dtype=dtype)
+    plans = torch.randn(6, 3, control_dim, dtype=dtype)
     through_forward = batched_rollout(model, lambda s, u: ((s[:, :4] - goal) ** 2).sum(-1))(
         start, plans
     )

@@ -45,7 +45,7 @@ gains:
   head_pan: {kp: 50.0, kd: 5.0}
 driver:
   joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
-  control_period: 0.002
+  control_period: 0.005  # the plant's step: one target update per plant step
 labelled_joints: [right_s0, right_s1, right_e0, right_e1, right_w0, right_w1, right_w2]
 cameras:
   camera0:

@@ -249,14 +249,17 @@ class PoseEncoder(nn.Module):
         return self._pose_head(features, joint_angles), self._masks(features, cloud.shape[-2:])
 
     def poses_alone(self, cloud: torch.Tensor, joint_angles: torch.Tensor | None = None):
-        """The poses (B, N, 3, 4) of `forward` without running the mask decoder (at 60x80
-        the decoder is half of the encoder's time): for controllers that need no masks."""
-        params = self._pose_head(self.encoder(cloud), joint_angles)
-        return se3_from_params(params, self.config.se3_kind)
+        """(the poses (B, N, 3, 4) of `forward`, the conv features they came from) without
+        running the mask decoder (at 60x80 it is half of the encoder's time): for
+        controllers that need no masks; `masks_of(features, ...)` decodes them later."""
+        features = self.encoder(cloud)
+        params = self._pose_head(features, joint_angles)
+        return se3_from_params(params, self.config.se3_kind), features
 
-    def masks_alone(self, cloud: torch.Tensor) -> torch.Tensor:
-        """The masks (B, K, H, W) of `forward`."""
-        return self._masks(self.encoder(cloud), cloud.shape[-2:])
+    def masks_of(self, features: list[torch.Tensor], size: tuple[int, int]) -> torch.Tensor:
+        """The masks (B, K, H, W) of `forward` from `poses_alone`'s features of an (H, W)
+        cloud."""
+        return self._masks(features, size)
 
     def _masks(self, features: list[torch.Tensor], size) -> torch.Tensor:
         masks = torch.softmax(self.decoder(features, size), dim=1)

@@ -148,8 +148,9 @@ class _CloudNetworkSystem(_Profiled):
 class PoseEncoderSystem(_CloudNetworkSystem):
     """point_cloud (3, H, W) -> estimate (PoseEstimate), poses (K, 3, 4), masks (K, h, w),
     by an SE3-Pose-Net encoder every `period` s. The update runs the encoder without its
-    mask decoder; the masks port decodes the estimate's cloud when it is evaluated (once
-    per estimate: a logger's rate, not the controller's), zeros for a lost frame."""
+    mask decoder; the masks port decodes the estimate's frame when it is evaluated (once
+    per estimate: a logger's rate, not the controller's), from the conv features the
+    update kept if they are that frame's, else from the frame; zeros for a lost frame."""
 
     def __init__(
         self,
@@ -184,6 +185,8 @@ class PoseEncoderSystem(_CloudNetworkSystem):
             prerequisites_of_calc=ticket,
         )
         self._warn = _Warner("PoseEncoderSystem")
+        self._last_features: tuple[np.ndarray, list[torch.Tensor]] | None = None
+        """(the cloud, its conv features) of the last encoding: a cache, not state."""
 
     def _read(self, context) -> PoseEstimate:
         return context.get_abstract_state(self._estimate).get_value()
@@ -194,21 +197,30 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         problem = frame_problem(small)
         if problem is not None:
             return PoseEstimate(time=t, reason=problem)
-        with torch.no_grad():
-            poses = self.network.poses_alone(torch.from_numpy(small)[None].to(self.device))
+        poses, features = self._poses_of(small)
         poses = poses[0].cpu().numpy()
         if not np.all(np.isfinite(poses)):
             return PoseEstimate(time=t, reason="encoder output is not finite")
+        self._last_features = small, features
         return PoseEstimate(t, True, "", poses, small)
+
+    @torch.no_grad()
+    def _poses_of(self, small: np.ndarray):
+        return self.network.poses_alone(torch.from_numpy(small)[None].to(self.device))
 
     def _masks_of(self, estimate: PoseEstimate, no_masks: np.ndarray) -> np.ndarray:
         """The masks (K, h, w) of an estimate's cloud; `no_masks` for a lost frame or
         non-finite masks (warned)."""
         if not estimate.ok:
             return no_masks
+        cached = self._last_features
+        if cached is not None and np.array_equal(cached[0], estimate.cloud):
+            features = cached[1]
+        else:
+            features = self._poses_of(estimate.cloud)[1]
         with torch.no_grad():
-            cloud = torch.from_numpy(estimate.cloud)[None].to(self.device)
-            masks = self.network.masks_alone(cloud)[0].cpu().numpy()
+            masks = self.network.masks_of(features, estimate.cloud.shape[-2:])
+        masks = masks[0].cpu().numpy()
         if not np.all(np.isfinite(masks)):
             self._warn("encoder masks are not finite")
             return no_masks

@@ -78,7 +78,7 @@ def test_max_pool_without_gradients_is_max_pool2d(shape):
 
 
 @pytest.mark.parametrize("name", ["se3posenet", "se3posenet_ja"])
-def test_pose_encoder_gives_poses_or_masks_alone_as_forward_does(name):
+def test_pose_encoder_gives_poses_alone_and_their_features_decode_the_masks(name):
     encoder = make_model(name, SMALL).encoder.eval()
     torch.manual_seed(0)
     with torch.no_grad():
@@ -87,8 +87,9 @@ def test_pose_encoder_gives_poses_or_masks_alone_as_forward_does(name):
         batch = rigid_boxes()
         joints = batch.get("joint_angles") if name.endswith("_ja") else None
         poses, masks = encoder(batch["cloud"], joints)
-        torch.testing.assert_close(encoder.poses_alone(batch["cloud"], joints), poses)
-        torch.testing.assert_close(encoder.masks_alone(batch["cloud"]), masks)
+        alone, features = encoder.poses_alone(batch["cloud"], joints)
+        torch.testing.assert_close(alone, poses)
+        torch.testing.assert_close(encoder.masks_of(features, (16, 16)), masks)
     assert poses.shape == (8, 3, 3, 4) and masks.shape == (8, 3, 16, 16)
 
 

@@ -152,14 +152,14 @@ class NanEncoder(nn.Module):
         self.config = ModelConfig(num_masks=2)
 
     def forward(self, cloud, joint_angles=None):
-        return self.poses_alone(cloud), self.masks_alone(cloud)
+        poses, features = self.poses_alone(cloud)
+        return poses, self.masks_of(features, cloud.shape[-2:])
 
     def poses_alone(self, cloud, joint_angles=None):
-        return torch.full((cloud.shape[0], 2, 3, 4), float("nan"))
+        return torch.full((cloud.shape[0], 2, 3, 4), float("nan")), [cloud]
 
-    def masks_alone(self, cloud):
-        b, _, h, w = cloud.shape
-        return torch.full((b, 2, h, w), float("nan"))
+    def masks_of(self, features, size):
+        return torch.full((features[0].shape[0], 2, *size), float("nan"))
 
 
 def encoder_servo_diagram(cloud: np.ndarray):
@@ -197,27 +197,33 @@ def test_bad_encoder_output_or_lost_frame_gives_zero_velocity(cloud, reason, cap
 
 def test_pose_encoder_system_decodes_masks_only_when_asked():
     """The update encodes the poses alone; the masks port decodes the estimate's own
-    (subsampled) frame; a lost frame has zero masks."""
+    (subsampled) frame, from the update's features or, once another frame was encoded
+    since, from the frame; a lost frame has zero masks."""
     network = make_model("se3posenet", ModelConfig(num_masks=3, width=4, fc_width=16)).encoder
     encoder = PoseEncoderSystem(network, (16, 16), 2)
     context = encoder.CreateDefaultContext()
     rng = np.random.default_rng(0)
-    cloud = np.stack([rng.normal(0, 0.2, (16, 16)), rng.normal(0, 0.2, (16, 16)),
-                      rng.uniform(1, 2, (16, 16))]).astype(np.float32)  # fmt: skip
-    for frame, ok in ((cloud, True), (np.zeros_like(cloud), False)):
-        encoder.get_input_port().FixValue(context, frame)
-        state = context.get_mutable_abstract_state(0)
-        state.set_value(encoder.encode(frame))
+
+    def random_cloud():
+        xy = rng.normal(0, 0.2, (2, 16, 16))
+        return np.concatenate([xy, rng.uniform(1, 2, (1, 16, 16))]).astype(np.float32)
+
+    cloud, other = random_cloud(), random_cloud()
+    with torch.no_grad():
+        poses, masks = network.eval()(torch.from_numpy(cloud[:, ::2, ::2].copy())[None])
+    for encoded_since in (None, other):
+        context.get_mutable_abstract_state(0).set_value(encoder.encode(cloud))
+        if encoded_since is not None:
+            encoder.encode(encoded_since)  # e.g. a target frame
         estimate = encoder.GetOutputPort("estimate").Eval(context)
-        masks = encoder.GetOutputPort("masks").Eval(context)
-        assert estimate.ok == ok and masks.shape == (3, 8, 8)
-        if ok:
-            with torch.no_grad():
-                poses, expected = network.eval()(torch.from_numpy(cloud[:, ::2, ::2].copy())[None])
-            np.testing.assert_allclose(estimate.poses, poses[0].numpy(), atol=1e-6)
-            np.testing.assert_allclose(masks, expected[0].numpy(), atol=1e-6)
-        else:
-            assert not masks.any()
+        np.testing.assert_allclose(estimate.poses, poses[0].numpy(), atol=1e-6)
+        decoded = encoder.GetOutputPort("masks").Eval(context)
+        np.testing.assert_allclose(decoded, masks[0].numpy(), atol=1e-6)
+    lost = encoder.CreateDefaultContext()
+    lost.get_mutable_abstract_state(0).set_value(encoder.encode(np.zeros_like(cloud)))
+    assert not encoder.GetOutputPort("estimate").Eval(lost).ok
+    decoded = encoder.GetOutputPort("masks").Eval(lost)
+    assert decoded.shape == (3, 8, 8) and not decoded.any()
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,9 @@
 """Stations: one Diagram per scenario, with stable exported port names.
 
 `make_station(scenario)` builds the plant from the scenario's directives, sets PD gains on
-every actuator, adds the joint-velocity driver and the RGB-D cameras, and exports:
+every actuator, adds the joint-velocity driver and the RGB-D cameras (which render a
+kinematic copy of the models in a scene graph of their own, `add_render_scene`), and
+exports:
 
   <robot>.velocity_command   in   commanded joints' velocities (rad/s), driver order
   <robot>.state              out  the robot model instance's plant state [q; v]
@@ -12,7 +14,7 @@ every actuator, adds the joint-velocity driver and the RGB-D cameras, and export
   body_spatial_velocities    out  every body's V_WB (std::vector<SpatialVelocity>)
   plant_state                out  the whole plant's state [q; v]
   contact_results            out  the plant's ContactResults
-  query_object               out  SceneGraph's QueryObject
+  query_object               out  the physics SceneGraph's QueryObject
   <camera>.rgb_image         out  ImageRgba8U
   <camera>.depth_image       out  ImageDepth32F, metres
   <camera>.label_image       out  ImageLabel16I, link labels, 0 = background
@@ -51,6 +53,7 @@ from pydrake.multibody.tree import (
 from pydrake.perception import BaseField, DepthImageToPointCloud
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pydrake.systems.sensors import CameraConfig, CameraInfo, PixelType, RgbdSensor
 
 from diagrams.drivers import GravityCompensation, JointVelocityDriver
@@ -64,9 +67,11 @@ def make_station(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram:
     builder = DiagramBuilder()
     plant, scene_graph = add_plant(builder, scenario)
     robot = add_joint_velocity_driver(builder, plant, scenario)
-    add_link_labels(plant, scene_graph, scenario.labelled_joints)
-    for name, camera in scenario.cameras.items():
-        add_rgbd_camera(builder, plant, scene_graph, name, camera)
+    if scenario.cameras:
+        render_plant, render_graph = add_render_scene(builder, plant, scenario)
+        add_link_labels(render_plant, render_graph, scenario.labelled_joints)
+        for name, camera in scenario.cameras.items():
+            add_rgbd_camera(builder, render_plant, render_graph, name, camera)
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
@@ -84,6 +89,20 @@ def add_plant(builder: DiagramBuilder, scenario: Scenario) -> tuple[MultibodyPla
     """Adds the plant and scene graph, loads the directives (in the scenario's visual
     variant), sets PD gains and initial positions, and finalizes the plant."""
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    load_models(plant, scenario)
+    set_pd_gains(plant, scenario)
+    plant.Finalize()
+    for i in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(i)
+        if not actuator.has_controller() and actuator.joint().name() not in scenario.force_joints:
+            raise ScenarioError(f"actuator {actuator.name()!r} has no PD gains")
+    for joint_name, position in scenario.initial_positions.items():
+        _joint(plant, joint_name).set_default_positions([position])
+    return plant, scene_graph
+
+
+def load_models(plant: MultibodyPlant, scenario: Scenario) -> None:
+    """Loads the scenario's directives, in its visual variant, into an unfinalized plant."""
     directives = scenario.directives
     realistic = None
     if scenario.visual_variant == "realistic":
@@ -96,15 +115,33 @@ def add_plant(builder: DiagramBuilder, scenario: Scenario) -> tuple[MultibodyPla
         ProcessModelDirectives(ModelDirectives(directives=directives), plant, parser)
     except RuntimeError as error:
         raise ScenarioError(f"scenario {scenario.name!r}: {error}") from error
-    set_pd_gains(plant, scenario)
-    plant.Finalize()
-    for i in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(i)
-        if not actuator.has_controller() and actuator.joint().name() not in scenario.force_joints:
-            raise ScenarioError(f"actuator {actuator.name()!r} has no PD gains")
-    for joint_name, position in scenario.initial_positions.items():
-        _joint(plant, joint_name).set_default_positions([position])
-    return plant, scene_graph
+
+
+def add_render_scene(
+    builder: DiagramBuilder, plant: MultibodyPlant, scenario: Scenario
+) -> tuple[MultibodyPlant, SceneGraph]:
+    """The cameras' scene: a kinematic copy of the scenario's models (a plant outside the
+    diagram: geometry only, no state) in a scene graph of its own, posed from `plant`'s
+    state whenever a camera renders. A renderer in the physics scene graph would have its
+    poses updated at every physics step (measured on the Baxter: 11.9 against 8.5 ms of
+    physics per 1/30 s control step)."""
+    render_graph = builder.AddSystem(SceneGraph())
+    render_graph.set_name("render_scene_graph")
+    render_plant = MultibodyPlant(0.0)
+    render_plant.RegisterAsSourceForSceneGraph(render_graph)
+    load_models(render_plant, scenario)
+    render_plant.Finalize()
+    if render_plant.num_positions() != plant.num_positions():
+        raise ScenarioError("the render scene's models differ from the plant's")
+    to_poses = builder.AddSystem(
+        MultibodyPositionToGeometryPose(render_plant, input_multibody_state=True)
+    )
+    to_poses.set_name("render_poses")
+    builder.Connect(plant.get_state_output_port(), to_poses.get_input_port())
+    builder.Connect(
+        to_poses.get_output_port(), render_graph.get_source_pose_port(render_plant.get_source_id())
+    )
+    return render_plant, render_graph
 
 
 def _joint(plant: MultibodyPlant, name: str):

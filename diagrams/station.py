@@ -131,8 +131,6 @@ def add_render_scene(
     render_plant.RegisterAsSourceForSceneGraph(render_graph)
     load_models(render_plant, scenario)
     render_plant.Finalize()
-    if render_plant.num_positions() != plant.num_positions():
-        raise ScenarioError("the render scene's models differ from the plant's")
     to_poses = builder.AddSystem(
         MultibodyPositionToGeometryPose(render_plant, input_multibody_state=True)
     )

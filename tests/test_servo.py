@@ -211,14 +211,20 @@ def test_pose_encoder_system_decodes_masks_only_when_asked():
     cloud, other = random_cloud(), random_cloud()
     with torch.no_grad():
         poses, masks = network.eval()(torch.from_numpy(cloud[:, ::2, ::2].copy())[None])
+    decodes = []
+    network.decoder.register_forward_hook(lambda *_: decodes.append(1))
     for encoded_since in (None, other):
         context.get_mutable_abstract_state(0).set_value(encoder.encode(cloud))
         if encoded_since is not None:
             encoder.encode(encoded_since)  # e.g. a target frame
         estimate = encoder.GetOutputPort("estimate").Eval(context)
         np.testing.assert_allclose(estimate.poses, poses[0].numpy(), atol=1e-6)
-        decoded = encoder.GetOutputPort("masks").Eval(context)
+        assert not decodes  # encoding never decodes masks
+        for _ in range(2):  # decoded once per estimate
+            decoded = encoder.GetOutputPort("masks").Eval(context)
         np.testing.assert_allclose(decoded, masks[0].numpy(), atol=1e-6)
+        assert len(decodes) == 1
+        decodes.clear()
     lost = encoder.CreateDefaultContext()
     lost.get_mutable_abstract_state(0).set_value(encoder.encode(np.zeros_like(cloud)))
     assert not encoder.GetOutputPort("estimate").Eval(lost).ok

@@ -234,6 +234,15 @@ def multi_step_error(
         return ((open_loop(transition, poses, controls) - poses[:, 2:]) ** 2).mean(dim=(0, 2))
 
 
+def checked_window(window: int | None, frames: int) -> int:
+    """The window length for sequences of `frames` frames (None: whole sequences);
+    ValueError unless 3 <= window <= frames."""
+    window = frames if window is None else window
+    if not 3 <= window <= frames:
+        raise ValueError(f"window must be 3 .. {frames} frames (the sequences'), not {window}")
+    return window
+
+
 def random_windows(
     poses: torch.Tensor,
     controls: torch.Tensor,
@@ -246,9 +255,7 @@ def random_windows(
     W (3 <= W <= T) a run of W consecutive frames from each, starting at a random frame:
     (poses (B, W, P), the W − 1 controls between them (B, W − 1, m))."""
     frames = poses.shape[1]
-    window = frames if window is None else window
-    if not 3 <= window <= frames:
-        raise ValueError(f"window must be 3 .. {frames} frames (the sequences'), not {window}")
+    window = checked_window(window, frames)
     index = torch.randint(len(poses), (batch_size,), generator=generator)
     start = torch.randint(frames - window + 1, (batch_size, 1), generator=generator)
     frame = start + torch.arange(window)  # (B, W)

@@ -38,6 +38,7 @@ from learned_systems.dynamics_nets import (
     TRANSITIONS,
     DynamicsNet,
     DynamicsNetConfig,
+    checked_window,
     load_dynamics_net,
     mask_weights_by_label,
     multi_step_error,
@@ -296,9 +297,10 @@ def main(argv=None) -> int:
     except DatasetError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    if args.window is not None and not 3 <= args.window <= train.frames:
-        message = f"error: --window must be 3 .. {train.frames} (the sequences' frames)"
-        print(message, file=sys.stderr)
+    try:
+        checked_window(args.window, train.frames)  # before the encoding pass, not after
+    except ValueError as error:
+        print(f"error: --{error}", file=sys.stderr)
         return 2
     try:
         model = build_model(args)

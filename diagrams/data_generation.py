@@ -76,6 +76,9 @@ class ArmMotionConfig:
     hold_range: tuple[float, float] = (0.5, 1.5)  # s each segment lasts
     max_joints: int = 4
     limit_margin: float = 0.5  # rad kept clear of each joint limit
+    joint_range: float | None = None
+    """rad: if set, every joint also stays within this of its position in the scenario's
+    `initial_positions` (a workspace in front of the camera); None: the limits alone."""
     target_speed: float = 1.0  # rad/s, the fastest joint of a whole-arm motion
     target_gain: float = 3.0  # 1/s, proportional approach to the IK solution
     max_target_time: float = 3.0  # s before a whole-arm motion gives up
@@ -109,6 +112,8 @@ class DatasetConfig:
             raise DatasetError(f"dynamics must be kinematic or physics, not {self.dynamics!r}")
         if self.motion.kind not in ("thesis", "babbling"):
             raise DatasetError(f"motion kind must be thesis or babbling, not {self.motion.kind!r}")
+        if self.motion.joint_range is not None and not self.motion.joint_range > 0:
+            raise DatasetError(f"joint_range must be positive, not {self.motion.joint_range}")
         if not 1 <= self.k < self.frames_per_sequence:
             raise DatasetError("k must be at least 1 and below frames_per_sequence")
         if not 0.0 <= self.upright_fraction <= 1.0:
@@ -173,8 +178,9 @@ class ArmMotion:
     """Per-frame joint-velocity commands for the Baxter right arm (ArmMotionConfig)."""
 
     def __init__(self, config: ArmMotionConfig, rng, lower, upper, ik: ArmIk, dt: float):
+        """lower, upper: the box (rad) the joints stay in (`arm_motion_bounds`)."""
         self.config, self.rng, self.ik, self.dt = config, rng, ik, dt
-        self.lower, self.upper = lower + config.limit_margin, upper - config.limit_margin
+        self.lower, self.upper = lower, upper
         self._velocity = np.zeros(len(lower))
         self._goal = None
         self._time_left = 0.0
@@ -216,6 +222,22 @@ class ArmMotion:
         )
         self._velocity[leaving] *= -1
         return self._velocity.copy()
+
+
+def arm_motion_bounds(
+    config: ArmMotionConfig, lower: np.ndarray, upper: np.ndarray, center: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The box (rad) the data's joints stay in: the limits less `limit_margin`, and within
+    `joint_range` of `center` (the scenario's initial positions) when that is set."""
+    low, high = lower + config.limit_margin, upper - config.limit_margin
+    if config.joint_range is not None:
+        low = np.maximum(low, center - config.joint_range)
+        high = np.minimum(high, center + config.joint_range)
+    if np.any(low >= high):
+        raise DatasetError(
+            f"no room to move: joint box {np.round(low, 3)} .. {np.round(high, 3)} rad"
+        )
+    return low, high
 
 
 def full_positions(hold: np.ndarray, arm_joints: list, q_arm: np.ndarray) -> np.ndarray:
@@ -271,8 +293,12 @@ class BaxterGenerator:
         self.scene = RenderScene(builder, plant, scene_graph, scenario.cameras["camera0"])
         self.arm = [plant.GetJointByName(n) for n in scenario.driver.joints]
         self.hold = plant.GetDefaultPositions()
-        self.lower = np.array([j.position_lower_limits()[0] for j in self.arm])
-        self.upper = np.array([j.position_upper_limits()[0] for j in self.arm])
+        self.lower, self.upper = arm_motion_bounds(
+            config.motion,
+            np.array([j.position_lower_limits()[0] for j in self.arm]),
+            np.array([j.position_upper_limits()[0] for j in self.arm]),
+            np.array([scenario.initial_positions.get(j.name(), 0.0) for j in self.arm]),
+        )
         self.ik = ArmIk(plant, self.arm, self.hold)
         self.station = make_station(scenario) if config.dynamics == "physics" else None
 
@@ -714,6 +740,9 @@ def generate_dataset(
         existing.generator = {
             k: defaults[k] for k in meta.generator if k not in existing.generator
         } | existing.generator
+        for key, value in defaults.items():  # and nested ones (motion.joint_range)
+            if isinstance(value, dict) and isinstance(existing.generator.get(key), dict):
+                existing.generator[key] = value | existing.generator[key]
         if existing.settings() != meta.settings():
             changed = sorted(
                 k for k in meta.settings() if meta.settings()[k] != existing.settings().get(k)

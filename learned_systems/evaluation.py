@@ -203,6 +203,34 @@ def pose_consistency(
     return np.array(joint_errors), np.array(pose_errors)
 
 
+def mask_link_shares(model, data: FlowPairs, examples: int = 200, seed: int = 0) -> np.ndarray:
+    """(L, K): the share of true link l's pixels (l = 0: background) whose arg-max mask is
+    k, over `examples` random items; rows of links never seen are zeros. A model that has
+    segmented the arm puts each moving link's row on a mask of its own."""
+    rng = np.random.default_rng(seed)
+    picks = rng.choice(len(data), size=min(examples, len(data)), replace=False)
+    counts = None
+    model.eval()
+    for i in picks:
+        item = data[int(i)]
+        with torch.no_grad():
+            masks = model({k: v[None] for k, v in item.items()})["masks"][0]
+        if counts is None:
+            counts = np.zeros((len(data.meta.label_names), masks.shape[0]))
+        valid = item["cloud"][2] > 0
+        np.add.at(counts, (item["labels"][valid].numpy(), masks.argmax(0)[valid].numpy()), 1)
+    totals = counts.sum(1, keepdims=True)
+    return np.divide(counts, totals, out=np.zeros_like(counts), where=totals > 0)
+
+
+def moving_parts(shares: np.ndarray) -> int:
+    """How many masks the moving links (rows 1.. of `mask_link_shares`) are split among,
+    each link counted at its dominant mask: 7 for a Baxter arm segmented into its links,
+    1 when one mask takes the whole arm."""
+    seen = shares[1:].sum(1) > 0
+    return len(set(shares[1:].argmax(1)[seen].tolist()))
+
+
 def mask_grid(model, data: FlowPairs, path, examples: int = 6, seed: int = 0):
     """PNG grid: depth, true link labels and the arg-max of the predicted masks."""
     import matplotlib

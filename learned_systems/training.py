@@ -112,8 +112,16 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
 
 
 def save_checkpoint(
-    path: Path, model, optimizer, iteration: int, config: TrainConfig, mcfg: ModelConfig
+    path: Path,
+    model,
+    optimizer,
+    iteration: int,
+    config: TrainConfig,
+    mcfg: ModelConfig,
+    data_generator: dict | None = None,
 ):
+    """data_generator: the training data's generator configuration (its meta.json's
+    `generator`), kept so that users of the model know what it saw (`training_joint_box`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_suffix(".tmp")
     torch.save(
@@ -123,6 +131,7 @@ def save_checkpoint(
             "model_name": config.model,
             "model_config": dc.asdict(mcfg),
             "train_config": dc.asdict(config),
+            "data_generator": data_generator,
             "iteration": iteration,
             "model_state": model.state_dict(),
             "optimizer_state": optimizer.state_dict() if optimizer else None,
@@ -170,7 +179,15 @@ def export_checkpoint(source: str | Path, target: str | Path) -> Path:
         }
     )
     mcfg = ModelConfig(**checkpoint["model_config"])
-    save_checkpoint(Path(target), model, None, checkpoint["iteration"], config, mcfg)
+    save_checkpoint(
+        Path(target),
+        model,
+        None,
+        checkpoint["iteration"],
+        config,
+        mcfg,
+        checkpoint.get("data_generator"),
+    )
     return Path(target)
 
 
@@ -336,7 +353,9 @@ def train(
                 with open(val_file, "a") as f:
                     f.write(f"{done},{result['flow_mse_cm2']:.6g},{result['flow_rmse_cm']:.6g}\n")
             if done % config.checkpoint_every == 0 or done == config.iterations:
-                save_checkpoint(checkpoint_path, model, optimizer, done, config, mcfg)
+                save_checkpoint(
+                    checkpoint_path, model, optimizer, done, config, mcfg, meta.generator
+                )
             bar.update(1)
     finally:
         bar.close()

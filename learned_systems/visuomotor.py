@@ -29,7 +29,7 @@ from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.data_generation import full_positions
+from diagrams.data_generation import ArmMotionConfig, arm_motion_bounds, full_positions
 from diagrams.ground_truth import add_goal_association, label_bodies
 from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud, json_stream
 from diagrams.model_assets import MODELS_DIR
@@ -138,19 +138,22 @@ def benchmark_tasks(
     seed: int = 0,
     error_deg: float = 25.0,
     perturbed_joints: int = 6,
-    lower=None,
-    upper=None,
-    margin: float = 0.5,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[ServoTask]:
-    """The thesis's servo benchmark: `count` goals drawn uniformly inside the joint limits
-    shrunk by `margin` + `error_deg` (the training data's range: the generator keeps
-    0.5 rad clear of the limits), each started `error_deg` away, with random signs, on the
-    first `perturbed_joints` joints (the last, the wrist roll, barely changes the cloud)."""
-    if lower is None or upper is None:
-        lower, upper = baxter_arm_limits()
+    """The thesis's servo benchmark: `count` goals drawn uniformly inside `box` (lower,
+    upper, rad: the joint positions the model's training data covered, `data_joint_box`;
+    default the default generator's) shrunk by `error_deg` on every joint, each started
+    `error_deg` away, with random signs, on the first `perturbed_joints` joints (the last,
+    the wrist roll, barely changes the cloud), so that starts and goals lie in the box."""
+    lower, upper = data_joint_box() if box is None else box
     rng = np.random.default_rng(seed)
     offset = np.radians(error_deg)
-    low, high = np.asarray(lower) + margin + offset, np.asarray(upper) - margin - offset
+    low, high = np.asarray(lower) + offset, np.asarray(upper) - offset
+    if np.any(low > high):
+        raise ValueError(
+            f"a {error_deg} deg error does not fit in the joint box "
+            f"{np.round(lower, 3)} .. {np.round(upper, 3)} rad"
+        )
     tasks = []
     for _ in range(count):
         goal = rng.uniform(low, high)
@@ -158,6 +161,21 @@ def benchmark_tasks(
         start[:perturbed_joints] += offset * rng.choice([-1.0, 1.0], perturbed_joints)
         tasks.append(ServoTask(start.tolist(), goal.tolist()))
     return tasks
+
+
+def data_joint_box(
+    generator: dict | None = None, scenario: str = "baxter"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The box (lower, upper, rad) of driven-joint positions a data set covers, from its
+    generator configuration (meta.json's `generator`, which checkpoints keep as
+    `data_generator`); None: the default generator's (the joint limits less 0.5 rad)."""
+    fields = {f.name for f in dc.fields(ArmMotionConfig)}
+    motion = ArmMotionConfig(
+        **{k: v for k, v in ((generator or {}).get("motion") or {}).items() if k in fields}
+    )
+    loaded = load_scenario(scenario)
+    center = np.array([loaded.initial_positions.get(n, 0.0) for n in loaded.driver.joints])
+    return arm_motion_bounds(motion, *baxter_arm_limits(scenario), center)
 
 
 def baxter_arm_limits(scenario: str = "baxter") -> tuple[np.ndarray, np.ndarray]:

@@ -131,8 +131,13 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     import torch
 
     from learned_systems.networks import make_model
-    from learned_systems.training import PRESETS, model_config, save_checkpoint
-    from learned_systems.visuomotor import SHIPPED_CHECKPOINT, ServoLoop, benchmark_tasks
+    from learned_systems.training import PRESETS, load_checkpoint, model_config, save_checkpoint
+    from learned_systems.visuomotor import (
+        SHIPPED_CHECKPOINT,
+        ServoLoop,
+        benchmark_tasks,
+        data_joint_box,
+    )
 
     config = dc.replace(PRESETS["cpu"], model="se3net")
 
@@ -141,7 +146,8 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     se3net_config = model_config(config, meta)
     se3net = work / "se3net_cpu_untrained.pt"
     save_checkpoint(se3net, make_model("se3net", se3net_config), None, 0, config, se3net_config)
-    (task,) = benchmark_tasks(1, seed=0)
+    shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
+    (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
     rates = {}
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)

@@ -25,6 +25,8 @@ from learned_systems.evaluation import (
     flow_table,
     markdown_table,
     mask_grid,
+    mask_link_shares,
+    moving_parts,
     pose_consistency,
     rollout_errors,
 )
@@ -124,6 +126,15 @@ def main(argv=None) -> int:
                 plt.close(fig)
             if name != "nomotion" and "masks" in model(_one(data)):
                 mask_grid(model, data, args.out / f"masks_{name}.png")
+                shares = mask_link_shares(model, data)
+                report.setdefault("masks", {})[name] = {
+                    "link_shares": shares.round(4).tolist(),
+                    "moving_parts": moving_parts(shares),
+                }
+                print(
+                    f"{NAMES.get(name, name)}: the moving links fall into "
+                    f"{moving_parts(shares)} of {shares.shape[1]} masks"
+                )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=1))

@@ -62,6 +62,13 @@ def parse_args(argv=None):
         help="Baxter: IK targets + single-joint perturbations, or babbling",
     )
     parser.add_argument(
+        "--joint-range",
+        type=float,
+        default=None,
+        help="Baxter: rad each joint stays within of the scenario's initial position (a "
+        "workspace in front of the camera; default: the joint limits less 0.5 rad)",
+    )
+    parser.add_argument(
         "--upright-fraction",
         type=float,
         default=DatasetConfig.upright_fraction,
@@ -118,7 +125,7 @@ def main(argv=None) -> int:
         k=args.k,
         dynamics=args.dynamics,
         seed=args.seed,
-        motion=ArmMotionConfig(kind=args.motion),
+        motion=ArmMotionConfig(kind=args.motion, joint_range=args.joint_range),
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,
     )

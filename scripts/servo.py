@@ -29,7 +29,7 @@ from tqdm import tqdm
 
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.servo import ServoConfig
-from learned_systems.training import CheckpointError, resolve_device
+from learned_systems.training import CheckpointError, load_checkpoint, resolve_device
 from learned_systems.visuomotor import (
     CONTROLLERS,
     PERTURBATIONS,
@@ -38,6 +38,7 @@ from learned_systems.visuomotor import (
     ServoLoop,
     ServoTask,
     benchmark_tasks,
+    data_joint_box,
 )
 
 THESIS = {
@@ -83,6 +84,13 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument("--steps", type=int, default=200, help="control steps per task")
     parser.add_argument("--max-speed", type=float, default=1.0, help="u_max, rad/s")
+    parser.add_argument(
+        "--decay-fraction",
+        type=float,
+        default=ServoConfig.decay_fraction,
+        help="the speed decays linearly once the pose residual falls below this fraction "
+        "of the task's initial residual",
+    )
     parser.add_argument(
         "--device",
         default="auto",
@@ -170,7 +178,13 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
     if args.tasks is not None:
-        tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg)
+        try:  # the goals lie where the SE3-Pose-Net's training data went
+            _, trained = load_checkpoint(args.checkpoint)
+            box = data_joint_box(trained.get("data_generator"))
+            tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg, box=box)
+        except (CheckpointError, ValueError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     else:
         tasks = [ServoTask(args.start_q, args.goal_q)]
     meshcat = recorded_meshcat(args.meshcat)
@@ -189,7 +203,7 @@ def main(argv=None) -> int:
                 controller,
                 checkpoint,
                 perturbation=PERTURBATIONS[perturbation],
-                config=ServoConfig(max_speed=args.max_speed),
+                config=ServoConfig(max_speed=args.max_speed, decay_fraction=args.decay_fraction),
                 device=resolve_device(args.device),
                 meshcat=meshcat,
                 log_path=log_path,

@@ -17,6 +17,7 @@ from diagrams.data_format import (
 from diagrams.data_generation import (
     ArmMotionConfig,
     DatasetConfig,
+    arm_motion_bounds,
     generate_dataset,
     make_generator,
 )
@@ -54,6 +55,31 @@ def test_commands_respect_limits_and_integrate_to_the_positions(baxter_generator
         assert np.all(np.abs(u) <= limits + 1e-9)
         np.testing.assert_allclose(q[1:], q[:-1] + dt * u[:-1], atol=1e-12)
         assert np.any(np.abs(u) > 0.4)  # babbling moves at 0.5-1.5 rad/s
+
+
+def test_the_joint_box_is_the_limits_less_the_margin_within_the_range_of_the_center():
+    lower, upper = np.array([-1.0, -2.0, 0.0]), np.array([1.0, 1.0, 2.0])
+    center = np.array([0.0, -1.8, 1.0])
+    low, high = arm_motion_bounds(ArmMotionConfig(limit_margin=0.5), lower, upper, center)
+    np.testing.assert_allclose(low, [-0.5, -1.5, 0.5])
+    np.testing.assert_allclose(high, [0.5, 0.5, 1.5])
+    ranged = ArmMotionConfig(limit_margin=0.5, joint_range=0.4)
+    low, high = arm_motion_bounds(ranged, lower, upper, center)
+    np.testing.assert_allclose(low, [-0.4, -1.5, 0.6])
+    np.testing.assert_allclose(high, [0.4, -1.4, 1.4])
+    with pytest.raises(DatasetError, match="no room"):
+        arm_motion_bounds(ranged, lower, upper, np.array([0.0, -2.0, 1.0]))
+    with pytest.raises(DatasetError, match="joint_range must be positive"):
+        baxter_config(motion=ArmMotionConfig(joint_range=0.0)).validate()
+
+
+def test_a_joint_range_keeps_every_frame_near_the_initial_pose():
+    g = make_generator(baxter_config(motion=ArmMotionConfig(joint_range=0.3)))
+    center = np.array([g.scenario.initial_positions[j.name()] for j in g.arm])
+    for index in range(3):
+        q = g.sequence(index)["joint_positions"]
+        assert np.all(np.abs(q - center) <= 0.3 + 1e-12)
+        assert np.ptp(q, axis=0).max() > 0.05  # and it still moves
 
 
 def test_stored_poses_match_the_plant_at_the_stored_joints(baxter_generator):
@@ -126,9 +152,19 @@ def test_resume_after_an_interruption_gives_identical_shards(dataset, tmp_path, 
         assert (tmp_path / name).read_bytes() == (dataset / name).read_bytes()
 
 
-def test_other_settings_in_an_existing_folder_are_refused(dataset):
+def test_other_settings_in_an_existing_folder_are_refused(dataset, tmp_path):
     with pytest.raises(DatasetError, match="other settings.*k"):
         generate_dataset(baxter_config(k=3), dataset, 5 * FRAMES, progress=False)
+    ranged = baxter_config(motion=ArmMotionConfig(joint_range=0.5))
+    with pytest.raises(DatasetError, match="other settings.*generator"):
+        generate_dataset(ranged, dataset, 5 * FRAMES, progress=False)
+    # a set written before motion.joint_range existed resumes with its default
+    (tmp_path / "shards").mkdir()
+    raw = json.loads((dataset / "meta.json").read_text())
+    del raw["generator"]["motion"]["joint_range"]
+    raw["sequences"] = []
+    (tmp_path / "meta.json").write_text(json.dumps(raw))
+    assert generate_dataset(baxter_config(), tmp_path, 1, progress=False).num_frames == FRAMES
 
 
 def test_corrupted_truncated_and_mismatched_data_give_clear_errors(dataset, tmp_path):

@@ -3,16 +3,21 @@ bit-identical resume, and clear errors."""
 
 import dataclasses as dc
 
+import numpy as np
 import pytest
 import torch
 
+from diagrams.data_format import read_meta
 from diagrams.data_generation import DatasetConfig, generate_dataset
+from learned_systems.datasets import FlowPairs
+from learned_systems.evaluation import mask_link_shares, moving_parts
 from learned_systems.losses import normalized_3d_loss, training_loss
 from learned_systems.networks import ModelConfig, WeightSharpener, make_model, max_pool_2x2
 from learned_systems.se3 import blend_transforms, se3_from_params
 from learned_systems.training import (
     PRESETS,
     CheckpointError,
+    export_checkpoint,
     load_checkpoint,
     save_checkpoint,
     train,
@@ -244,6 +249,13 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     rows = (interrupted / "metrics.csv").read_text().splitlines()
     assert [r.split(",")[0] for r in rows[1:]] == ["4", "8", "12"]
     assert (straight / "loss.png").exists() and (straight / "config.json").exists()
+    generator = read_meta(tiny_data).generator  # what the model saw, kept for its users
+    assert (
+        torch.load(straight / "checkpoints" / "last.pt", weights_only=False)["data_generator"]
+        == generator
+    )
+    exported = export_checkpoint(straight / "checkpoints" / "last.pt", tmp_path / "small.pt")
+    assert torch.load(exported, weights_only=False)["data_generator"] == generator
     with pytest.raises(FileExistsError, match="resume"):
         train(tiny_config(), tiny_data, straight, progress=False)
 
@@ -264,6 +276,31 @@ def test_checkpoints_of_another_model_or_version_are_refused(tiny_data, tmp_path
     path.write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="cannot read"):
         load_checkpoint(path)
+
+
+class LabelMasks(torch.nn.Module):
+    """Masks from the true labels through a fixed link -> mask map (a stand-in model)."""
+
+    def __init__(self, mask_of_link):
+        super().__init__()
+        self.mask_of_link = torch.as_tensor(mask_of_link)
+
+    def forward(self, batch):
+        masks = self.mask_of_link[batch["labels"]]
+        return {"masks": torch.nn.functional.one_hot(masks, 8).permute(0, 3, 1, 2).float()}
+
+
+def test_mask_link_shares_find_how_the_masks_split_the_arm(tiny_data):
+    data = FlowPairs(tiny_data, "all", resolution=(60, 80))
+    segmented = mask_link_shares(LabelMasks(range(8)), data, examples=10)
+    seen = segmented.sum(1) > 0
+    assert seen[0] and seen[1:].sum() >= 4  # the background and most links are in view
+    np.testing.assert_allclose(segmented[seen], np.eye(8)[seen])
+    assert moving_parts(segmented) == seen[1:].sum()
+    mask_of_link = np.array([0, 3, 3, 5, 5, 5, 5, 5])  # shoulder and the rest: two parts
+    two_parts = mask_link_shares(LabelMasks(mask_of_link), data, examples=10)
+    assert moving_parts(two_parts) == 2
+    np.testing.assert_allclose(two_parts[seen, 5], (mask_of_link == 5)[seen])
 
 
 def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
@@ -307,6 +344,10 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     still_error = report["flow"]["nomotion"]
     assert still_error["flow_mse_cm2"] > 0 and still_error["moving_points"] > 0
     assert len(report["rollouts"]["se3posenet"]["pose"]) == 3
+    shares = np.array(report["masks"]["se3posenet"]["link_shares"])
+    assert shares.shape == (8, 8) and 1 <= report["masks"]["se3posenet"]["moving_parts"] <= 7
+    seen = shares.sum(1) > 0
+    np.testing.assert_allclose(shares.sum(1)[seen], 1.0, atol=1e-3)
     for name in [
         "table.md",
         "rollout.png",

@@ -40,6 +40,7 @@ from learned_systems.visuomotor import (
     ServoTask,
     baxter_arm_limits,
     benchmark_tasks,
+    data_joint_box,
 )
 
 
@@ -230,6 +231,25 @@ def test_pose_encoder_system_decodes_masks_only_when_asked():
     assert not encoder.GetOutputPort("estimate").Eval(lost).ok
     decoded = encoder.GetOutputPort("masks").Eval(lost)
     assert decoded.shape == (3, 8, 8) and not decoded.any()
+
+
+def test_benchmark_tasks_lie_inside_the_box_the_data_covered():
+    lower, upper = baxter_arm_limits()
+    default = data_joint_box()  # the default generator: the limits less 0.5 rad
+    np.testing.assert_allclose(default[0], lower + 0.5)
+    np.testing.assert_allclose(default[1], upper - 0.5)
+    low, high = data_joint_box({"motion": {"joint_range": 0.8}})
+    neutral = np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])  # baxter.yaml
+    np.testing.assert_allclose(low, np.maximum(neutral - 0.8, lower + 0.5))
+    np.testing.assert_allclose(high, np.minimum(neutral + 0.8, upper - 0.5))
+    offset = np.radians(25)
+    for task in benchmark_tasks(30, seed=1, box=(low, high)):
+        start, goal = np.array(task.start), np.array(task.goal)
+        assert np.all(goal >= low + offset - 1e-12) and np.all(goal <= high - offset + 1e-12)
+        assert np.all(start >= low - 1e-12) and np.all(start <= high + 1e-12)
+        np.testing.assert_allclose(np.abs(start - goal)[:6], offset)
+    with pytest.raises(ValueError, match="does not fit in the joint box"):
+        benchmark_tasks(1, box=data_joint_box({"motion": {"joint_range": 0.3}}))
 
 
 @pytest.fixture(scope="module")

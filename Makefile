@@ -15,10 +15,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The shipped SE3-Pose-Net servos the right arm 25 degrees on 6 joints back to a goal it
-# sees only as a depth image (benchmark task 0), live in Meshcat, logged to runs/demo.
+# sees only as a depth image (benchmark task 0 in the joint box of the model's training
+# data), live in Meshcat, logged to runs/demo.
 demo: $(STAMP)
-	$(PY) scripts/servo.py --start-q 0.65,-0.42,-1.51,1.34,1.77,1.44,0.45 \
-	  --goal-q 0.21,-0.85,-1.94,0.90,1.33,1.00,0.45 --meshcat --realtime 1 --log runs/demo
+	$(PY) scripts/servo.py --start-q 0.54,-0.28,0.10,1.33,0.66,1.57,0.08 \
+	  --goal-q 0.10,-0.72,-0.33,0.89,0.23,1.13,0.08 --meshcat --realtime 1 --log runs/demo
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

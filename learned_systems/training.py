@@ -121,7 +121,8 @@ def save_checkpoint(
     data_generator: dict | None = None,
 ):
     """data_generator: the training data's generator configuration (its meta.json's
-    `generator`), kept so that users of the model know what it saw (`training_joint_box`)."""
+    `generator`), kept so that users of the model know what it saw
+    (`visuomotor.data_joint_box`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_suffix(".tmp")
     torch.save(

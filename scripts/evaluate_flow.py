@@ -127,13 +127,14 @@ def main(argv=None) -> int:
             if name != "nomotion" and "masks" in model(_one(data)):
                 mask_grid(model, data, args.out / f"masks_{name}.png")
                 shares = mask_link_shares(model, data)
+                parts = moving_parts(shares)
                 report.setdefault("masks", {})[name] = {
                     "link_shares": shares.round(4).tolist(),
-                    "moving_parts": moving_parts(shares),
+                    "moving_parts": parts,
                 }
                 print(
                     f"{NAMES.get(name, name)}: the moving links fall into "
-                    f"{moving_parts(shares)} of {shares.shape[1]} masks"
+                    f"{parts} of {shares.shape[1]} masks"
                 )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -63,8 +63,28 @@ def pose_consistency_loss(poses, deltas, encoded_next) -> torch.Tensor:
     return (predicted - encoded_next).pow(2).sum((-1, -2)).mean()
 
 
-def training_loss(out: dict, batch: dict, consistency_weight: float = 10.0) -> dict:
-    """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only); returns the terms and the total."""
+def mask_label_loss(masks: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Cross-entropy of the masks (B, K, H, W) against the simulator's link labels (B, H, W)
+    (mask k for label k), −log m_label averaged over each label's valid pixels, then over
+    the labels present, so that a small link weighs as much as the background."""
+    if int(labels.max()) >= masks.shape[1]:
+        raise ValueError(
+            f"label {int(labels.max())} has no mask: the model has {masks.shape[1]} masks"
+        )
+    nll = -masks.gather(1, labels[:, None]).squeeze(1).clamp_min(1e-12).log()
+    picked = labels[valid]
+    sums = torch.zeros(masks.shape[1], device=masks.device).index_add_(0, picked, nll[valid])
+    counts = torch.bincount(picked, minlength=masks.shape[1])
+    present = counts > 0
+    return (sums[present] / counts[present]).mean()
+
+
+def training_loss(
+    out: dict, batch: dict, consistency_weight: float = 10.0, mask_weight: float = 0.0
+) -> dict:
+    """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only) + mask_weight · `mask_label_loss`
+    (models with masks; batch["labels"] needed when mask_weight > 0); returns the terms
+    and the total."""
     valid = batch["cloud"][:, 2] > 0
     terms = {"flow_loss": normalized_3d_loss(out["flow"], batch["flow"], valid)}
     total = terms["flow_loss"]
@@ -73,6 +93,9 @@ def training_loss(out: dict, batch: dict, consistency_weight: float = 10.0) -> d
             out["poses"], out["transforms"], out["encoded_next_poses"]
         )
         total = total + consistency_weight * terms["pose_loss"]
+    if mask_weight > 0:
+        terms["mask_loss"] = mask_label_loss(out["masks"], batch["labels"].long(), valid)
+        total = total + mask_weight * terms["mask_loss"]
     terms["loss"] = total
     return terms
 

@@ -21,7 +21,7 @@ from tqdm import tqdm
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.losses import flow_errors, training_loss
-from learned_systems.networks import MODELS, ModelConfig, make_model
+from learned_systems.networks import MODELS, ModelConfig, SE3Net, SE3PoseNet, make_model
 
 CHECKPOINT_FORMAT = "structdyn.flow-model"
 CHECKPOINT_VERSION = 1
@@ -64,6 +64,10 @@ class TrainConfig:
     num_masks: int = 8
     se3_kind: str = "axis_angle"
     consistency_weight: float = 10.0
+    mask_supervision: float = 0.0
+    """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
+    mask k for label k) in the training loss; 0: the thesis's unsupervised masks. Models
+    with masks only (SE3-Nets, SE3-Pose-Nets); the labels are used in training only."""
     schedule_iterations: int = 100_000
     """The sharpening schedule (γ +1 per 500, σ +0.01 per 1000 iterations) is stretched
     by iterations / schedule_iterations, so a short run sharpens as a full one does."""
@@ -192,16 +196,26 @@ def export_checkpoint(source: str | Path, target: str | Path) -> Path:
     return Path(target)
 
 
+def batch_keys(config: TrainConfig) -> tuple[str, ...]:
+    """The pair fields a training step of `config` reads."""
+    return BATCH_KEYS + (("labels",) if config.mask_supervision > 0 else ())
+
+
 def preload_pairs(
-    data: FlowPairs, limit: int = 0, workers: int = 2, desc: str = "loading", progress: bool = True
+    data: FlowPairs,
+    limit: int = 0,
+    workers: int = 2,
+    desc: str = "loading",
+    progress: bool = True,
+    keys: tuple[str, ...] = BATCH_KEYS,
 ) -> dict:
-    """Every pair (or the first `limit`) as stacked tensors."""
+    """Every pair (or the first `limit`) as stacked tensors of `keys` (labels as uint8)."""
     subset = torch.utils.data.Subset(data, range(min(limit, len(data)) if limit else len(data)))
     loader = torch.utils.data.DataLoader(subset, batch_size=64, num_workers=workers)
-    parts = {key: [] for key in BATCH_KEYS}
+    parts = {key: [] for key in keys}
     for batch in tqdm(loader, desc=desc, unit="batch", leave=False, disable=not progress):
-        for key in BATCH_KEYS:
-            parts[key].append(batch[key])
+        for key in keys:
+            parts[key].append(batch[key].to(torch.uint8) if key == "labels" else batch[key])
     return {key: torch.cat(value) for key, value in parts.items()}
 
 
@@ -252,6 +266,8 @@ def train(
     """Trains `config.model` on the data set; returns the final metrics."""
     if config.model not in MODELS:
         raise ValueError(f"unknown model {config.model!r}; choose from {sorted(MODELS)}")
+    if config.mask_supervision > 0 and MODELS[config.model][0] not in (SE3Net, SE3PoseNet):
+        raise ValueError(f"mask supervision needs a model with masks, not {config.model!r}")
     out = Path(out)
     checkpoint_path = out / "checkpoints" / "last.pt"
     if checkpoint_path.exists() and not resume:
@@ -287,9 +303,10 @@ def train(
         if optimizer and checkpoint["optimizer_state"]:
             optimizer.load_state_dict(checkpoint["optimizer_state"])
         start, rng_state = checkpoint["iteration"], checkpoint["torch_rng"]
+    keys = batch_keys(config)
     if config.preload:
         pairs = preload_pairs(
-            train_data, config.train_pairs, config.loader_workers, "loading train"
+            train_data, config.train_pairs, config.loader_workers, "loading train", progress, keys
         )
         size = len(pairs["cloud"])
         fetch = lambda idx: {k: v[idx] for k, v in pairs.items()}  # noqa: E731
@@ -298,7 +315,7 @@ def train(
 
         def fetch(idx):
             items = [train_data[int(i)] for i in idx]
-            return {k: torch.stack([it[k] for it in items]) for k in BATCH_KEYS}
+            return {k: torch.stack([it[k] for it in items]) for k in keys}
 
     stream = BatchStream(size, config.batch_size, config.seed)
     if rng_state is not None:  # restored last: loading data draws from the torch RNG
@@ -309,7 +326,16 @@ def train(
     writer = csv.writer(metrics)
     if new_file:
         writer.writerow(
-            ["iteration", "loss", "flow_loss", "pose_loss", "gamma", "sigma", "samples_per_s"]
+            [
+                "iteration",
+                "loss",
+                "flow_loss",
+                "pose_loss",
+                "gamma",
+                "sigma",
+                "samples_per_s",
+                "mask_loss",
+            ]
         )
     val_file = out / "val.csv"
     if start == 0:
@@ -324,7 +350,9 @@ def train(
             model.train()
             batch = {k: v.to(device) for k, v in fetch(stream.indices(iteration)).items()}
             out_dict = model(batch)
-            terms = training_loss(out_dict, batch, config.consistency_weight)
+            terms = training_loss(
+                out_dict, batch, config.consistency_weight, config.mask_supervision
+            )
             if optimizer:
                 optimizer.zero_grad()
                 terms["loss"].backward()
@@ -345,6 +373,7 @@ def train(
                         sharpener.gamma if sharpener else "",
                         sharpener.sigma if sharpener else "",
                         f"{rate:.1f}",
+                        f"{terms.get('mask_loss', torch.zeros(())).item():.6g}",
                     ]
                 )
                 metrics.flush()

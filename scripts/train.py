@@ -37,6 +37,12 @@ def main(argv=None) -> int:
         type=int,
         help="the run length the sharpening schedule is stretched to (see TrainConfig)",
     )
+    parser.add_argument(
+        "--mask-supervision",
+        type=float,
+        help="weight of the masks' cross-entropy against the simulator's link labels "
+        "(0: the thesis's unsupervised masks; see TrainConfig)",
+    )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
@@ -49,7 +55,13 @@ def main(argv=None) -> int:
         "depth_noise": args.depth_noise,
         "association_noise": args.association_noise,
     }
-    for name in ("iterations", "train_pairs", "num_masks", "schedule_iterations"):
+    for name in (
+        "iterations",
+        "train_pairs",
+        "num_masks",
+        "schedule_iterations",
+        "mask_supervision",
+    ):
         if getattr(args, name) is not None:
             changes[name] = getattr(args, name)
     config = dc.replace(PRESETS[args.config], **changes)

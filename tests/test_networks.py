@@ -11,7 +11,7 @@ from diagrams.data_format import read_meta
 from diagrams.data_generation import DatasetConfig, generate_dataset
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import mask_link_shares, moving_parts
-from learned_systems.losses import normalized_3d_loss, training_loss
+from learned_systems.losses import mask_label_loss, normalized_3d_loss, training_loss
 from learned_systems.networks import ModelConfig, WeightSharpener, make_model, max_pool_2x2
 from learned_systems.se3 import blend_transforms, se3_from_params
 from learned_systems.training import (
@@ -131,6 +131,48 @@ def test_each_network_overfits_rigid_boxes_and_masks_separate_them(name):
         assert (left == left_part).float().mean() > 0.7 and (
             right == right_part
         ).float().mean() > 0.7
+
+
+def test_mask_label_loss_by_hand():
+    labels = torch.zeros(1, 4, 4, dtype=torch.long)
+    labels[0, 0, 0] = 2  # one pixel of link 2, fifteen of the background
+    valid = torch.ones(1, 4, 4, dtype=torch.bool)
+    exact = torch.nn.functional.one_hot(labels, 3).permute(0, 3, 1, 2).float()
+    assert mask_label_loss(exact, labels, valid) < 1e-6
+    uniform = torch.full((1, 3, 4, 4), 1 / 3)
+    torch.testing.assert_close(mask_label_loss(uniform, labels, valid), torch.tensor(np.log(3.0)))
+    # Each label weighs the same: the one wrong pixel of link 2 (m = 1/2 on it) costs
+    # log 2 / 2 (the mean over the two labels present), not log 2 / 16.
+    half = exact.clone()
+    half[0, :, 0, 0] = torch.tensor([0.5, 0.0, 0.5])
+    torch.testing.assert_close(mask_label_loss(half, labels, valid), torch.tensor(np.log(2) / 2))
+    valid[0, 0, 0] = False  # pixels without depth do not count
+    assert mask_label_loss(half, labels, valid) < 1e-6
+    with pytest.raises(ValueError, match="label 2 has no mask"):
+        mask_label_loss(exact[:, :2], labels, valid)
+
+
+def test_mask_supervision_makes_the_masks_the_labels():
+    """Rigid boxes whose two boxes move alike: the flow cannot tell them apart, the labels
+    can (box 1 -> mask 1, box 2 -> mask 2)."""
+    torch.manual_seed(0)
+    batch = rigid_boxes()
+    batch["labels"] = batch["masks"].argmax(1)
+    model = make_model("se3posenet", dc.replace(SMALL, width=8, fc_width=64))
+    optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
+    valid = batch["cloud"][:, 2] > 0
+    for _ in range(150):
+        model.train()
+        terms = training_loss(model(batch), batch, mask_weight=1.0)
+        optimizer.zero_grad()
+        terms["loss"].backward()
+        optimizer.step()
+    model.eval()
+    with torch.no_grad():
+        out = model(batch)
+    assert (out["masks"].argmax(1) == batch["labels"]).float().mean() > 0.98
+    assert mask_label_loss(out["masks"], batch["labels"], valid) < 0.1
+    assert "mask_loss" not in training_loss(out, batch)  # off by default
 
 
 def test_normalized_loss_by_hand():
@@ -258,6 +300,17 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     assert torch.load(exported, weights_only=False)["data_generator"] == generator
     with pytest.raises(FileExistsError, match="resume"):
         train(tiny_config(), tiny_data, straight, progress=False)
+
+
+def test_training_with_mask_supervision_logs_its_loss(tiny_data, tmp_path):
+    train(
+        tiny_config(mask_supervision=0.1, iterations=4), tiny_data, tmp_path / "run", progress=False
+    )
+    rows = (tmp_path / "run" / "metrics.csv").read_text().splitlines()
+    header, last = rows[0].split(","), rows[-1].split(",")
+    assert float(last[header.index("mask_loss")]) > 0
+    with pytest.raises(ValueError, match="needs a model with masks"):
+        train(tiny_config(model="flow", mask_supervision=0.1), tiny_data, tmp_path / "flow")
 
 
 def test_checkpoints_of_another_model_or_version_are_refused(tiny_data, tmp_path):

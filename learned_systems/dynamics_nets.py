@@ -107,8 +107,11 @@ class LinearTransition(nn.Module):
         (W_0 the columns of α c b + o and c b, W_j those of α c w_j and c w_j; h the
         second hidden layer). The states returned are a view of that buffer; a states
         tensor that is not the last view returned (a rollout's start) is copied in
-        first, so the caller's start state is left untouched. 20000 x 8 MPPI rollouts:
-        1.2-1.3x the speed of stepping row-major states in place (README)."""
+        first, so the caller's start state is left untouched. A start whose rows are one
+        state broadcast (stride 0, as `batched_rollout` passes it) has one h, so its step
+        is the outer product s' = s + (α v, 0) + [h, 1] W_0 + [h, 1] W_u u^T.
+        20000 x 8 MPPI rollouts: 1.2-1.3x the speed of stepping row-major states in place
+        (README)."""
         c = self.config
         p, m, h, alpha = c.pose_dim, c.control_dim, c.hidden, c.alpha
         scale = alpha * c.acceleration_scale
@@ -125,21 +128,32 @@ class LinearTransition(nn.Module):
 
         def step(states: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
             key = (states.shape[0], states.device, states.dtype)
+            like = {"device": states.device, "dtype": states.dtype}
             if key not in buffers:
-                like = {"device": states.device, "dtype": states.dtype}
                 n = states.shape[0]
                 state = torch.ones(2 * p + 1, n, **like)
                 first_hidden = torch.ones(h + 1, n, **like)
                 hiddens = torch.ones((1 + m) * (h + 1), n, **like)
                 buffers[key] = state, first_hidden, hiddens
             state, first_hidden, hiddens = buffers[key]
+            if states.shape[0] > 1 and states.stride(0) == 0:
+                start = torch.ones(2 * p + 1, 1, **like)
+                start[: 2 * p, 0] = states[0]
+                hidden = torch.ones(h + 1, 1, **like)
+                hidden[:h] = (w2[:, :h] @ (w1 @ start).relu_() + w2[:, h:]).relu_()
+                start[:p].add_(start[p : 2 * p], alpha=alpha)
+                base = start[: 2 * p] + folded[:, : h + 1] @ hidden
+                per_control = (folded[:, h + 1 :].view(2 * p, m, h + 1) @ hidden)[..., 0]
+                torch.addmm(base, per_control, controls.T, out=state[: 2 * p])
+                return state[: 2 * p].T
             if states.data_ptr() != state.data_ptr():
                 state[: 2 * p].copy_(states.T)
             torch.mm(w1, state, out=first_hidden[:h]).relu_()
             torch.mm(w2, first_hidden, out=hiddens[:h]).relu_()  # row h stays ones
             for j in range(m):
                 rows_j = hiddens[(j + 1) * (h + 1) : (j + 2) * (h + 1)]
-                torch.mul(hiddens[: h + 1], controls[:, j], out=rows_j)
+                # a contiguous copy of the column: broadcasting a strided one is 3-4x slower
+                torch.mul(hiddens[: h + 1], controls[:, j].contiguous(), out=rows_j)
             state[:p].add_(state[p : 2 * p], alpha=alpha)
             state[: 2 * p].addmm_(folded, hiddens)
             return state[: 2 * p].T

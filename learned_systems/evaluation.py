@@ -72,6 +72,13 @@ NAMES = {
 }
 
 
+def model_label(key: str) -> str:
+    """The display name of a model key: "se3posenet" -> "SE3-Pose-Nets", and a key that
+    names its run, "se3posenet@RUN" (two checkpoints of one model), -> "SE3-Pose-Nets (RUN)"."""
+    name, _, run = key.partition("@")
+    return NAMES.get(name, name) + (f" ({run})" if run else "")
+
+
 def flow_table(models: dict, data_dir, resolution, split: str = "test", pairs: int = 0) -> dict:
     """{model name: metrics} on the split (every pair, or the first `pairs`)."""
     data = preload_pairs(
@@ -89,13 +96,13 @@ def markdown_table(results: dict, timing: dict | None = None, kind: str = "baxte
         return f"| {label} | " + " | ".join(cell(n) for n in names) + " |"
 
     rows = [
-        "| | " + " | ".join(NAMES.get(n, n) for n in names) + " |",
+        "| | " + " | ".join(model_label(n) for n in names) + " |",
         "|---" * (len(names) + 1) + "|",
         row("flow MSE (cm², ours)", lambda n: f"{results[n]['flow_mse_cm2']:.4f}"),
         row("flow RMSE (cm, ours)", lambda n: f"{results[n]['flow_rmse_cm']:.4f}"),
     ]
     for label, values in THESIS.get(kind, []):
-        rows.append(row(label, lambda n, values=values: str(values.get(n, "–"))))
+        rows.append(row(label, lambda n, values=values: str(values.get(n.split("@")[0], "–"))))
     if timing:
         rows.append(
             row(

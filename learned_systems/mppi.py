@@ -106,8 +106,9 @@ def batched_rollout(
     chunk: int = 4096,
 ) -> RolloutCost:
     """A rollout cost from a batched model: dynamics(states (N, n), controls (N, m)) ->
-    next states (N, n) (it may update `states` in place and return it: each chunk starts
-    from a copy of `state`), running_cost(states, controls) -> (N,) summed over the horizon
+    next states (N, n) (it may update the states it returned in place; its first call of
+    each chunk gets `state` broadcast to N rows, a stride-0 view that it must not write
+    into), running_cost(states, controls) -> (N,) summed over the horizon
     (evaluated on the state each control produces), plus terminal_cost(final states).
     The samples are rolled out `chunk` at a time: on a CPU, 4096 rows of a small model
     stay in cache (20000 x 8 linear-transition rollouts: 1.2x faster than all at once)."""
@@ -115,7 +116,7 @@ def batched_rollout(
     def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         costs = []
         for part in controls.split(chunk):
-            states = state.expand(part.shape[0], *state.shape[-1:]).clone()
+            states = state.expand(part.shape[0], *state.shape[-1:])
             total = torch.zeros(part.shape[0], device=controls.device)
             for t in range(part.shape[1]):
                 states = dynamics(states, part[:, t])

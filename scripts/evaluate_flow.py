@@ -12,8 +12,10 @@ Example:
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +23,11 @@ import numpy as np
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import (
-    NAMES,
     flow_table,
     markdown_table,
     mask_grid,
     mask_link_shares,
+    model_label,
     moving_parts,
     pose_consistency,
     rollout_errors,
@@ -43,15 +45,24 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, help="folder for table.md and the figures")
     parser.add_argument("--json", type=Path, help="write every number here")
     args = parser.parse_args(argv)
-    models, runs = {}, {}
+    loaded = []
     try:
         for path in args.checkpoint:
-            model, checkpoint = load_checkpoint(path)
-            models[checkpoint["model_name"]] = model
-            runs[checkpoint["model_name"]] = checkpoint
+            loaded.append((path, *load_checkpoint(path)))
     except CheckpointError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    # A model's key is its name, or name@run when several checkpoints hold that model.
+    count = Counter(checkpoint["model_name"] for _, _, checkpoint in loaded)
+    models, runs, paths = {}, {}, {}
+    for path, model, checkpoint in loaded:
+        key = checkpoint["model_name"]
+        if count[key] > 1:
+            key += "@" + (path.parent.parent.name if path.stem == "last" else path.stem)
+        if key in models:
+            print(f"error: two checkpoints are both {key}", file=sys.stderr)
+            return 2
+        models[key], runs[key], paths[key] = model, checkpoint, path
     resolutions = {tuple(c["train_config"]["resolution"]) for c in runs.values()}
     if len(resolutions) != 1:
         print(
@@ -62,11 +73,12 @@ def main(argv=None) -> int:
     (resolution,) = resolutions
     results = flow_table(models, args.data, resolution, args.split, args.pairs)
     timing = {}
-    for name, path in zip(models, args.checkpoint, strict=True):
+    for name, path in paths.items():
         result_file = path.parent.parent / "result.json"
         metrics = path.parent.parent / "metrics.csv"
         if result_file.exists() and metrics.exists():
-            rates = [float(line.split(",")[-1]) for line in metrics.read_text().splitlines()[1:]]
+            with open(metrics) as rows:
+                rates = [float(row["samples_per_s"]) for row in csv.DictReader(rows)]
             timing[name] = {
                 "train_seconds": json.loads(result_file.read_text())["train_seconds"],
                 "samples_per_s": float(np.median(rates)) if rates else 0.0,
@@ -87,13 +99,13 @@ def main(argv=None) -> int:
         fig, ax = plt.subplots(figsize=(5, 3.5))
         steps = np.arange(1, args.horizon + 1)
         for name, model in models.items():
-            if name == "nomotion":
+            if name.startswith("nomotion"):
                 continue
             errors = rollout_errors(model, data, args.horizon)
             report["rollouts"][name] = {mode: e.tolist() for mode, e in errors.items()}
-            ax.plot(steps, errors["cloud"], "o-", label=f"{NAMES.get(name, name)} (point cloud)")
+            ax.plot(steps, errors["cloud"], "o-", label=f"{model_label(name)} (point cloud)")
             if "pose" in errors:
-                ax.plot(steps, errors["pose"], "s--", label=f"{NAMES.get(name, name)} (pose space)")
+                ax.plot(steps, errors["pose"], "s--", label=f"{model_label(name)} (pose space)")
         ax.set(
             xlabel=f"steps of {data.k} frames",
             ylabel="flow RMSE (cm)",
@@ -120,11 +132,11 @@ def main(argv=None) -> int:
                     report["pose_consistency"][name]["pose_error"],
                     "r-o",
                 )
-                ax.set(xlabel="joint error (rad)", ylabel="pose error", title=NAMES.get(name, name))
+                ax.set(xlabel="joint error (rad)", ylabel="pose error", title=model_label(name))
                 fig.tight_layout()
                 fig.savefig(args.out / f"pose_consistency_{name}.png", dpi=90)
                 plt.close(fig)
-            if name != "nomotion" and "masks" in model(_one(data)):
+            if not name.startswith("nomotion") and "masks" in model(_one(data)):
                 mask_grid(model, data, args.out / f"masks_{name}.png")
                 shares = mask_link_shares(model, data)
                 parts = moving_parts(shares)
@@ -133,7 +145,7 @@ def main(argv=None) -> int:
                     "moving_parts": parts,
                 }
                 print(
-                    f"{NAMES.get(name, name)}: the moving links fall into "
+                    f"{model_label(name)}: the moving links fall into "
                     f"{parts} of {shares.shape[1]} masks"
                 )
     if args.json is not None:

@@ -53,6 +53,11 @@ def test_linear_rollout_step_is_forward(control_dim, dtype):
     assert torch.equal(states, original)  # the caller's states are copied, not stepped
     again = step(states, controls[0])  # a new start of the same size starts over
     torch.testing.assert_close(again, model(states, controls[0]), rtol=1e-5, atol=1e-5)
+    shared = states[:1].expand(5, -1)  # one start for every row: h_lin evaluated once
+    first = step(shared, controls[0])
+    torch.testing.assert_close(first, model(shared, controls[0]), rtol=1e-5, atol=1e-5)
+    expected = model(model(shared, controls[0]), controls[1])
+    torch.testing.assert_close(step(first, controls[1]), expected, rtol=1e-5, atol=1e-5)
     start, goal = states[0].clone(), torch.randn(4, dtype=dtype)
     plans = torch.randn(6, 3, control_dim, dtype=dtype)
     through_forward = batched_rollout(model, lambda s, u: ((s[:, :4] - goal) ** 2).sum(-1))(

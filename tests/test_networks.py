@@ -140,12 +140,12 @@ def test_mask_label_loss_by_hand():
     exact = torch.nn.functional.one_hot(labels, 3).permute(0, 3, 1, 2).float()
     assert mask_label_loss(exact, labels, valid) < 1e-6
     uniform = torch.full((1, 3, 4, 4), 1 / 3)
-    torch.testing.assert_close(mask_label_loss(uniform, labels, valid), torch.tensor(np.log(3.0)))
+    assert mask_label_loss(uniform, labels, valid).item() == pytest.approx(np.log(3.0))
     # Each label weighs the same: the one wrong pixel of link 2 (m = 1/2 on it) costs
     # log 2 / 2 (the mean over the two labels present), not log 2 / 16.
     half = exact.clone()
     half[0, :, 0, 0] = torch.tensor([0.5, 0.0, 0.5])
-    torch.testing.assert_close(mask_label_loss(half, labels, valid), torch.tensor(np.log(2) / 2))
+    assert mask_label_loss(half, labels, valid).item() == pytest.approx(np.log(2) / 2)
     valid[0, 0, 0] = False  # pixels without depth do not count
     assert mask_label_loss(half, labels, valid) < 1e-6
     with pytest.raises(ValueError, match="label 2 has no mask"):
@@ -367,6 +367,7 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     (run / "result.json").write_text(json.dumps({"train_seconds": 1.0}))
     still = tmp_path / "still"
     train(tiny_config(model="nomotion", iterations=1), tiny_data, still, progress=False)
+    copy = export_checkpoint(run / "checkpoints" / "last.pt", tmp_path / "copy.pt")
     script = Path(__file__).resolve().parent.parent / "scripts" / "evaluate_flow.py"
     out = tmp_path / "eval"
     result = subprocess.run(
@@ -376,6 +377,7 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
             "--checkpoint",
             str(run / "checkpoints" / "last.pt"),
             str(still / "checkpoints" / "last.pt"),
+            str(copy),  # a second SE3-Pose-Net: both are named by their runs
             "--data",
             str(tiny_data),
             "--split",
@@ -392,19 +394,22 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
         timeout=300,
     )
     assert result.returncode == 0, result.stderr
-    assert "| flow MSE (cm², ours) |" in result.stdout and "SE3-Pose-Nets" in result.stdout
+    assert "| flow MSE (cm², ours) |" in result.stdout
+    assert "SE3-Pose-Nets (run)" in result.stdout and "SE3-Pose-Nets (copy)" in result.stdout
     report = json.loads((out / "flow.json").read_text())
     still_error = report["flow"]["nomotion"]
     assert still_error["flow_mse_cm2"] > 0 and still_error["moving_points"] > 0
-    assert len(report["rollouts"]["se3posenet"]["pose"]) == 3
-    shares = np.array(report["masks"]["se3posenet"]["link_shares"])
-    assert shares.shape == (8, 8) and 1 <= report["masks"]["se3posenet"]["moving_parts"] <= 7
+    assert report["flow"]["se3posenet@run"] == report["flow"]["se3posenet@copy"]
+    assert report["timing"]["se3posenet@run"]["samples_per_s"] > 0  # from its metrics.csv
+    assert len(report["rollouts"]["se3posenet@run"]["pose"]) == 3
+    shares = np.array(report["masks"]["se3posenet@run"]["link_shares"])
+    assert shares.shape == (8, 8) and 1 <= report["masks"]["se3posenet@run"]["moving_parts"] <= 7
     seen = shares.sum(1) > 0
     np.testing.assert_allclose(shares.sum(1)[seen], 1.0, atol=1e-3)
     for name in [
         "table.md",
         "rollout.png",
-        "pose_consistency_se3posenet.png",
-        "masks_se3posenet.png",
+        "pose_consistency_se3posenet@run.png",
+        "masks_se3posenet@copy.png",
     ]:
         assert (out / name).stat().st_size > 0

@@ -72,10 +72,16 @@ NAMES = {
 }
 
 
+def model_name(key: str) -> str:
+    """The model of a key: "se3posenet", or "se3posenet@RUN" (two checkpoints of one
+    model, named by their runs) -> "se3posenet"."""
+    return key.partition("@")[0]
+
+
 def model_label(key: str) -> str:
-    """The display name of a model key: "se3posenet" -> "SE3-Pose-Nets", and a key that
-    names its run, "se3posenet@RUN" (two checkpoints of one model), -> "SE3-Pose-Nets (RUN)"."""
-    name, _, run = key.partition("@")
+    """The display name of a model key: "se3posenet" -> "SE3-Pose-Nets",
+    "se3posenet@RUN" -> "SE3-Pose-Nets (RUN)"."""
+    name, run = model_name(key), key.partition("@")[2]
     return NAMES.get(name, name) + (f" ({run})" if run else "")
 
 
@@ -102,7 +108,7 @@ def markdown_table(results: dict, timing: dict | None = None, kind: str = "baxte
         row("flow RMSE (cm, ours)", lambda n: f"{results[n]['flow_rmse_cm']:.4f}"),
     ]
     for label, values in THESIS.get(kind, []):
-        rows.append(row(label, lambda n, values=values: str(values.get(n.split("@")[0], "–"))))
+        rows.append(row(label, lambda n, values=values: str(values.get(model_name(n), "–"))))
     if timing:
         rows.append(
             row(

@@ -28,6 +28,7 @@ from learned_systems.evaluation import (
     mask_grid,
     mask_link_shares,
     model_label,
+    model_name,
     moving_parts,
     pose_consistency,
     rollout_errors,
@@ -99,7 +100,7 @@ def main(argv=None) -> int:
         fig, ax = plt.subplots(figsize=(5, 3.5))
         steps = np.arange(1, args.horizon + 1)
         for name, model in models.items():
-            if name.startswith("nomotion"):
+            if model_name(name) == "nomotion":
                 continue
             errors = rollout_errors(model, data, args.horizon)
             report["rollouts"][name] = {mode: e.tolist() for mode, e in errors.items()}
@@ -136,7 +137,7 @@ def main(argv=None) -> int:
                 fig.tight_layout()
                 fig.savefig(args.out / f"pose_consistency_{name}.png", dpi=90)
                 plt.close(fig)
-            if not name.startswith("nomotion") and "masks" in model(_one(data)):
+            if model_name(name) != "nomotion" and "masks" in model(_one(data)):
                 mask_grid(model, data, args.out / f"masks_{name}.png")
                 shares = mask_link_shares(model, data)
                 parts = moving_parts(shares)

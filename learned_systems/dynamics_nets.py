@@ -42,8 +42,8 @@ class TransitionConfig:
     """P · K: P parameters per pose (6 for the thesis's axis-angle), K = 3 poses."""
     control_dim: int = 1
     hidden: int = 32
-    """Width of the MLP layers (and the GRU): 32 runs 20000 x 8 MPPI rollouts at ~20 Hz
-    on 2 cores, 64 at ~10 Hz."""
+    """Width of the MLP layers (and the GRU): the Linear transition runs 20000 x 8 MPPI
+    commands at ~54 Hz on 2 cores with 16, ~39 Hz with 32, ~18 Hz with 64."""
     alpha: float = 0.02
     """α of eq. 3.11: the time step (s)."""
     acceleration_scale: float = 1.0
@@ -65,6 +65,9 @@ class LinearTransition(nn.Module):
         )
         nn.init.zeros_(self.h_lin[-1].weight)
         nn.init.zeros_(self.h_lin[-1].bias)
+        self._rollout_buffers: dict[tuple, tuple[torch.Tensor, ...]] = {}
+        """`rollout_step`'s work buffers by (N, device, dtype), kept from one rollout to the
+        next: allocating and first touching them took 3 ms of a 20000 x 8 MPPI command."""
 
     @property
     def state_dim(self) -> int:
@@ -100,31 +103,33 @@ class LinearTransition(nn.Module):
         the next states (N, 2P). h_lin's biases and eq. 3.11's constants are folded into
         its weights, and the states live feature-major in a (2P + 1, N) buffer of the
         step's (one per N; its last row is ones, for the first layer's bias), so that a
-        step is three matrix products that write their rows in place and no bias copies:
+        step is five matrix products, two of which accumulate in place, and m + 1 row
+        updates. With H = [h; 1] (h the second hidden layer), W_wj, W_b and W_o the rows of
+        h_lin's last layer (bias column included) that output w_j, b and o, and β = α c:
 
-            s' = s + (α v, 0) + [h, 1] W_0 + Σ_j u_j [h, 1] W_j
+            z_j = β W_wj H;  v' = v + β W_b H + Σ_j u_j z_j;  p' = p + α v' + W_o H
 
-        (W_0 the columns of α c b + o and c b, W_j those of α c w_j and c w_j; h the
-        second hidden layer). The states returned are a view of that buffer; a states
-        tensor that is not the last view returned (a rollout's start) is copied in
-        first, so the caller's start state is left untouched. A start whose rows are one
-        state broadcast (stride 0, as `batched_rollout` passes it) has one h, so its step
-        is the outer product s' = s + (α v, 0) + [h, 1] W_0 + [h, 1] W_u u^T.
+        The states returned are a view of that buffer (the transition's, shared by every
+        step function it returns); a states tensor that is not the last view returned (a
+        rollout's start) is copied in first, so the caller's start state is left
+        untouched. A start whose rows are one state broadcast (stride 0, as
+        `batched_rollout` passes it) has one H, so its step is an outer product in u.
         20000 x 8 MPPI rollouts: 1.2-1.3x the speed of stepping row-major states in place
         (README)."""
         c = self.config
         p, m, h, alpha = c.pose_dim, c.control_dim, c.hidden, c.alpha
-        scale = alpha * c.acceleration_scale
+        beta = alpha * c.acceleration_scale
         first, second, last = self.h_lin[0], self.h_lin[2], self.h_lin[4]
         rows = torch.cat([last.weight, last.bias[:, None]], dim=1)  # (P m + 2P, h + 1)
-        w = rows[: p * m].view(p, m, -1)
-        b, o = rows[p * m : p * m + p], rows[p * m + p :]
-        blocks = [torch.cat([alpha * scale * b + o, scale * b])]  # (2P, h + 1) each
-        blocks += [torch.cat([alpha * scale * w[:, j], scale * w[:, j]]) for j in range(m)]
-        folded = torch.cat(blocks, dim=1)  # (2P, (1 + m)(h + 1)), times [h, 1; u h, u]
+        # (P m, h + 1), control j's rows in block j
+        per_control = beta * rows[: p * m].view(p, m, -1).transpose(0, 1).reshape(p * m, -1)
+        rate_base, offset = beta * rows[p * m : p * m + p], rows[p * m + p :]
+        # the start's outer product: s' = s + (α v, 0) + [h, 1] W_0 + [h, 1] W_u u^T
+        start_base = torch.cat([alpha * rate_base + offset, rate_base])  # (2P, h + 1)
+        start_per_control = torch.cat([alpha * per_control, per_control])  # (2P m, h + 1)
         w1 = torch.cat([first.weight, first.bias[:, None]], dim=1)  # (h, 2P + 1)
         w2 = torch.cat([second.weight, second.bias[:, None]], dim=1)  # (h, h + 1)
-        buffers: dict[tuple, tuple[torch.Tensor, ...]] = {}
+        buffers = self._rollout_buffers
 
         def step(states: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
             key = (states.shape[0], states.device, states.dtype)
@@ -133,29 +138,35 @@ class LinearTransition(nn.Module):
                 n = states.shape[0]
                 state = torch.ones(2 * p + 1, n, **like)
                 first_hidden = torch.ones(h + 1, n, **like)
-                hiddens = torch.ones((1 + m) * (h + 1), n, **like)
-                buffers[key] = state, first_hidden, hiddens
-            state, first_hidden, hiddens = buffers[key]
+                hidden = torch.ones(h + 1, n, **like)
+                buffers[key] = state, first_hidden, hidden, torch.empty(p * m, n, **like)
+            state, first_hidden, hidden, rate_changes = buffers[key]
             if states.shape[0] > 1 and states.stride(0) == 0:
                 start = torch.ones(2 * p + 1, 1, **like)
                 start[: 2 * p, 0] = states[0]
-                hidden = torch.ones(h + 1, 1, **like)
-                hidden[:h] = (w2[:, :h] @ (w1 @ start).relu_() + w2[:, h:]).relu_()
+                start_hidden = torch.ones(h + 1, 1, **like)
+                start_hidden[:h] = (w2[:, :h] @ (w1 @ start).relu_() + w2[:, h:]).relu_()
                 start[:p].add_(start[p : 2 * p], alpha=alpha)
-                base = start[: 2 * p] + folded[:, : h + 1] @ hidden
-                per_control = (folded[:, h + 1 :].view(2 * p, m, h + 1) @ hidden)[..., 0]
-                torch.addmm(base, per_control, controls.T, out=state[: 2 * p])
+                base = start[: 2 * p] + start_base @ start_hidden
+                gains = (
+                    (start_per_control @ start_hidden)
+                    .view(2, m, p)
+                    .transpose(1, 2)
+                    .reshape(2 * p, m)
+                )
+                torch.addmm(base, gains, controls.T, out=state[: 2 * p])
                 return state[: 2 * p].T
             if states.data_ptr() != state.data_ptr():
                 state[: 2 * p].copy_(states.T)
+            pose, rate = state[:p], state[p : 2 * p]
             torch.mm(w1, state, out=first_hidden[:h]).relu_()
-            torch.mm(w2, first_hidden, out=hiddens[:h]).relu_()  # row h stays ones
+            torch.mm(w2, first_hidden, out=hidden[:h]).relu_()  # row h stays ones
+            torch.mm(per_control, hidden, out=rate_changes)
+            rate.addmm_(rate_base, hidden)
             for j in range(m):
-                rows_j = hiddens[(j + 1) * (h + 1) : (j + 2) * (h + 1)]
                 # a contiguous copy of the column: broadcasting a strided one is 3-4x slower
-                torch.mul(hiddens[: h + 1], controls[:, j].contiguous(), out=rows_j)
-            state[:p].add_(state[p : 2 * p], alpha=alpha)
-            state[: 2 * p].addmm_(folded, hiddens)
+                rate.addcmul_(rate_changes[j * p : (j + 1) * p], controls[:, j].contiguous())
+            pose.add_(rate, alpha=alpha).addmm_(offset, hidden)
             return state[: 2 * p].T
 
         return step
@@ -322,8 +333,14 @@ def pose_space_rollout(
     p_dim = transition.config.pose_dim
     scaled_control_cost = control_cost / control_scale**2  # the cost sees scaled controls
 
+    differences: dict[tuple, torch.Tensor] = {}  # p − p_goal per (N, device, dtype)
+
     def cost(states, scaled_controls):
-        total = (states[:, :p_dim] - goal_pose).square_().sum(-1)
+        key = (states.shape[0], states.device, states.dtype)
+        if key not in differences:  # laid out like the states (feature-major for Linear)
+            differences[key] = torch.empty_like(states[:, :p_dim])
+        difference = torch.sub(states[:, :p_dim], goal_pose, out=differences[key])
+        total = difference.square_().sum(-1)
         if control_cost:
             total = total + scaled_control_cost * scaled_controls.square().sum(-1)
         return total

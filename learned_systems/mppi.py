@@ -74,25 +74,28 @@ class MPPI:
     def command(self, state: torch.Tensor) -> torch.Tensor:
         """The control (control_dim,) to apply now; advances the nominal sequence."""
         c = self.config
-        noise = c.noise_sigma * torch.randn(
+        controls = torch.randn(
             (c.samples, c.horizon, self.control_dim), generator=self.generator, device=self.device
         )
-        noise[0] = 0.0  # the nominal sequence itself competes, so a good plan is kept
-        controls = (self.nominal + noise).clamp(c.control_min, c.control_max)
+        controls.mul_(c.noise_sigma)
+        controls[0] = 0.0  # the nominal sequence itself competes, so a good plan is kept
+        controls.add_(self.nominal).clamp_(c.control_min, c.control_max)
         costs = self.rollout_cost(state.to(self.device), controls)
         if costs.shape != (c.samples,):
             raise ValueError(
                 f"the rollout cost must return ({c.samples},), not {tuple(costs.shape)}"
             )
         finite = torch.isfinite(costs)
-        if not finite.any():
-            raise FloatingPointError("every MPPI rollout cost is non-finite")
-        costs = torch.where(finite, costs, costs[finite].max())
+        if not finite.all():
+            if not finite.any():
+                raise FloatingPointError("every MPPI rollout cost is non-finite")
+            costs = torch.where(finite, costs, costs[finite].max())
         excess = costs - costs.min()
         if c.normalize_costs:
             excess = excess / excess.max().clamp_min(1e-12)
         weights = torch.softmax(-excess / c.temperature, dim=0)
-        self.nominal = (weights[:, None, None] * controls).sum(0)  # inside the bounds
+        # the weighted mean of the samples, inside the bounds
+        self.nominal = (weights @ controls.view(c.samples, -1)).view(self.nominal.shape)
         self.last_costs = costs
         action = self.nominal[0].clone()
         self.nominal = torch.cat([self.nominal[1:], self.nominal[-1:]], dim=0)
@@ -103,24 +106,27 @@ def batched_rollout(
     dynamics: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
     running_cost: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
     terminal_cost: Callable[[torch.Tensor], torch.Tensor] | None = None,
-    chunk: int = 4096,
+    chunk: int = 32768,
 ) -> RolloutCost:
     """A rollout cost from a batched model: dynamics(states (N, n), controls (N, m)) ->
     next states (N, n) (it may update the states it returned in place; its first call of
     each chunk gets `state` broadcast to N rows, a stride-0 view that it must not write
     into), running_cost(states, controls) -> (N,) summed over the horizon
     (evaluated on the state each control produces), plus terminal_cost(final states).
-    The samples are rolled out `chunk` at a time: on a CPU, 4096 rows of a small model
-    stay in cache (20000 x 8 linear-transition rollouts: 1.2x faster than all at once)."""
+    The samples are rolled out `chunk` at a time, to bound the memory of large sample
+    counts (20000 x 8 linear-transition rollouts on 2 CPU cores: 1.7x faster in one chunk
+    than in chunks of 4096, whose per-operation overheads dominate; Recurrent ones within
+    5%)."""
 
     def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         costs = []
         for part in controls.split(chunk):
+            steps = part.transpose(0, 1).contiguous()  # (horizon, N, m): a step's is contiguous
             states = state.expand(part.shape[0], *state.shape[-1:])
             total = torch.zeros(part.shape[0], device=controls.device)
-            for t in range(part.shape[1]):
-                states = dynamics(states, part[:, t])
-                total = total + running_cost(states, part[:, t])
+            for step_controls in steps:
+                states = dynamics(states, step_controls)
+                total = total + running_cost(states, step_controls)
             if terminal_cost is not None:
                 total = total + terminal_cost(states)
             costs.append(total)

@@ -63,8 +63,15 @@ def test_linear_rollout_step_is_forward(control_dim, dtype):
     through_forward = batched_rollout(model, lambda s, u: ((s[:, :4] - goal) ** 2).sum(-1))(
         start, plans
     )
-    torch.testing.assert_close(pose_space_rollout(model, goal)(start, plans), through_forward)
+    rollout = pose_space_rollout(model, goal)
+    torch.testing.assert_close(rollout(start, plans), through_forward)
     assert torch.equal(start, states[0])
+    with torch.no_grad():  # trained in place: the next rollout sees the new weights
+        model.h_lin[-1].weight.mul_(-0.5)
+    through_forward = batched_rollout(model, lambda s, u: ((s[:, :4] - goal) ** 2).sum(-1))(
+        start, plans
+    )
+    torch.testing.assert_close(rollout(start, plans), through_forward)
 
 
 def test_untrained_transitions_coast_and_states_start_from_two_poses():

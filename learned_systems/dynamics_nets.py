@@ -34,6 +34,8 @@ from diagrams.model_assets import MODELS_DIR
 
 SHIPPED_DYNAMICS_NET = MODELS_DIR / "checkpoints" / "dynamics_linear_cpu.pt"
 """The shipped cart-pole Dynamics-Net (Linear transition; models/checkpoints/README.md)."""
+SHIPPED_RECURRENT_DYNAMICS_NET = MODELS_DIR / "checkpoints" / "dynamics_recurrent_cpu.pt"
+"""The shipped Recurrent one, on the Linear one's encoder (models/checkpoints/README.md)."""
 
 
 @dc.dataclass
@@ -662,9 +664,12 @@ def save_dynamics_net(path, model: DynamicsNet, iteration: int, optimizer=None) 
 
 
 def load_dynamics_net(path, device: str | torch.device = "cpu") -> DynamicsNet:
-    """A trained DynamicsNet in eval mode; ValueError for a checkpoint of another kind or
-    format version."""
-    payload = torch.load(path, map_location=device, weights_only=False)
+    """A trained DynamicsNet in eval mode; ValueError for a file torch cannot read, a
+    checkpoint of another kind or format version."""
+    try:
+        payload = torch.load(path, map_location=device, weights_only=False)
+    except Exception as error:  # torch raises many kinds for a bad file
+        raise ValueError(f"cannot read checkpoint {str(path)!r}: {error}") from error
     if not isinstance(payload, dict) or payload.get("kind") != "dynamics_net":
         raise ValueError(f"{path} is not a Dynamics-Net checkpoint")
     config = payload["config"]

@@ -338,7 +338,7 @@ def train(
             ]
         )
     val_file = out / "val.csv"
-    if start == 0:
+    if start == 0 or not val_file.exists():  # a resumed run may have lost its val.csv
         val_file.write_text("iteration,flow_mse_cm2,flow_rmse_cm\n")
     sharpener = getattr(model, "sharpener", None)
     bar = tqdm(

@@ -224,8 +224,9 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     """MPPI commands per second on the cart-pole: the simulator as the model at the
     thesis's 50 x 20 rollouts (and our 50 x 30), and Dynamics-Nets' transitions at
     20000 x 8, of the shipped checkpoint's sizes (the Linear one the shipped weights, the
-    Recurrent one untrained: the time does not depend on the weights), the Linear one also
-    through its `forward` instead of `rollout_step`. The settings take turns, one command
+    Recurrent one and a Linear one with a 16-wide h_lin untrained: the time does not
+    depend on the weights), the Linear one also through its `forward` instead of
+    `rollout_step`. The settings take turns, one command
     each per round (this machine's speed drifts), and each rate is 1 / the median of
     `repeats` rounds after one to warm up."""
     import dataclasses as dc
@@ -250,12 +251,17 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     config = shipped.config
     pose_dim = config.pose_dim
     mppi_config = dc.replace(GROUND_TRUTH_MPPI, samples=20000, horizon=8)
-    for kind in ("linear", "recurrent"):
-        transition = shipped if kind == "linear" else make_transition(kind, config)
+    narrow = dc.replace(config, hidden=16)
+    transitions = {
+        "linear transition": shipped,
+        "linear, 16 wide": make_transition("linear", narrow),
+        "recurrent transition": make_transition("recurrent", config),
+    }
+    for label, transition in transitions.items():
         state = torch.zeros(transition.state_dim)
         cost = pose_space_rollout(transition, torch.zeros(pose_dim))
-        commands[f"{kind} transition, 20000 x 8"] = (MPPI(cost, 1, mppi_config), state)
-        if kind == "linear":  # the same rollouts through forward (rollout_step's baseline)
+        commands[f"{label}, 20000 x 8"] = (MPPI(cost, 1, mppi_config), state)
+        if transition is shipped:  # the same rollouts through forward (rollout_step's baseline)
             cost = batched_rollout(transition, lambda s, u: (s[:, :pose_dim] ** 2).sum(-1))
             commands["linear, forward, 20000 x 8"] = (MPPI(cost, 1, mppi_config), state)
     times = {label: [] for label in commands}
@@ -349,6 +355,7 @@ def main() -> None:
         print(f"{'model, rollouts x length':<40}{'Hz':>8}{'x simulator 50 x 20':>22}")
         for label, hz in rates.items():
             print(f"{label:<40}{hz:>8.1f}{hz / base:>22.2f}")
+        print("(targets for the shipped Linear one: >= 36 Hz and >= 3x the simulator 50 x 20)")
         print()
     if "ivg" in args.sections:
         ivg_section(args)

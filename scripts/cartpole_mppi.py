@@ -6,8 +6,10 @@ pose space, fed from the camera alone, towards the encoded image of the balanced
 
 Examples:
   python scripts/cartpole_mppi.py --model ground_truth --runs 3 --log runs/cartpole_gt
-  python scripts/cartpole_mppi.py --model ground_truth linear \
-      --linear-checkpoint runs/dynamics_linear/checkpoints/last.pt --log runs/cartpole
+  python scripts/cartpole_mppi.py --model ground_truth linear recurrent --runs 3 \
+      --log runs/cartpole  # the shipped Dynamics-Nets
+  python scripts/cartpole_mppi.py --model linear \
+      --linear-checkpoint runs/dynamics_linear/checkpoints/last.pt --log runs/cartpole_mine
 
 Each run starts at rest with the cart at the centre and the pole hanging (--start-deg 180,
 a swing-up) or --start-deg degrees from upright (a balance), and lasts --steps control
@@ -38,7 +40,12 @@ from learned_systems.cartpole_control import (
     ground_truth_controller,
     learned_controller,
 )
-from learned_systems.dynamics_nets import load_dynamics_net
+from learned_systems.dynamics_nets import (
+    SHIPPED_DYNAMICS_NET,
+    SHIPPED_RECURRENT_DYNAMICS_NET,
+    DynamicsNet,
+    load_dynamics_net,
+)
 
 MODELS = ("ground_truth", "linear", "recurrent")
 THESIS = {
@@ -62,8 +69,18 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--samples", type=int, default=GROUND_TRUTH_MPPI.samples)
     parser.add_argument("--horizon", type=int, default=GROUND_TRUTH_MPPI.horizon)
     parser.add_argument("--temperature", type=float, default=GROUND_TRUTH_MPPI.temperature)
-    parser.add_argument("--linear-checkpoint", type=Path, help="Dynamics-Net, linear")
-    parser.add_argument("--recurrent-checkpoint", type=Path, help="Dynamics-Net, recurrent")
+    parser.add_argument(
+        "--linear-checkpoint",
+        type=Path,
+        default=SHIPPED_DYNAMICS_NET,
+        help="Dynamics-Net with a Linear transition (default: the shipped one)",
+    )
+    parser.add_argument(
+        "--recurrent-checkpoint",
+        type=Path,
+        default=SHIPPED_RECURRENT_DYNAMICS_NET,
+        help="Dynamics-Net with a Recurrent transition (default: the shipped one)",
+    )
     parser.add_argument("--learned-samples", type=int, default=LEARNED_MPPI.samples)
     parser.add_argument("--learned-horizon", type=int, default=LEARNED_MPPI.horizon)
     parser.add_argument("--meshcat", action="store_true")
@@ -73,9 +90,26 @@ def parse_args(argv=None) -> argparse.Namespace:
         parser.error("--runs, --steps, --samples and --horizon must be at least 1")
     for model in ("linear", "recurrent"):
         path = getattr(args, f"{model}_checkpoint")
-        if model in args.model and (path is None or not path.exists()):
-            parser.error(f"--model {model} needs an existing --{model}-checkpoint")
+        if model in args.model and not path.exists():
+            parser.error(f"--model {model}: no --{model}-checkpoint {str(path)!r}")
     return args
+
+
+def load_networks(args) -> dict[str, DynamicsNet]:
+    """The learned models asked for, by name; ValueError for a checkpoint that is not a
+    Dynamics-Net or whose transition is of the other kind."""
+    networks = {}
+    for model in ("linear", "recurrent"):
+        if model in args.model:
+            path = getattr(args, f"{model}_checkpoint")
+            network = load_dynamics_net(path)
+            if network.config.transition != model:
+                raise ValueError(
+                    f"--{model}-checkpoint {str(path)!r} holds a {network.config.transition} "
+                    "transition"
+                )
+            networks[model] = network
+    return networks
 
 
 def start_state(degrees_from_upright: float) -> np.ndarray:
@@ -128,6 +162,11 @@ def plot(trajectories: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    try:
+        networks = load_networks(args)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     meshcat = recorded_meshcat(args.meshcat)
     configs = {
         "ground_truth": dc.replace(
@@ -153,8 +192,7 @@ def main(argv=None) -> int:
             if model == "ground_truth":
                 controller, observer = ground_truth_controller(config, seed), None
             else:
-                network = load_dynamics_net(getattr(args, f"{model}_checkpoint"))
-                controller, observer = learned_controller(network, config, seed)
+                controller, observer = learned_controller(networks[model], config, seed)
             loop = CartPoleLoop(
                 controller, observer, cameras=observer is not None, log_path=log, meshcat=meshcat
             )

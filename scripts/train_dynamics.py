@@ -76,6 +76,7 @@ MODEL_OPTIONS = [
     # flag, DynamicsNetConfig field, help, extra add_argument keywords
     ("--transition", "transition", "the pose-space transition", {"choices": sorted(TRANSITIONS)}),
     ("--width", "width", "encoder width", {}),
+    ("--hidden", "hidden", "width of the transition's MLP layers (and GRU)", {}),
     (
         "--acceleration-scale",
         "acceleration_scale",

@@ -381,6 +381,25 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
     assert fit["pole_cos"]["best_corr"] > 0.9
 
 
+def test_shipped_recurrent_dynamics_net_is_the_linear_ones_encoder_with_a_gru():
+    """The shipped Recurrent Dynamics-Net was trained on the Linear one's encoder held
+    fixed (models/checkpoints/README.md), so it shares its pose space (Fig. 3.12 above)."""
+    from learned_systems.dynamics_nets import (
+        SHIPPED_DYNAMICS_NET,
+        SHIPPED_RECURRENT_DYNAMICS_NET,
+        RecurrentTransition,
+        load_dynamics_net,
+    )
+
+    linear = load_dynamics_net(SHIPPED_DYNAMICS_NET)
+    recurrent = load_dynamics_net(SHIPPED_RECURRENT_DYNAMICS_NET)
+    assert isinstance(recurrent.transition, RecurrentTransition)
+    assert recurrent.transition.config.pose_dim == linear.transition.config.pose_dim
+    shared = linear.encoder.state_dict()
+    for name, value in recurrent.encoder.state_dict().items():
+        assert torch.equal(value, shared[name]), name
+
+
 def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on():
     """At each control update a controller reads the encoding of the frame of the true
     state that the ground-truth controller reads, and the rate from the frame before
@@ -448,20 +467,29 @@ def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
     assert len(result.compute_s) >= 5
 
 
-def test_cartpole_script_runs_ground_truth_and_refuses_a_learned_model_without_checkpoint(
-    tmp_path,
-):
+def test_cartpole_script_runs_ground_truth_and_refuses_a_bad_learned_checkpoint(tmp_path):
     import subprocess
     import sys
     from pathlib import Path
 
     from diagrams.mcap_reader import LogReader
+    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET
 
     script = Path(__file__).resolve().parent.parent / "scripts" / "cartpole_mppi.py"
-    bad = subprocess.run(
-        [sys.executable, str(script), "--model", "linear"], capture_output=True, text=True
-    )
-    assert bad.returncode == 2 and "--linear-checkpoint" in bad.stderr
+    (tmp_path / "junk.pt").write_text("not a checkpoint")
+    for flags, message in [
+        (["--linear-checkpoint", str(tmp_path / "none.pt")], "no --linear-checkpoint"),
+        (["--linear-checkpoint", str(tmp_path / "junk.pt")], "cannot read checkpoint"),
+    ]:
+        bad = subprocess.run(
+            [sys.executable, str(script), "--model", "linear", *flags],
+            capture_output=True,
+            text=True,
+        )
+        assert bad.returncode == 2 and message in bad.stderr, bad.stderr
+    wrong_kind = ["--model", "recurrent", "--recurrent-checkpoint", str(SHIPPED_DYNAMICS_NET)]
+    bad = subprocess.run([sys.executable, str(script), *wrong_kind], capture_output=True, text=True)
+    assert bad.returncode == 2 and "holds a linear transition" in bad.stderr, bad.stderr
     args = ["--steps", "10", "--samples", "8", "--horizon", "5", "--log", str(tmp_path)]
     result = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
@@ -509,11 +537,13 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     # a second stage: a Recurrent transition on the first run's encoder, held fixed
     stage = ["--data", str(cartpole_data), "--iterations", "2", "--batch-size", "2"]
     stage += ["--encoder-from", str(out / "checkpoints" / "last.pt"), "--freeze-encoder"]
-    stage += ["--warmup", "0", "--transition", "recurrent", "--out", str(tmp_path / "stage")]
+    stage += ["--warmup", "0", "--transition", "recurrent", "--hidden", "8"]
+    stage += ["--out", str(tmp_path / "stage")]
     result = subprocess.run(script + stage, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     second = load_dynamics_net(tmp_path / "stage" / "checkpoints" / "last.pt")
     assert second.config.transition == "recurrent" and second.config.width == 4
+    assert second.config.hidden == 8 and second.transition.gru.hidden_size == 8
     for name, value in first.encoder.state_dict().items():
         assert torch.equal(value, second.encoder.state_dict()[name]), name
     alone = ["--data", str(cartpole_data), "--freeze-encoder", "--warmup", "0", "--out", str(out)]

@@ -282,7 +282,10 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         train(tiny_config(), tiny_data, interrupted, progress=False)
     monkeypatch.setattr(training.BatchStream, "indices", original)
+    (interrupted / "val.csv").unlink()  # lost: the resumed run starts a new one
     train(tiny_config(), tiny_data, interrupted, resume=True, progress=False)
+    val_rows = (interrupted / "val.csv").read_text().splitlines()
+    assert val_rows[0].startswith("iteration,") and val_rows[-1].startswith("12,")
     a = torch.load(straight / "checkpoints" / "last.pt", weights_only=False)["model_state"]
     b = torch.load(interrupted / "checkpoints" / "last.pt", weights_only=False)["model_state"]
     assert a.keys() == b.keys()

@@ -67,9 +67,6 @@ class LinearTransition(nn.Module):
         )
         nn.init.zeros_(self.h_lin[-1].weight)
         nn.init.zeros_(self.h_lin[-1].bias)
-        self._rollout_buffers: dict[tuple, tuple[torch.Tensor, ...]] = {}
-        """`rollout_step`'s work buffers by (N, device, dtype), kept from one rollout to the
-        next: allocating and first touching them took 3 ms of a 20000 x 8 MPPI command."""
 
     @property
     def state_dim(self) -> int:
@@ -111,10 +108,9 @@ class LinearTransition(nn.Module):
 
             z_j = β W_wj H;  v' = v + β W_b H + Σ_j u_j z_j;  p' = p + α v' + W_o H
 
-        The states returned are a view of that buffer (the transition's, shared by every
-        step function it returns); a states tensor that is not the last view returned (a
-        rollout's start) is copied in first, so the caller's start state is left
-        untouched. A start whose rows are one state broadcast (stride 0, as
+        The states returned are a view of that buffer; a states tensor that is not the
+        last view returned (a rollout's start) is copied in first, so the caller's start
+        state is left untouched. A start whose rows are one state broadcast (stride 0, as
         `batched_rollout` passes it) has one H, so its step is an outer product in u.
         20000 x 8 MPPI rollouts: 1.2-1.3x the speed of stepping row-major states in place
         (README)."""
@@ -126,12 +122,12 @@ class LinearTransition(nn.Module):
         # (P m, h + 1), control j's rows in block j
         per_control = beta * rows[: p * m].view(p, m, -1).transpose(0, 1).reshape(p * m, -1)
         rate_base, offset = beta * rows[p * m : p * m + p], rows[p * m + p :]
-        # the start's outer product: s' = s + (α v, 0) + [h, 1] W_0 + [h, 1] W_u u^T
+        # a broadcast start's step: s' = (p + α v, v) + start_base H + (start_per_control H) u
         start_base = torch.cat([alpha * rate_base + offset, rate_base])  # (2P, h + 1)
         start_per_control = torch.cat([alpha * per_control, per_control])  # (2P m, h + 1)
         w1 = torch.cat([first.weight, first.bias[:, None]], dim=1)  # (h, 2P + 1)
         w2 = torch.cat([second.weight, second.bias[:, None]], dim=1)  # (h, h + 1)
-        buffers = self._rollout_buffers
+        buffers: dict[tuple, tuple[torch.Tensor, ...]] = {}
 
         def step(states: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
             key = (states.shape[0], states.device, states.dtype)
@@ -347,8 +343,16 @@ def pose_space_rollout(
             total = total + scaled_control_cost * scaled_controls.square().sum(-1)
         return total
 
+    step, weights_seen = None, None
+
     def rollout(state: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
-        step = transition.rollout_step()  # per call: the weights may have been trained since
+        nonlocal step, weights_seen
+        # One step function while the weights stay as they are, so that its folded weights
+        # and work buffers are kept (allocating and first touching a Linear one's took 3 ms
+        # of a 20000 x 8 MPPI command); training in place bumps the parameters' versions.
+        weights = tuple((p.data_ptr(), p._version) for p in transition.parameters())
+        if weights != weights_seen:
+            step, weights_seen = transition.rollout_step(), weights
         scaled = controls if control_scale == 1 else control_scale * controls
         return batched_rollout(step, cost)(state, scaled)
 

@@ -226,9 +226,9 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     20000 x 8, of the shipped checkpoint's sizes (the Linear one the shipped weights, the
     Recurrent one and a Linear one with a 16-wide h_lin untrained: the time does not
     depend on the weights), the Linear one also through its `forward` instead of
-    `rollout_step`. The settings take turns, one command
-    each per round (this machine's speed drifts), and each rate is 1 / the median of
-    `repeats` rounds after one to warm up."""
+    `rollout_step`. The settings take turns, one command each per round (this machine's
+    speed drifts), and each rate is 1 / the median of `repeats` rounds after one to warm
+    up."""
     import dataclasses as dc
 
     import torch

@@ -413,6 +413,10 @@ class DynamicsNetConfig:
     residual_part_start: int = 300
     """Iteration from which the residual-part loss applies (before it, the previous part
     takes the moving scene)."""
+    mask_supervision: float = 0.0
+    """Weight of `losses.mask_label_loss` on the anchor frame's masks against the
+    simulator's labels (mask k for label k: background, cart, pole; not in the thesis,
+    whose masks are unsupervised; as `train.py --mask-supervision` for SE3-Pose-Nets)."""
     pose_init_std: float = 0.0
     """Standard deviation of the pose head's initial weights (0: zero, every pose starts
     at `pose_origin` whatever the cloud; the warm-ups that gave the pole its mask used
@@ -537,10 +541,19 @@ class DynamicsNet(nn.Module):
           so that it is not held at rest by the static points its mask still covers (the
           pinning that kept the pole in the cart's mask).
 
+        * mask_loss (ours, when `mask_supervision` > 0): `losses.mask_label_loss` of the
+          anchor frame's masks against batch["labels"].
+
         loss = encoder_flow_weight · encoder_flow_loss (+ residual_part_weight ·
-        residual_part_loss) (+ flow_loss + consistency_weight · pose_loss +
-        transition_pose_weight · transition_pose_loss unless `warmup`)."""
-        from learned_systems.losses import MOVING, normalized_3d_loss, residual_fit_loss
+        residual_part_loss) (+ mask_supervision · mask_loss) (+ flow_loss +
+        consistency_weight · pose_loss + transition_pose_weight · transition_pose_loss
+        unless `warmup`)."""
+        from learned_systems.losses import (
+            MOVING,
+            mask_label_loss,
+            normalized_3d_loss,
+            residual_fit_loss,
+        )
         from learned_systems.se3 import blend_transforms, compose, inverse
 
         clouds, controls, flows = batch["clouds"], batch["controls"], batch["flows"]
@@ -573,6 +586,10 @@ class DynamicsNet(nn.Module):
             residual = torch.stack([residual_part_loss(f) for f in frames]).mean()
             losses["residual_part_loss"] = residual
             loss = loss + self.config.residual_part_weight * residual
+        if self.config.mask_supervision:
+            labels = mask_label_loss(anchor_masks, batch["labels"], valid)
+            losses["mask_loss"] = labels
+            loss = loss + self.config.mask_supervision * labels
         if not warmup:
             c = self.config
             inputs = poses.detach() if c.detach_transition_inputs else poses

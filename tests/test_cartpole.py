@@ -280,6 +280,43 @@ def test_the_residual_part_loss_joins_when_asked_and_trains_the_last_pose(cartpo
     assert head[-1].abs().sum() > 0 and head[0].abs().sum() == 0  # the last pose only
 
 
+def test_mask_supervision_adds_the_label_loss_and_teaches_each_part_its_mask(cartpole_data):
+    """The mask loss is `mask_label_loss` of the anchor frame's masks and joins the total
+    with its weight; trained on it, the cart's and the pole's pixels (labels 1, 2) move to
+    masks 1 and 2 and the background's stay on mask 0."""
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig, mask_weights_by_label
+    from learned_systems.losses import mask_label_loss
+
+    data = Sequences(cartpole_data, "all")
+    batch = torch.utils.data.default_collate([data[0], data[1]])
+    torch.manual_seed(0)
+    config = DynamicsNetConfig(
+        width=4, fc_width=16, hidden=8, static_background=True, mask_supervision=3.0
+    )
+    model = DynamicsNet(config).eval()  # no sharpening noise
+    losses = model.sequence_losses(batch, warmup=True)
+    masks = model.encode(batch["clouds"][:, 1])[1]
+    expected = mask_label_loss(masks, batch["labels"], batch["clouds"][:, 1, 2] > 0)
+    assert losses["mask_loss"].item() == pytest.approx(expected.item(), rel=1e-5)
+    assert losses["loss"].item() == pytest.approx(
+        (losses["encoder_flow_loss"] + 3.0 * expected).item(), rel=1e-5
+    )
+    assert "mask_loss" not in DynamicsNet(dc.replace(config, mask_supervision=0.0)).sequence_losses(
+        batch, warmup=True
+    )
+    optimizer = torch.optim.Adam(model.encoder.parameters(), lr=1e-2)
+    model.train()
+    for _ in range(60):
+        optimizer.zero_grad()
+        model.sequence_losses(batch, warmup=True)["mask_loss"].backward()
+        optimizer.step()
+    model.eval()
+    weights = mask_weights_by_label(model, batch)
+    for own, name in enumerate(("background", "cart", "pole")):
+        assert int(np.argmax(weights[name])) == own and max(weights[name]) > 0.6, weights
+
+
 def test_static_background_holds_no_pose_and_never_moves():
     """With a static background the pose vector holds K − 1 poses, and mask 0's transform
     is the identity whatever the poses: the two others here are (1, 0, 0) translations and
@@ -514,6 +551,7 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     out = tmp_path / "run"
     args = ["--data", str(cartpole_data), "--iterations", "3", "--warmup", "1"]
     args += ["--val-every", "2", "--batch-size", "2", "--width", "4", "--out", str(out)]
+    args += ["--static-background", "--mask-supervision", "0.5"]
     result = subprocess.run(script + args, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     for name in ("config.json", "metrics.csv", "loss.png", "pose_space.png", "results.json"):
@@ -528,8 +566,9 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     assert rows[0]["flow_loss"] == "" and rows[1]["flow_loss"] != ""
     assert [r["val_flow_loss"] != "" for r in rows] == [False, True, True]
     assert rows[1]["val_masks"].startswith("background ")
+    assert all(float(r["mask_loss"]) > 0 for r in rows)
     first = load_dynamics_net(out / "checkpoints" / "last.pt")
-    assert first.config.warmup_iterations == 1
+    assert first.config.warmup_iterations == 1 and first.config.mask_supervision == 0.5
     assert (out / "checkpoints" / "iteration_000002.pt").is_file()
     missing = ["--data", str(tmp_path / "none"), "--out", str(out)]
     bad = subprocess.run(script + missing, capture_output=True, text=True, timeout=600)

@@ -587,9 +587,9 @@ class DynamicsNet(nn.Module):
             losses["residual_part_loss"] = residual
             loss = loss + self.config.residual_part_weight * residual
         if self.config.mask_supervision:
-            labels = mask_label_loss(anchor_masks, batch["labels"], valid)
-            losses["mask_loss"] = labels
-            loss = loss + self.config.mask_supervision * labels
+            label_fit = mask_label_loss(anchor_masks, batch["labels"], valid)
+            losses["mask_loss"] = label_fit
+            loss = loss + self.config.mask_supervision * label_fit
         if not warmup:
             c = self.config
             inputs = poses.detach() if c.detach_transition_inputs else poses

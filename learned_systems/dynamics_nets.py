@@ -417,6 +417,13 @@ class DynamicsNetConfig:
     """Weight of `losses.mask_label_loss` on the anchor frame's masks against the
     simulator's labels (mask k for label k: background, cart, pole; not in the thesis,
     whose masks are unsupervised; as `train.py --mask-supervision` for SE3-Pose-Nets)."""
+    blend_with_labels: bool = False
+    """The flow losses move the anchor frame's points by the simulator's labels as one-hot
+    masks (batch["labels"]) instead of the predicted masks (not in the thesis). Trained
+    with the predicted masks, whose pole mask leaks onto background and cart pixels (static
+    points weigh 1/β = 1000 in the normalized loss), the pole's pose change stays a
+    sideways shift; fine-tuning a mask-supervised encoder with the labels turns it (README,
+    cart-pole)."""
     pose_init_std: float = 0.0
     """Standard deviation of the pose head's initial weights (0: zero, every pose starts
     at `pose_origin` whatever the cloud; the warm-ups that gave the pole its mask used
@@ -544,6 +551,9 @@ class DynamicsNet(nn.Module):
         * mask_loss (ours, when `mask_supervision` > 0): `losses.mask_label_loss` of the
           anchor frame's masks against batch["labels"].
 
+        With `blend_with_labels` the flow losses blend the anchor's points with the labels'
+        one-hot masks rather than the predicted ones.
+
         loss = encoder_flow_weight · encoder_flow_loss (+ residual_part_weight ·
         residual_part_loss) (+ mask_supervision · mask_loss) (+ flow_loss +
         consistency_weight · pose_loss + transition_pose_weight · transition_pose_loss
@@ -552,6 +562,7 @@ class DynamicsNet(nn.Module):
             MOVING,
             mask_label_loss,
             normalized_3d_loss,
+            one_hot_masks,
             residual_fit_loss,
         )
         from learned_systems.se3 import blend_transforms, compose, inverse
@@ -564,8 +575,12 @@ class DynamicsNet(nn.Module):
         valid = cloud[:, 2] > 0
         start_inverse = inverse(self.part_transforms(poses[:, anchor]))
 
+        blend_masks = anchor_masks
+        if self.config.blend_with_labels:
+            blend_masks = one_hot_masks(batch["labels"], anchor_masks.shape[1]).to(anchor_masks)
+
         def flow_loss(pose: torch.Tensor, frame: int, detached: bool = False) -> torch.Tensor:
-            start, weights = (start_inverse, anchor_masks)
+            start, weights = (start_inverse, blend_masks)
             if detached:
                 start, weights = start.detach(), weights.detach()
             change = compose(self.part_transforms(pose), start)

@@ -63,14 +63,23 @@ def pose_consistency_loss(poses, deltas, encoded_next) -> torch.Tensor:
     return (predicted - encoded_next).pow(2).sum((-1, -2)).mean()
 
 
+def check_labels_have_masks(labels: torch.Tensor, num_masks: int) -> None:
+    """Raises ValueError if a label (mask k for label k) is beyond the model's masks."""
+    if int(labels.max()) >= num_masks:
+        raise ValueError(f"label {int(labels.max())} has no mask: the model has {num_masks} masks")
+
+
+def one_hot_masks(labels: torch.Tensor, num_masks: int) -> torch.Tensor:
+    """The simulator's link labels (B, H, W) as masks (B, K, H, W): mask k is 1 on label k."""
+    check_labels_have_masks(labels, num_masks)
+    return torch.nn.functional.one_hot(labels, num_masks).permute(0, 3, 1, 2).float()
+
+
 def mask_label_loss(masks: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
     """Cross-entropy of the masks (B, K, H, W) against the simulator's link labels (B, H, W)
     (mask k for label k), −log m_label averaged over each label's valid pixels, then over
     the labels present, so that a small link weighs as much as the background."""
-    if int(labels.max()) >= masks.shape[1]:
-        raise ValueError(
-            f"label {int(labels.max())} has no mask: the model has {masks.shape[1]} masks"
-        )
+    check_labels_have_masks(labels, masks.shape[1])
     nll = -masks.gather(1, labels[:, None]).squeeze(1).clamp_min(1e-12).log()
     picked = labels[valid]
     sums = torch.zeros(masks.shape[1], device=masks.device).index_add_(0, picked, nll[valid])

@@ -130,6 +130,12 @@ MODEL_OPTIONS = [
         "weight of a cross-entropy of the anchor frame's masks against the simulator's labels",
         {},
     ),
+    (
+        "--blend-with-labels",
+        "blend_with_labels",
+        "the flow losses move the anchor's points by the simulator's labels, not the masks",
+        {},
+    ),
     ("--pose-init-std", "pose_init_std", "std of the pose head's initial weights", {}),
 ]
 """The model's options: defaults and types from DynamicsNetConfig (a bool is a

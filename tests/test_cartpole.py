@@ -317,6 +317,48 @@ def test_mask_supervision_adds_the_label_loss_and_teaches_each_part_its_mask(car
         assert int(np.argmax(weights[name])) == own and max(weights[name]) > 0.6, weights
 
 
+def test_blend_with_labels_moves_the_points_by_the_labels_not_the_masks(cartpole_data):
+    """With `blend_with_labels` the encoder flow loss is the normalized 3D loss of the
+    anchor's points moved by each label's pose change (one-hot masks), computed here by
+    hand; no gradient of it reaches the mask decoder, which it does without the option."""
+    from learned_systems.datasets import Sequences
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.losses import normalized_3d_loss, one_hot_masks
+    from learned_systems.se3 import blend_transforms, compose, inverse
+
+    data = Sequences(cartpole_data, "all")
+    batch = torch.utils.data.default_collate([data[0], data[1]])
+    torch.manual_seed(0)
+    config = DynamicsNetConfig(
+        width=4, fc_width=16, hidden=8, static_background=True, pose_init_std=0.01
+    )
+    model = DynamicsNet(dc.replace(config, blend_with_labels=True)).eval()
+    loss = model.sequence_losses(batch, warmup=True)["encoder_flow_loss"]
+    clouds, flows = batch["clouds"], batch["flows"]
+    poses = model.encode(clouds.flatten(0, 1))[0].view(2, clouds.shape[1], -1)
+    cloud, labels = clouds[:, 1], one_hot_masks(batch["labels"], 3)
+    start = inverse(model.part_transforms(poses[:, 1]))
+    by_hand = [
+        normalized_3d_loss(
+            blend_transforms(cloud, labels, compose(model.part_transforms(poses[:, f]), start))
+            - cloud,
+            flows[:, f],
+            cloud[:, 2] > 0,
+        )
+        for f in range(clouds.shape[1])
+        if f != 1
+    ]
+    assert loss.item() == pytest.approx(torch.stack(by_hand).mean().item(), rel=1e-5)
+    loss.backward()
+    decoder = model.encoder.decoder.parameters()
+    assert all(p.grad is None or p.grad.abs().sum() == 0 for p in decoder)
+    assert model.encoder.poses.out.weight.grad.abs().sum() > 0
+    predicted = DynamicsNet(config).eval()
+    predicted.load_state_dict(model.state_dict())
+    predicted.sequence_losses(batch, warmup=True)["encoder_flow_loss"].backward()
+    assert sum(p.grad.abs().sum() for p in predicted.encoder.decoder.parameters()) > 0
+
+
 def test_static_background_holds_no_pose_and_never_moves():
     """With a static background the pose vector holds K − 1 poses, and mask 0's transform
     is the identity whatever the poses: the two others here are (1, 0, 0) translations and
@@ -551,7 +593,7 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     out = tmp_path / "run"
     args = ["--data", str(cartpole_data), "--iterations", "3", "--warmup", "1"]
     args += ["--val-every", "2", "--batch-size", "2", "--width", "4", "--out", str(out)]
-    args += ["--static-background", "--mask-supervision", "0.5"]
+    args += ["--static-background", "--mask-supervision", "0.5", "--blend-with-labels"]
     result = subprocess.run(script + args, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     for name in ("config.json", "metrics.csv", "loss.png", "pose_space.png", "results.json"):
@@ -569,6 +611,7 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     assert all(float(r["mask_loss"]) > 0 for r in rows)
     first = load_dynamics_net(out / "checkpoints" / "last.pt")
     assert first.config.warmup_iterations == 1 and first.config.mask_supervision == 0.5
+    assert first.config.blend_with_labels
     assert (out / "checkpoints" / "iteration_000002.pt").is_file()
     missing = ["--data", str(tmp_path / "none"), "--out", str(out)]
     bad = subprocess.run(script + missing, capture_output=True, text=True, timeout=600)

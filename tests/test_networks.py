@@ -11,7 +11,12 @@ from diagrams.data_format import read_meta
 from diagrams.data_generation import DatasetConfig, generate_dataset
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import mask_link_shares, moving_parts
-from learned_systems.losses import mask_label_loss, normalized_3d_loss, training_loss
+from learned_systems.losses import (
+    mask_label_loss,
+    normalized_3d_loss,
+    one_hot_masks,
+    training_loss,
+)
 from learned_systems.networks import ModelConfig, WeightSharpener, make_model, max_pool_2x2
 from learned_systems.se3 import blend_transforms, se3_from_params
 from learned_systems.training import (
@@ -133,11 +138,13 @@ def test_each_network_overfits_rigid_boxes_and_masks_separate_them(name):
         ).float().mean() > 0.7
 
 
-def test_mask_label_loss_by_hand():
+def test_one_hot_masks_and_mask_label_loss_by_hand():
     labels = torch.zeros(1, 4, 4, dtype=torch.long)
     labels[0, 0, 0] = 2  # one pixel of link 2, fifteen of the background
     valid = torch.ones(1, 4, 4, dtype=torch.bool)
-    exact = torch.nn.functional.one_hot(labels, 3).permute(0, 3, 1, 2).float()
+    exact = one_hot_masks(labels, 3)
+    assert exact.shape == (1, 3, 4, 4) and (exact.sum(1) == 1).all()
+    assert exact[0, 2, 0, 0] == 1 and exact[0, 0].sum() == 15 and exact[0, 1].sum() == 0
     assert mask_label_loss(exact, labels, valid) < 1e-6
     uniform = torch.full((1, 3, 4, 4), 1 / 3)
     assert mask_label_loss(uniform, labels, valid).item() == pytest.approx(np.log(3.0))
@@ -150,6 +157,8 @@ def test_mask_label_loss_by_hand():
     assert mask_label_loss(half, labels, valid) < 1e-6
     with pytest.raises(ValueError, match="label 2 has no mask"):
         mask_label_loss(exact[:, :2], labels, valid)
+    with pytest.raises(ValueError, match="label 2 has no mask"):
+        one_hot_masks(labels, 2)
 
 
 def test_mask_supervision_makes_the_masks_the_labels():

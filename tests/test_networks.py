@@ -352,7 +352,7 @@ class LabelMasks(torch.nn.Module):
 
     def forward(self, batch):
         masks = self.mask_of_link[batch["labels"]]
-        return {"masks": torch.nn.functional.one_hot(masks, 8).permute(0, 3, 1, 2).float()}
+        return {"masks": one_hot_masks(masks, 8)}
 
 
 def test_mask_link_shares_find_how_the_masks_split_the_arm(tiny_data):

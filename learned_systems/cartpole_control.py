@@ -116,6 +116,12 @@ class PoseStateEstimator(LeafSystem):
     pose vector and updates the transition's state with it (`observe`: the finite-
     differenced rate for the Linear model, the GRU's memory for the Recurrent one).
 
+    `rate_gain` g in (0, 1] low-passes the finite-differenced pose rate d_t:
+    v_t = (1 − g) v_{t−1} + g d_t (1: the raw difference). Differencing the encoder's
+    frame-to-frame errors makes the rate noisy, and ground-truth MPPI fed the true state
+    with 0.8° of angle noise, differenced, fails to balance where it balances with
+    g = 0.3 (README, Cart-pole).
+
     The output is the state at the current frame (direct feedthrough from the cloud, so
     a controller updating at the same time acts on this frame, as the ground-truth one
     acts on the true state); every DT it is kept as the previous state for the next.
@@ -123,9 +129,12 @@ class PoseStateEstimator(LeafSystem):
     Ports: inputs point_cloud (3, H, W), force (1, the control applied since the last
     frame); output state (the transition's state)."""
 
-    def __init__(self, model, shape: tuple[int, int]):
+    def __init__(self, model, shape: tuple[int, int], rate_gain: float = 1.0):
         super().__init__()
+        if not 0 < rate_gain <= 1:
+            raise ValueError(f"rate_gain must be in (0, 1], not {rate_gain}")
         self.model = model
+        self.rate_gain = rate_gain
         self._scale = model.config.control_scale
         self._cloud = self.DeclareAbstractInputPort(
             "point_cloud", AbstractValue.Make(np.zeros((3, *shape), np.float32))
@@ -162,6 +171,9 @@ class PoseStateEstimator(LeafSystem):
                 [[self._force.Eval(context)[0] * self._scale]], dtype=torch.float32
             )
             state = transition.observe(previous, force, pose)
+            if self.rate_gain < 1:
+                rates = slice(transition.config.pose_dim, 2 * transition.config.pose_dim)
+                state[:, rates] = torch.lerp(previous[:, rates], state[:, rates], self.rate_gain)
         output.SetFromVector(state[0].numpy().astype(float))
 
     def _update(self, context, discrete_state):
@@ -183,15 +195,22 @@ def encode_goal(model, state: np.ndarray) -> torch.Tensor:
 
 
 LEARNED_MPPI = MPPIConfig(
-    samples=20000, horizon=8, temperature=0.05, noise_sigma=0.6 * MAX_FORCE,
+    samples=20000, horizon=30, temperature=0.1, noise_sigma=0.6 * MAX_FORCE,
     control_min=-MAX_FORCE, control_max=MAX_FORCE, normalize_costs=True,
 )  # fmt: skip
-"""The thesis's 20000 x 8 rollouts for the learned models."""
+"""The thesis's 20000 rollouts for the learned models, over the ground truth's 30 steps:
+the thesis's 8 (0.16 s) are too short for our cart-pole, on which even ground-truth MPPI
+on the true state does not balance with horizons of 8-20 steps (README, Cart-pole)."""
+LEARNED_RATE_GAIN = 0.5
+"""The learned models' `PoseStateEstimator.rate_gain`."""
 
 
-def learned_controller(model, config: MPPIConfig = LEARNED_MPPI, seed: int = 0):
+def learned_controller(
+    model, config: MPPIConfig = LEARNED_MPPI, seed: int = 0, rate_gain: float = LEARNED_RATE_GAIN
+):
     """MPPI in the model's pose space towards the encoded upright goal image, and the
-    observer that feeds it (for CartPoleLoop(..., observer=..., cameras=True))."""
+    observer that feeds it (for CartPoleLoop(..., observer=..., cameras=True)), its pose
+    rate low-passed by `rate_gain` (PoseStateEstimator)."""
     from diagrams.cartpole import upright_state
     from learned_systems.dynamics_nets import pose_space_rollout
 
@@ -201,7 +220,7 @@ def learned_controller(model, config: MPPIConfig = LEARNED_MPPI, seed: int = 0):
 
     def observer(builder, station):
         shape = tuple(station.GetOutputPort("camera0.point_cloud").Allocate().get_value().shape[1:])
-        estimator = builder.AddSystem(PoseStateEstimator(model, shape))
+        estimator = builder.AddSystem(PoseStateEstimator(model, shape, rate_gain))
         builder.Connect(
             station.GetOutputPort("camera0.point_cloud"), estimator.GetInputPort("point_cloud")
         )

@@ -36,6 +36,7 @@ from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_c
 from learned_systems.cartpole_control import (
     GROUND_TRUTH_MPPI,
     LEARNED_MPPI,
+    LEARNED_RATE_GAIN,
     CartPoleLoop,
     ground_truth_controller,
     learned_controller,
@@ -83,11 +84,27 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument("--learned-samples", type=int, default=LEARNED_MPPI.samples)
     parser.add_argument("--learned-horizon", type=int, default=LEARNED_MPPI.horizon)
+    parser.add_argument(
+        "--learned-temperature",
+        type=float,
+        default=LEARNED_MPPI.temperature,
+        help="the learned models' MPPI temperature, a fraction of the costs' spread",
+    )
+    parser.add_argument(
+        "--rate-gain",
+        type=float,
+        default=LEARNED_RATE_GAIN,
+        help="low-pass gain in (0, 1] of the learned models' differenced pose rate (1: none)",
+    )
     parser.add_argument("--meshcat", action="store_true")
     parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
     args = parser.parse_args(argv)
     if args.runs < 1 or args.steps < 1 or args.samples < 1 or args.horizon < 1:
         parser.error("--runs, --steps, --samples and --horizon must be at least 1")
+    if args.temperature <= 0 or args.learned_temperature <= 0:
+        parser.error("--temperature and --learned-temperature must be positive")
+    if not 0 < args.rate_gain <= 1:
+        parser.error(f"--rate-gain must be in (0, 1], not {args.rate_gain}")
     for model in ("linear", "recurrent"):
         path = getattr(args, f"{model}_checkpoint")
         if model in args.model and not path.exists():
@@ -176,7 +193,10 @@ def main(argv=None) -> int:
             temperature=args.temperature,
         ),
         "linear": dc.replace(
-            LEARNED_MPPI, samples=args.learned_samples, horizon=args.learned_horizon
+            LEARNED_MPPI,
+            samples=args.learned_samples,
+            horizon=args.learned_horizon,
+            temperature=args.learned_temperature,
         ),
     }
     configs["recurrent"] = configs["linear"]
@@ -192,7 +212,9 @@ def main(argv=None) -> int:
             if model == "ground_truth":
                 controller, observer = ground_truth_controller(config, seed), None
             else:
-                controller, observer = learned_controller(networks[model], config, seed)
+                controller, observer = learned_controller(
+                    networks[model], config, seed, args.rate_gain
+                )
             loop = CartPoleLoop(
                 controller, observer, cameras=observer is not None, log_path=log, meshcat=meshcat
             )

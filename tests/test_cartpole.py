@@ -444,9 +444,11 @@ def test_transition_pose_loss_is_the_consistency_value_with_the_gradient_reverse
 
 def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_data):
     """The Fig. 3.12 check on the shipped Linear Dynamics-Net, on freshly generated
-    sequences: one learned pose dimension alone follows the true cart position (|r| > 0.95;
-    0.995-0.998 on data seeds 0-2), another the cosine of the pole angle (|r| > 0.9;
-    0.965-0.989; the model shipped before its pole had a mask of its own: 0.3-0.6)."""
+    sequences: one learned pose dimension alone follows the true cart position (|r| > 0.98;
+    0.999-1.000 on data seeds 0-2), another the cosine of the pole angle and another its
+    sine (|r| > 0.95; 0.992-0.999 and 0.996-0.998; the model shipped until 2026-12-17:
+    0.965-0.989 for the cosine, the one before it, whose pole had no mask of its own,
+    0.3-0.6)."""
     from learned_systems.datasets import Sequences
     from learned_systems.dynamics_nets import (
         SHIPPED_DYNAMICS_NET,
@@ -456,8 +458,9 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
 
     model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
     fit = pose_space_fit(model, Sequences(cartpole_data, "all"))
-    assert fit["cart_x"]["best_corr"] > 0.95
-    assert fit["pole_cos"]["best_corr"] > 0.9
+    assert fit["cart_x"]["best_corr"] > 0.98
+    assert fit["pole_cos"]["best_corr"] > 0.95
+    assert fit["pole_sin"]["best_corr"] > 0.95
 
 
 def test_shipped_recurrent_dynamics_net_is_the_linear_ones_encoder_with_a_gru():
@@ -479,10 +482,12 @@ def test_shipped_recurrent_dynamics_net_is_the_linear_ones_encoder_with_a_gru():
         assert torch.equal(value, shared[name]), name
 
 
-def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on():
+@pytest.mark.parametrize("rate_gain", [1.0, 0.5])
+def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(rate_gain):
     """At each control update a controller reads the encoding of the frame of the true
     state that the ground-truth controller reads, and the rate from the frame before
-    (at rest on the first): no frame of lag."""
+    (at rest on the first): no frame of lag; with rate_gain g the rate is the low-passed
+    difference v_k = (1 - g) v_{k-1} + g (p_k - p_{k-1}) / alpha."""
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
     from learned_systems.cartpole_control import PoseStateEstimator, encode_goal
@@ -507,7 +512,7 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on():
     station = builder.AddSystem(make_cartpole_station())
     cloud = station.GetOutputPort("camera0.point_cloud")
     estimator = builder.AddSystem(
-        PoseStateEstimator(model, tuple(cloud.Allocate().get_value().shape[1:]))
+        PoseStateEstimator(model, tuple(cloud.Allocate().get_value().shape[1:]), rate_gain)
     )
     recorder = builder.AddSystem(Recorder(model.transition.state_dim))
     builder.Connect(cloud, estimator.GetInputPort("point_cloud"))
@@ -521,13 +526,16 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on():
     simulator.AdvanceTo(3.5 * DT)
     p_dim, alpha = model.transition.config.pose_dim, model.config.alpha
     assert len(recorder.seen) == 4
-    poses = []
+    poses, rate = [], np.zeros(p_dim)
     for k, (estimate, true_state) in enumerate(recorder.seen):
         poses.append(encode_goal(model, true_state).numpy())
         np.testing.assert_allclose(estimate[:p_dim], poses[-1], atol=1e-5)
-        rate = 0.0 if k == 0 else (poses[-1] - poses[-2]) / alpha
+        if k > 0:
+            rate = (1 - rate_gain) * rate + rate_gain * (poses[-1] - poses[-2]) / alpha
         np.testing.assert_allclose(estimate[p_dim:], rate, atol=1e-3)
     assert np.abs(poses[-1] - poses[0]).max() > 1e-3
+    with pytest.raises(ValueError, match="rate_gain"):
+        PoseStateEstimator(model, (4, 4), rate_gain=0.0)
 
 
 def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():

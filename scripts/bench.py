@@ -227,9 +227,9 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     Recurrent one and a Linear one with a 16-wide h_lin untrained: the time does not
     depend on the weights), the Linear one also through its `forward` instead of
     `rollout_step`, and the Linear and Recurrent ones at the learned models' default
-    20000 x 30 (`LEARNED_MPPI`). The settings take turns, one command each per round (this machine's
-    speed drifts), and each rate is 1 / the median of `repeats` rounds after one to warm
-    up."""
+    20000 x 30 (`LEARNED_MPPI`). The settings take turns, one command each per round
+    (this machine's speed drifts), and each rate is 1 / the median of `repeats` rounds
+    after one to warm up."""
     import dataclasses as dc
 
     import torch
@@ -271,11 +271,11 @@ def mppi_rates(repeats: int) -> dict[str, float]:
             forward = batched_rollout(transition, lambda s, u: (s[:, :pose_dim] ** 2).sum(-1))
             commands["linear, forward, 20000 x 8"] = (MPPI(forward, 1, mppi_config), state)
     default = dc.replace(mppi_config, samples=LEARNED_MPPI.samples, horizon=LEARNED_MPPI.horizon)
+    counts = f"{default.samples} x {default.horizon}"
     for label in ("linear transition", "recurrent transition"):
         transition = transitions[label]
         cost = pose_space_rollout(transition, torch.zeros(pose_dim))
         state = torch.zeros(transition.state_dim)
-        counts = f"{default.samples} x {default.horizon}"
         commands[f"{label}, {counts}"] = (MPPI(cost, 1, default), state)
     times = {label: [] for label in commands}
     for round_ in range(repeats + 1):

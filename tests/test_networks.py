@@ -411,7 +411,12 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     report = json.loads((out / "flow.json").read_text())
     still_error = report["flow"]["nomotion"]
     assert still_error["flow_mse_cm2"] > 0 and still_error["moving_points"] > 0
-    assert report["flow"]["se3posenet@run"] == report["flow"]["se3posenet@copy"]
+    # the same weights, the same figures: to float32 rounding, since two copies of the
+    # weights in memory may take different kernels' summation orders (seen once in CI, a
+    # relative difference of 1e-7)
+    run_flow, copy_flow = report["flow"]["se3posenet@run"], report["flow"]["se3posenet@copy"]
+    assert run_flow["moving_points"] == copy_flow["moving_points"]
+    assert run_flow == pytest.approx(copy_flow, rel=1e-6)
     assert report["timing"]["se3posenet@run"]["samples_per_s"] > 0  # from its metrics.csv
     assert len(report["rollouts"]["se3posenet@run"]["pose"]) == 3
     shares = np.array(report["masks"]["se3posenet@run"]["link_shares"])

@@ -5,7 +5,8 @@ a rollout function (any model: a learned transition batched in torch, or a simul
 and moves the nominal sequence to the cost-weighted mean of the samples:
 
     U_k = clip(U + eps_k),  eps_k ~ N(0, sigma^2),  k = 1..samples  (eps_1 = 0)
-    w_k = exp(-(S_k - min S) / temperature) / sum(...)
+    w_k = exp(-(S_k - min S) / temperature) / sum(...)   (temperature: fixed, or chosen
+                                                        for an effective sample size)
     U  <- sum_k w_k U_k;  apply U[0], shift U one step.
 
 A rollout function maps (state, controls (samples, horizon, m)) to costs (samples,).
@@ -37,6 +38,12 @@ class MPPIConfig:
     the temperature is a fraction of the spread: for models whose cost scale is unknown
     (a learned pose space)."""
 
+    effective_fraction: float | None = None
+    """When set, each command picks its temperature so that the weights' effective sample
+    size (sum w)^2 / sum w^2 is this fraction of the samples (`temperature` is then
+    unused): a rule free of the costs' scale and of their outliers, which
+    `normalize_costs` is not (its spread is set by the worst sample)."""
+
     def __post_init__(self):
         if self.samples < 1 or self.horizon < 1:
             raise ValueError("samples and horizon must be at least 1")
@@ -44,6 +51,8 @@ class MPPIConfig:
             raise ValueError("temperature and noise_sigma must be positive")
         if self.control_min >= self.control_max:
             raise ValueError("control_min must be below control_max")
+        if self.effective_fraction is not None and not 0 < self.effective_fraction <= 1:
+            raise ValueError(f"effective_fraction must be in (0, 1], not {self.effective_fraction}")
 
 
 class MPPI:
@@ -69,6 +78,7 @@ class MPPI:
         shape = (self.config.horizon, self.control_dim)
         self.nominal = torch.zeros(shape, device=self.device)
         self.last_costs: torch.Tensor | None = None
+        self.last_temperature: float | None = None
 
     @torch.no_grad()
     def command(self, state: torch.Tensor) -> torch.Tensor:
@@ -93,7 +103,11 @@ class MPPI:
         excess = costs - costs.min()
         if c.normalize_costs:
             excess = excess / excess.max().clamp_min(1e-12)
-        weights = torch.softmax(-excess / c.temperature, dim=0)
+        temperature = c.temperature
+        if c.effective_fraction is not None:
+            temperature = effective_sample_temperature(excess, c.effective_fraction * c.samples)
+        self.last_temperature = temperature
+        weights = torch.softmax(-excess / temperature, dim=0)
         # the weighted mean of the samples, inside the bounds
         self.nominal = (weights @ controls.view(c.samples, -1)).view(self.nominal.shape)
         self.last_costs = costs
@@ -133,3 +147,26 @@ def batched_rollout(
         return torch.cat(costs)
 
     return rollout
+
+
+def effective_sample_temperature(
+    excess: torch.Tensor, target: float, iterations: int = 20
+) -> float:
+    """The temperature T at which the weights exp(-excess / T) of non-negative `excess`
+    (samples,) have an effective sample size (sum w)^2 / sum w^2 of `target` (1 to the
+    number of samples), by bisection on log T between 1e-12 and 1e3 times the largest
+    excess (20 halvings: T within 0.01% of the answer, or at a bound)."""
+    largest = excess.max()
+    if largest <= 0:  # every sample alike: any temperature gives them equal weights
+        return 1.0
+    low, high = torch.log(largest * 1e-12), torch.log(largest * 1e3)
+    log_target = torch.log(torch.tensor(float(target)))
+    for _ in range(iterations):
+        middle = 0.5 * (low + high)
+        scaled = -excess / torch.exp(middle)
+        log_ess = 2 * torch.logsumexp(scaled, 0) - torch.logsumexp(2 * scaled, 0)
+        if log_ess < log_target:
+            low = middle
+        else:
+            high = middle
+    return float(torch.exp(0.5 * (low + high)))

@@ -1,5 +1,6 @@
 """MPPI on the cart-pole (thesis 3.7, Table 3.3): the controller as a Drake system, the
-ground-truth rollout model (Drake's own plant), and the closed loop with logging.
+ground-truth rollout models (Drake's own plant, one sample after another, and its exact
+step batched in torch), and the closed loop with logging.
 
 The task: swing the pole up from hanging and balance it with the cart near the centre.
 Every model is judged by the same cost on the true state (`CartPoleCost`), averaged over
@@ -22,7 +23,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from diagrams.cartpole import DT, MAX_FORCE, make_cartpole_station
 from diagrams.mcap_logging import McapFile, McapLogger, git_commit, json_stream
-from learned_systems.mppi import MPPI, MPPIConfig
+from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
 
 BALANCE_DEG = 12.0
 BALANCE_SECONDS = 2.0
@@ -86,6 +87,42 @@ class SimulatorRollouts:
                 visited[k, t] = self.plant.GetPositionsAndVelocities(self._plant_context)
         costs = self.cost(torch.from_numpy(visited), torch.from_numpy(u))
         return costs.sum(-1).float()
+
+
+class ExactCartPole:
+    """The cart-pole plant's discrete step, batched in torch: states (N, 4) = (x, θ, ẋ, θ̇)
+    and forces (N, 1) in N to the next states, for a cart of mass M with a point-mass pole
+    (m at l from the pin, no damping; θ = 0 hangs), read from the plant:
+
+        d = M + m sin²θ;  ẍ = (F + m sinθ (l θ̇² + g cosθ)) / d
+        θ̈ = −(F cosθ + m l θ̇² sinθ cosθ + (M + m) g sinθ) / (l d)
+        v' = v + DT a;  q' = q + DT v'
+
+    the plant's own semi-implicit Euler step of DT (for this contact-free plant its SAP
+    step reduces to it: a test checks the two agree to 1e-9 over 30 random steps). The
+    forces are not saturated here (MPPI's samples are clipped to the bounds already)."""
+
+    def __init__(self):
+        plant = make_cartpole_station(cameras=False).GetSubsystemByName("plant")
+        self.cart_mass = plant.GetBodyByName("Cart").default_mass()
+        self.pole_mass = plant.GetBodyByName("Pole").default_mass()
+        pin = plant.GetJointByName("PolePin").frame_on_child().GetFixedPoseInBodyFrame()
+        self.pole_length = float(np.linalg.norm(pin.translation()))
+        self.gravity = float(-plant.gravity_field().gravity_vector()[2])
+
+    def __call__(self, states: torch.Tensor, forces: torch.Tensor) -> torch.Tensor:
+        M, m, g = self.cart_mass, self.pole_mass, self.gravity
+        length = self.pole_length
+        x, theta, xdot, thetadot = states.unbind(-1)
+        force = forces[..., 0]
+        sin, cos = torch.sin(theta), torch.cos(theta)
+        d = M + m * sin**2
+        xddot = (force + m * sin * (length * thetadot**2 + g * cos)) / d
+        thetaddot = -(force * cos + m * length * thetadot**2 * sin * cos + (M + m) * g * sin) / (
+            length * d
+        )
+        xdot, thetadot = xdot + DT * xddot, thetadot + DT * thetaddot
+        return torch.stack([x + DT * xdot, theta + DT * thetadot, xdot, thetadot], dim=-1)
 
 
 class MPPIController(LeafSystem):
@@ -199,8 +236,10 @@ LEARNED_MPPI = MPPIConfig(
     control_min=-MAX_FORCE, control_max=MAX_FORCE, normalize_costs=True,
 )  # fmt: skip
 """The thesis's 20000 rollouts for the learned models, over the ground truth's 30 steps:
-the thesis's 8 (0.16 s) are too short for our cart-pole, on which even ground-truth MPPI
-on the true state does not balance with horizons of 8-20 steps (README, Cart-pole)."""
+the thesis's 8 (0.16 s) are too short for our cart-pole, on which even MPPI on the exact
+model does not balance with horizons of 8-20 steps (README, Cart-pole). The temperature
+is the one at which the shipped Linear model balanced best; on the exact model it does
+not balance (`EXACT_MPPI`'s rule does), nor does the Linear model at that rule."""
 LEARNED_RATE_GAIN = 0.5
 """The learned models' `PoseStateEstimator.rate_gain`."""
 
@@ -266,6 +305,22 @@ class CartPoleResult:
 def ground_truth_controller(config: MPPIConfig = GROUND_TRUTH_MPPI, seed: int = 0):
     cost = CartPoleCost()
     return MPPIController(MPPI(SimulatorRollouts(cost), 1, config, seed=seed), 4)
+
+
+EXACT_MPPI = MPPIConfig(
+    samples=20000, horizon=30, noise_sigma=0.6 * MAX_FORCE,
+    control_min=-MAX_FORCE, control_max=MAX_FORCE, effective_fraction=0.1,
+)  # fmt: skip
+"""The exact model at the learned models' counts, its temperature set for an effective
+sample size of 10% of the samples: on it the learned models' own setting (temperature 0.1
+of the costs' spread) does not balance the pole (README, Cart-pole)."""
+
+
+def exact_controller(config: MPPIConfig = EXACT_MPPI, seed: int = 0):
+    """MPPI on the true state with `ExactCartPole` rollouts, batched: the ground truth at
+    the learned models' sample counts."""
+    rollout = batched_rollout(ExactCartPole(), CartPoleCost())
+    return MPPIController(MPPI(rollout, 1, config, seed=seed), 4)
 
 
 class CartPoleLoop:

@@ -9,7 +9,8 @@ with one and two worker processes, the visuomotor control loop's rate for pose-s
 control (SE3-Pose-Nets, Algorithm 2) against observation-space control (SE3-Nets,
 Algorithm 1), the Sawyer tabletop's environment steps per second (and x real time)
 without cameras, with both 64x64 cameras, and with two environment processes, the
-cart-pole MPPI's command rate with the simulator against Dynamics-Nets' transitions, and
+cart-pole MPPI's command rate with the simulator and its exact batched step against
+Dynamics-Nets' transitions, and
 the IVG learner's updates per second (paper and cpu configurations, and what each
 reduction buys) and its actors' environment steps per second.
 `--sections` picks some of them.
@@ -222,7 +223,9 @@ def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
 
 def mppi_rates(repeats: int) -> dict[str, float]:
     """MPPI commands per second on the cart-pole: the simulator as the model at the
-    thesis's 50 x 20 rollouts (and our 50 x 30), and Dynamics-Nets' transitions at
+    thesis's 50 x 20 rollouts (and our 50 x 30), its exact step batched in torch
+    (`ExactCartPole`, `EXACT_MPPI`: its temperature by effective sample size) at 20000 x 8
+    and x 30, and Dynamics-Nets' transitions at
     20000 x 8, of the shipped checkpoint's sizes (the Linear one the shipped weights, the
     Recurrent one and a Linear one with a 16-wide h_lin untrained: the time does not
     depend on the weights), the Linear one also through its `forward` instead of
@@ -235,9 +238,11 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     import torch
 
     from learned_systems.cartpole_control import (
+        EXACT_MPPI,
         GROUND_TRUTH_MPPI,
         LEARNED_MPPI,
         CartPoleCost,
+        ExactCartPole,
         SimulatorRollouts,
     )
     from learned_systems.dynamics_nets import (
@@ -253,6 +258,11 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     for horizon in (20, 30):
         config = dc.replace(GROUND_TRUTH_MPPI, horizon=horizon)
         commands[f"simulator, 50 x {horizon}"] = (MPPI(simulator, 1, config), torch.zeros(4))
+    exact = batched_rollout(ExactCartPole(), CartPoleCost())
+    for horizon in (8, 30):
+        config = dc.replace(EXACT_MPPI, horizon=horizon)
+        label = f"exact model, {config.samples} x {horizon}"
+        commands[label] = (MPPI(exact, 1, config), torch.zeros(4))
     shipped = load_dynamics_net(SHIPPED_DYNAMICS_NET).transition
     config = shipped.config
     pose_dim = config.pose_dim

@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """Swing up and balance the cart-pole with MPPI (thesis 3.7, Table 3.3), the rollouts on a
-model: `ground_truth` simulates Drake's own cart-pole plant on the true state; `linear` and
+model: `ground_truth` simulates Drake's own cart-pole plant on the true state; `exact`
+steps the plant's equations batched in torch (the same states, at the learned models'
+sample counts; not in the thesis); `linear` and
 `recurrent` roll out a trained Dynamics-Net (scripts/train_dynamics.py) in its learned
 pose space, fed from the camera alone, towards the encoded image of the balanced pole.
 
@@ -34,10 +36,12 @@ from tqdm import tqdm
 from diagrams.cartpole import DT, upright_state
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.cartpole_control import (
+    EXACT_MPPI,
     GROUND_TRUTH_MPPI,
     LEARNED_MPPI,
     LEARNED_RATE_GAIN,
     CartPoleLoop,
+    exact_controller,
     ground_truth_controller,
     learned_controller,
 )
@@ -48,9 +52,10 @@ from learned_systems.dynamics_nets import (
     load_dynamics_net,
 )
 
-MODELS = ("ground_truth", "linear", "recurrent")
+MODELS = ("ground_truth", "exact", "linear", "recurrent")
 THESIS = {
     "ground_truth": "50 x 20, loss -0.58, 4 Hz",
+    "exact": "(not in the thesis)",
     "linear": "20000 x 8, 0.37, 36 Hz",
     "recurrent": "20000 x 8, 0.43, 11 Hz",
 }
@@ -70,6 +75,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--samples", type=int, default=GROUND_TRUTH_MPPI.samples)
     parser.add_argument("--horizon", type=int, default=GROUND_TRUTH_MPPI.horizon)
     parser.add_argument("--temperature", type=float, default=GROUND_TRUTH_MPPI.temperature)
+    parser.add_argument("--exact-samples", type=int, default=EXACT_MPPI.samples)
+    parser.add_argument("--exact-horizon", type=int, default=EXACT_MPPI.horizon)
+    parser.add_argument(
+        "--effective-fraction",
+        type=float,
+        default=EXACT_MPPI.effective_fraction,
+        help="the exact model's temperature rule: an effective sample size of this fraction "
+        "of the samples",
+    )
     parser.add_argument(
         "--linear-checkpoint",
         type=Path,
@@ -99,8 +113,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--meshcat", action="store_true")
     parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
     args = parser.parse_args(argv)
-    if args.runs < 1 or args.steps < 1 or args.samples < 1 or args.horizon < 1:
-        parser.error("--runs, --steps, --samples and --horizon must be at least 1")
+    counts = (args.runs, args.steps, args.samples, args.horizon, args.exact_samples)
+    if min(counts + (args.exact_horizon,)) < 1:
+        parser.error(
+            "--runs, --steps, --samples, --horizon, --exact-samples and --exact-horizon "
+            "must be at least 1"
+        )
+    if not 0 < args.effective_fraction <= 1:
+        parser.error(f"--effective-fraction must be in (0, 1], not {args.effective_fraction}")
     if args.temperature <= 0 or args.learned_temperature <= 0:
         parser.error("--temperature and --learned-temperature must be positive")
     if not 0 < args.rate_gain <= 1:
@@ -200,6 +220,12 @@ def main(argv=None) -> int:
         ),
     }
     configs["recurrent"] = configs["linear"]
+    configs["exact"] = dc.replace(
+        EXACT_MPPI,
+        samples=args.exact_samples,
+        horizon=args.exact_horizon,
+        effective_fraction=args.effective_fraction,
+    )
     if args.log is not None:
         write_run_config(args.log, args, mppi={m: dc.asdict(configs[m]) for m in args.model})
     results, trajectories, rows = {}, {}, []
@@ -211,6 +237,8 @@ def main(argv=None) -> int:
             config = configs[model]
             if model == "ground_truth":
                 controller, observer = ground_truth_controller(config, seed), None
+            elif model == "exact":
+                controller, observer = exact_controller(config, seed), None
             else:
                 controller, observer = learned_controller(
                     networks[model], config, seed, args.rate_gain

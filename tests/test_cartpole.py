@@ -11,8 +11,15 @@ import torch
 from pydrake.systems.analysis import Simulator
 
 from diagrams.cartpole import DT, MAX_FORCE, make_cartpole_station, upright_state
-from learned_systems.cartpole_control import CartPoleCost, CartPoleLoop, ground_truth_controller
-from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
+from learned_systems.cartpole_control import (
+    EXACT_MPPI,
+    CartPoleCost,
+    CartPoleLoop,
+    ExactCartPole,
+    exact_controller,
+    ground_truth_controller,
+)
+from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout, effective_sample_temperature
 
 CART_MASS, POLE_MASS, POLE_LENGTH, G = 10.0, 1.0, 0.5, 9.81
 
@@ -72,7 +79,10 @@ def test_cost_is_zero_balanced_at_the_centre_and_highest_hanging():
     assert down.item() == pytest.approx(2 * cost.upright)
 
 
-def test_mppi_drives_a_double_integrator_to_its_goal():
+@pytest.mark.parametrize(
+    "temperature", [{"temperature": 0.1}, {"effective_fraction": 0.05}], ids=["fixed", "ess"]
+)
+def test_mppi_drives_a_double_integrator_to_its_goal(temperature):
     dt = 0.1
 
     def dynamics(x, u):
@@ -82,12 +92,28 @@ def test_mppi_drives_a_double_integrator_to_its_goal():
     def cost(x, u):
         return (x[:, 0] - 1.0) ** 2 + 0.1 * x[:, 1] ** 2 + 0.01 * u[:, 0] ** 2
 
-    config = MPPIConfig(samples=256, horizon=15, temperature=0.1, noise_sigma=0.5)
+    config = MPPIConfig(samples=256, horizon=15, noise_sigma=0.5, **temperature)
     mppi = MPPI(batched_rollout(dynamics, cost), 1, config)
     x = torch.zeros(2)
     for _ in range(60):
         x = dynamics(x[None], mppi.command(x)[None])[0]
     assert x[0].item() == pytest.approx(1.0, abs=0.02) and abs(x[1].item()) < 0.05
+
+
+def test_effective_sample_temperature_gives_the_asked_effective_sample_size():
+    """(sum w)^2 / sum w^2 of w = exp(-excess / T) at the returned T is the target, for
+    targets from almost one sample to almost all; equal costs get any T (equal weights);
+    and MPPI records the temperature it used."""
+    excess = torch.rand(1000, generator=torch.Generator().manual_seed(0)) ** 2 * 50.0
+    for target in (1.5, 10.0, 100.0, 900.0):
+        weights = torch.softmax(-excess / effective_sample_temperature(excess, target), 0)
+        assert (1 / (weights**2).sum()).item() == pytest.approx(target, rel=0.01)
+    assert effective_sample_temperature(torch.zeros(5), 2.0) > 0
+    config = MPPIConfig(samples=1000, horizon=1, effective_fraction=0.1)
+    mppi = MPPI(lambda state, controls: 50.0 * controls[:, 0, 0] ** 2, 1, config)
+    mppi.command(torch.zeros(1))
+    weights = torch.softmax(-(mppi.last_costs - mppi.last_costs.min()) / mppi.last_temperature, 0)
+    assert (1 / (weights**2).sum()).item() == pytest.approx(100.0, rel=0.01)
 
 
 def test_batched_rollout_in_chunks_equals_all_at_once():
@@ -118,6 +144,9 @@ def test_mppi_rejects_bad_settings_and_bad_rollouts():
         MPPIConfig(temperature=0.0)
     with pytest.raises(ValueError, match="below"):
         MPPIConfig(control_min=1.0, control_max=1.0)
+    for fraction in (0.0, 1.5):
+        with pytest.raises(ValueError, match="effective_fraction"):
+            MPPIConfig(effective_fraction=fraction)
     mppi = MPPI(lambda state, controls: torch.zeros(3), 1, MPPIConfig(samples=8, horizon=2))
     with pytest.raises(ValueError, match=r"\(8,\)"):
         mppi.command(torch.zeros(2))
@@ -132,6 +161,48 @@ def test_ground_truth_mppi_keeps_the_pole_up_from_near_upright():
     result = loop.run(start, steps=120)
     assert result.balanced
     assert abs(result.states[-1, 0]) < 0.5
+    assert result.average_cost < 0.2
+
+
+def test_exact_cartpole_reads_the_plant_and_steps_as_it_does(station):
+    """The batched equations, with the masses, pole length and gravity read from the plant
+    (those of the SDF), follow the plant's own discrete steps over 30 random forces from
+    random states to float64 rounding, all eight starts in one batch."""
+    exact = ExactCartPole()
+    assert (exact.cart_mass, exact.pole_mass) == (CART_MASS, POLE_MASS)
+    assert (exact.pole_length, exact.gravity) == pytest.approx((POLE_LENGTH, G))
+    rng = np.random.default_rng(0)
+    starts = np.c_[
+        rng.uniform(-0.5, 0.5, 8), rng.uniform(0, 2 * np.pi, 8), rng.uniform(-2, 2, (8, 2))
+    ]
+    forces = rng.uniform(-MAX_FORCE, MAX_FORCE, (8, 30))
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    plant = station.GetSubsystemByName("plant")
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    states = torch.from_numpy(starts)
+    for k in range(30):
+        states = exact(states, torch.from_numpy(forces[:, k : k + 1]))
+    for start, force, predicted in zip(starts, forces, states.numpy(), strict=True):
+        context.SetTime(0.0)
+        plant.SetPositionsAndVelocities(plant_context, start)
+        simulator.Initialize()
+        for k, f in enumerate(force):
+            station.GetInputPort("force").FixValue(context, [f])
+            simulator.AdvanceTo((k + 1) * DT)
+        np.testing.assert_allclose(
+            plant.GetPositionsAndVelocities(plant_context), predicted, atol=1e-9
+        )
+
+
+def test_exact_mppi_keeps_the_pole_up_from_near_upright():
+    """MPPI on the exact model, 2000 x 30 rollouts at an effective sample size of 10%,
+    balances the plant from 8.6 degrees off, the cart kept within half a metre."""
+    loop = CartPoleLoop(exact_controller(dc.replace(EXACT_MPPI, samples=2000)))
+    start = upright_state() + np.array([0.0, 0.15, 0.0, 0.0])
+    result = loop.run(start, steps=120)
+    assert result.balanced
+    assert np.abs(result.states[:, 0]).max() < 0.5
     assert result.average_cost < 0.2
 
 
@@ -554,7 +625,7 @@ def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
     assert len(result.compute_s) >= 5
 
 
-def test_cartpole_script_runs_ground_truth_and_refuses_a_bad_learned_checkpoint(tmp_path):
+def test_cartpole_script_runs_ground_truth_and_exact_and_refuses_bad_input(tmp_path):
     import subprocess
     import sys
     from pathlib import Path
@@ -577,10 +648,19 @@ def test_cartpole_script_runs_ground_truth_and_refuses_a_bad_learned_checkpoint(
     wrong_kind = ["--model", "recurrent", "--recurrent-checkpoint", str(SHIPPED_DYNAMICS_NET)]
     bad = subprocess.run([sys.executable, str(script), *wrong_kind], capture_output=True, text=True)
     assert bad.returncode == 2 and "holds a linear transition" in bad.stderr, bad.stderr
+    bad = [sys.executable, str(script), "--model", "exact", "--effective-fraction", "0"]
+    bad = subprocess.run(bad, capture_output=True, text=True)
+    assert bad.returncode == 2 and "--effective-fraction must be in" in bad.stderr, bad.stderr
     args = ["--steps", "10", "--samples", "8", "--horizon", "5", "--log", str(tmp_path)]
-    result = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True)
+    exact = ["--exact-samples", "64", "--exact-horizon", "6"]
+    result = subprocess.run(
+        [sys.executable, str(script), "--model", "ground_truth", "exact", *args, *exact],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stderr
-    assert "| ground_truth | 8 | 5 |" in result.stdout
+    assert "| ground_truth | 8 | 5 |" in result.stdout and "| exact | 64 | 6 |" in result.stdout
+    assert (tmp_path / "exact_0.mcap").exists()
     for name in ("config.json", "results.json", "table.md", "metrics.csv", "trajectories.png"):
         assert (tmp_path / name).exists(), name
     # the initial state and one message per control step

@@ -103,12 +103,15 @@ def test_pose_encoder_gives_poses_alone_and_their_features_decode_the_masks(name
     assert poses.shape == (8, 3, 3, 4) and masks.shape == (8, 3, 16, 16)
 
 
-@pytest.mark.parametrize("name", ["se3posenet", "se3net", "flow"])
-def test_each_network_overfits_rigid_boxes_and_masks_separate_them(name):
+# Each network's learning rate: 500 full-batch steps end chaotically (the SE3-Net at
+# 3e-3 at 22% of the motion with 2 threads, 13% with 1 on one machine), so each rate is
+# one at which the error ends at 8-15% of the motion with 1 and with 2 threads.
+@pytest.mark.parametrize("name, lr", [("se3posenet", 4e-3), ("se3net", 1e-3), ("flow", 3e-3)])
+def test_each_network_overfits_rigid_boxes_and_masks_separate_them(name, lr):
     torch.manual_seed(0)
     batch = rigid_boxes()
     model = make_model(name, dc.replace(SMALL, width=8, fc_width=64))
-    optimizer = torch.optim.Adam(model.parameters(), lr=3e-3)
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, 500)
     motion = batch["flow"].norm(dim=1)
     moving = motion > 1e-3

@@ -113,8 +113,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--meshcat", action="store_true")
     parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
     args = parser.parse_args(argv)
-    counts = (args.runs, args.steps, args.samples, args.horizon, args.exact_samples)
-    if min(counts + (args.exact_horizon,)) < 1:
+    counts = (args.runs, args.steps, args.samples, args.horizon)
+    if min(counts + (args.exact_samples, args.exact_horizon)) < 1:
         parser.error(
             "--runs, --steps, --samples, --horizon, --exact-samples and --exact-horizon "
             "must be at least 1"

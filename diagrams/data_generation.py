@@ -104,6 +104,9 @@ class DatasetConfig:
     """Cart-pole only, the near-upright sequences' forces: 'lqr' (balanced by an LQR on the
     true model, with noise on its force) or 'random' (the other sequences' random forces:
     the pole falls uncorrected, so a model can see the instability)."""
+    upright_spread: tuple[float, float, float, float] = (0.2, 0.15, 0.2, 0.3)
+    """Cart-pole only: standard deviations of the near-upright start about upright, in
+    (x m, θ rad, ẋ m/s, θ̇ rad/s)."""
 
     def validate(self) -> None:
         if self.scenario not in DATA_SCENARIOS:
@@ -120,6 +123,11 @@ class DatasetConfig:
             raise DatasetError(f"upright_fraction must be in [0, 1], not {self.upright_fraction}")
         if self.upright_forces not in ("lqr", "random"):
             raise DatasetError(f"upright_forces must be lqr or random, not {self.upright_forces!r}")
+        if len(self.upright_spread) != 4 or min(self.upright_spread) < 0:
+            raise DatasetError(
+                f"upright_spread must be 4 non-negative values (x, θ, ẋ, θ̇), not "
+                f"{self.upright_spread}"
+            )
 
 
 def sequence_rng(seed: int, index: int, stream: int = 0) -> np.random.Generator:
@@ -573,9 +581,9 @@ class CartPoleGenerator:
     """Cart-pole sequences (thesis 3.7.2): a random initial state (cart x in +-0.6 m, any
     pole angle, x' in +-1 m/s, pole rate in +-4 rad/s) and random forces, uniform in
     +-MAX_FORCE, each held 1-5 steps; or, for `upright_fraction` of them, a state near
-    upright, balanced by an LQR on the true model with noise on its force
-    (`upright_forces='lqr'`) or left to fall under the random forces ('random'). The
-    control of frame n is the force applied from frame n to n + 1 (N)."""
+    upright (normal about it, `upright_spread`), balanced by an LQR on the true model with
+    noise on its force (`upright_forces='lqr'`) or left to fall under the random forces
+    ('random'). The control of frame n is the force applied from frame n to n + 1 (N)."""
 
     def __init__(self, config: DatasetConfig):
         from diagrams.cartpole import MAX_FORCE, make_cartpole_station, upright_state
@@ -613,7 +621,7 @@ class CartPoleGenerator:
         upright = rng.uniform() < self.config.upright_fraction
         balancing = upright and self.config.upright_forces == "lqr"
         if upright:
-            x0 = self.upright + rng.normal(0, [0.2, 0.15, 0.2, 0.3])
+            x0 = self.upright + rng.normal(0, self.config.upright_spread)
         else:
             x0 = rng.uniform([-0.6, -np.pi, -1.0, -4.0], [0.6, np.pi, 1.0, 4.0])
         self.context.SetTime(0.0)

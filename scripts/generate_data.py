@@ -82,6 +82,14 @@ def parse_args(argv=None):
         "random forces",
     )
     parser.add_argument(
+        "--upright-spread",
+        type=float,
+        nargs=4,
+        metavar=("X", "THETA", "XDOT", "THETADOT"),
+        default=DatasetConfig.upright_spread,
+        help="cart-pole: standard deviations of the near-upright start (m, rad, m/s, rad/s)",
+    )
+    parser.add_argument(
         "--stats-pairs",
         type=int,
         default=200,
@@ -128,6 +136,7 @@ def main(argv=None) -> int:
         motion=ArmMotionConfig(kind=args.motion, joint_range=args.joint_range),
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,
+        upright_spread=tuple(args.upright_spread),
     )
     start = time.perf_counter()
     try:

@@ -244,13 +244,21 @@ def test_near_upright_sequences_are_balanced_or_left_to_fall(tmp_path):
         held = np.diff(np.flatnonzero(np.diff(down["commands"][:, 0])))  # run lengths
         assert np.all((held >= 1) & (held <= 5))
     assert np.mean([lean(s)[-1] for s in falling]) > 2 * np.mean([lean(s)[-1] for s in balanced])
+    still = make_generator(
+        DatasetConfig(scenario="cartpole", frames_per_sequence=3, upright_fraction=1.0,
+                      upright_spread=(0.0, 0.0, 0.0, 0.0))
+    ).sequence(0)  # fmt: skip
+    assert np.array_equal(still["joint_positions"][0], [0.0, np.pi])
+    assert np.array_equal(still["joint_velocities"][0], [0.0, 0.0])
     with pytest.raises(DatasetError, match="upright_forces"):
         DatasetConfig(scenario="cartpole", upright_forces="pid").validate()
+    with pytest.raises(DatasetError, match="upright_spread"):
+        DatasetConfig(scenario="cartpole", upright_spread=(0.1, -0.1, 0.1, 0.1)).validate()
     # a set written before these settings existed extends with their defaults
     config = DatasetConfig(scenario="cartpole", frames_per_sequence=5, k=1, fps=50.0)
     generate_dataset(config, tmp_path, frames=5, progress=False)
     meta = json.loads((tmp_path / "meta.json").read_text())
-    for key in ("upright_fraction", "upright_forces"):
+    for key in ("upright_fraction", "upright_forces", "upright_spread"):
         del meta["generator"][key]
     (tmp_path / "meta.json").write_text(json.dumps(meta))
     assert generate_dataset(config, tmp_path, frames=10, progress=False).num_frames == 10

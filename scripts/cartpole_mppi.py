@@ -36,10 +36,12 @@ from tqdm import tqdm
 from diagrams.cartpole import DT, upright_state
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.cartpole_control import (
+    BALANCE_DEG,
     EXACT_MPPI,
     GROUND_TRUTH_MPPI,
     LEARNED_MPPI,
     LEARNED_RATE_GAIN,
+    RAIL,
     CartPoleLoop,
     exact_controller,
     ground_truth_controller,
@@ -174,24 +176,33 @@ def table(results: dict, args) -> str:
 
 
 def plot(trajectories: dict, path: Path) -> None:
+    """Pole angle from upright, cart position and velocity over time: one colour per
+    model, one line per seed; dashed, the balance test's bounds
+    (`BALANCE_DEG`, `RAIL`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
-    for (model, seed), states in trajectories.items():
+    models = list(dict.fromkeys(model for model, _ in trajectories))
+    colours = {model: f"C{i}" for i, model in enumerate(models)}
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    labelled = set()
+    for (model, _seed), states in trajectories.items():
         t = np.arange(1, len(states) + 1) * DT
         off = np.degrees((states[:, 1] - np.pi + np.pi) % (2 * np.pi) - np.pi)
-        axes[0].plot(t, off, lw=1, label=f"{model} seed {seed}")
-        axes[1].plot(t, states[:, 0], lw=1)
-    for states in trajectories.values():
-        axes[2].plot(np.arange(1, len(states) + 1) * DT, states[:, 2], lw=1)
+        label = None if model in labelled else model
+        labelled.add(model)
+        for axis, values in zip(axes, (off, states[:, 0], states[:, 2]), strict=True):
+            axis.plot(t, values, lw=1, alpha=0.8, color=colours[model], label=label)
+    for axis, bound in ((axes[0], BALANCE_DEG), (axes[1], RAIL)):
+        for sign in (-1, 1):
+            axis.axhline(sign * bound, color="0.5", lw=0.8, ls="--")
     axes[0].set_ylabel("pole from upright (deg)")
     axes[1].set_ylabel("cart x (m)")
     axes[2].set_ylabel("cart velocity (m/s)")
     axes[2].set_xlabel("time (s)")
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -226,9 +226,9 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     thesis's 50 x 20 rollouts (and our 50 x 30), its exact step batched in torch
     (`ExactCartPole`, `EXACT_MPPI`: its temperature by effective sample size) at 20000 x 8
     and x 30, and Dynamics-Nets' transitions at
-    20000 x 8, of the shipped checkpoint's sizes (the Linear one the shipped weights, the
-    Recurrent one and a Linear one with a 16-wide h_lin untrained: the time does not
-    depend on the weights), the Linear one also through its `forward` instead of
+    20000 x 8 (the shipped Linear and Recurrent ones, and a Linear one with the 32-wide
+    h_lin shipped until 2026-12-17, untrained: the time does not depend on the weights),
+    the shipped Linear one also through its `forward` instead of
     `rollout_step`, and the Linear and Recurrent ones at the learned models' default
     20000 x 30 (`LEARNED_MPPI`). The settings take turns, one command each per round
     (this machine's speed drifts), and each rate is 1 / the median of `repeats` rounds
@@ -247,6 +247,7 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     )
     from learned_systems.dynamics_nets import (
         SHIPPED_DYNAMICS_NET,
+        SHIPPED_RECURRENT_DYNAMICS_NET,
         load_dynamics_net,
         make_transition,
         pose_space_rollout,
@@ -267,11 +268,10 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     config = shipped.config
     pose_dim = config.pose_dim
     mppi_config = dc.replace(GROUND_TRUTH_MPPI, samples=20000, horizon=8)
-    narrow = dc.replace(config, hidden=16)
     transitions = {
         "linear transition": shipped,
-        "linear, 16 wide": make_transition("linear", narrow),
-        "recurrent transition": make_transition("recurrent", config),
+        "linear, 32 wide": make_transition("linear", dc.replace(config, hidden=32)),
+        "recurrent transition": load_dynamics_net(SHIPPED_RECURRENT_DYNAMICS_NET).transition,
     }
     for label, transition in transitions.items():
         state = torch.zeros(transition.state_dim)

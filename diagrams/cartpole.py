@@ -84,3 +84,8 @@ def colour_bodies(plant: MultibodyPlant, scene_graph, colours: dict[str, Rgba]) 
 def upright_state(cart: float = 0.0) -> np.ndarray:
     """The balanced state: pole up, at rest, cart at `cart` (m)."""
     return np.array([cart, np.pi, 0.0, 0.0])
+
+
+def angle_from_upright(theta):
+    """The pole angle θ (rad, 0 hanging) as its signed offset from upright, in [-π, π)."""
+    return theta % (2 * np.pi) - np.pi

@@ -614,7 +614,7 @@ class CartPoleGenerator:
         )  # fmt: skip
 
     def sequence(self, index: int) -> dict[str, np.ndarray]:
-        from diagrams.cartpole import DT
+        from diagrams.cartpole import DT, angle_from_upright
 
         rng = sequence_rng(self.config.seed, index)
         n = self.config.frames_per_sequence
@@ -633,7 +633,7 @@ class CartPoleGenerator:
             x = states[-1]
             if balancing:
                 error = x - self.upright
-                error[1] = (error[1] + np.pi) % (2 * np.pi) - np.pi
+                error[1] = angle_from_upright(x[1])
                 force = float(-(self.lqr_gain @ error)[0] + rng.normal(0, 0.1 * self.max_force))
             elif hold == 0:
                 force, hold = rng.uniform(-self.max_force, self.max_force), int(rng.integers(1, 6))

@@ -21,7 +21,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from diagrams.cartpole import DT, MAX_FORCE, make_cartpole_station
+from diagrams.cartpole import DT, MAX_FORCE, angle_from_upright, make_cartpole_station
 from diagrams.mcap_logging import McapFile, McapLogger, git_commit, json_stream
 from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
 
@@ -285,7 +285,7 @@ class CartPoleResult:
         """Pole within BALANCE_DEG of upright for the last BALANCE_SECONDS, cart on the
         rail throughout."""
         tail = self.states[-int(round(BALANCE_SECONDS / DT)) :]
-        off = np.degrees(np.abs((tail[:, 1] - np.pi + np.pi) % (2 * np.pi) - np.pi))
+        off = np.degrees(np.abs(angle_from_upright(tail[:, 1])))
         return bool(np.all(off < BALANCE_DEG) and np.all(np.abs(self.states[:, 0]) < RAIL))
 
     @property

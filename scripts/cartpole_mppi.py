@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from diagrams.cartpole import DT, upright_state
+from diagrams.cartpole import DT, angle_from_upright, upright_state
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.cartpole_control import (
     BALANCE_DEG,
@@ -190,7 +190,7 @@ def plot(trajectories: dict, path: Path) -> None:
     labelled = set()
     for (model, _seed), states in trajectories.items():
         t = np.arange(1, len(states) + 1) * DT
-        off = np.degrees((states[:, 1] - np.pi + np.pi) % (2 * np.pi) - np.pi)
+        off = np.degrees(angle_from_upright(states[:, 1]))
         label = None if model in labelled else model
         labelled.add(model)
         for axis, values in zip(axes, (off, states[:, 0], states[:, 2]), strict=True):

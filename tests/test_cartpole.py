@@ -10,7 +10,13 @@ import pytest
 import torch
 from pydrake.systems.analysis import Simulator
 
-from diagrams.cartpole import DT, MAX_FORCE, make_cartpole_station, upright_state
+from diagrams.cartpole import (
+    DT,
+    MAX_FORCE,
+    angle_from_upright,
+    make_cartpole_station,
+    upright_state,
+)
 from learned_systems.cartpole_control import (
     EXACT_MPPI,
     CartPoleCost,
@@ -77,6 +83,12 @@ def test_cost_is_zero_balanced_at_the_centre_and_highest_hanging():
     down = cost(torch.tensor([[0.0, 0.0, 0.0, 0.0]]), torch.zeros(1, 1))
     assert up.item() == pytest.approx(0.0, abs=1e-12)
     assert down.item() == pytest.approx(2 * cost.upright)
+
+
+def test_angle_from_upright_is_signed_and_wraps_whole_turns():
+    theta = np.pi + np.array([0.0, 0.1, -0.1, 2 * np.pi + 0.1, -4 * np.pi - 0.1])
+    assert np.allclose(angle_from_upright(theta), [0.0, 0.1, -0.1, 0.1, -0.1])
+    assert angle_from_upright(0.0) == pytest.approx(-np.pi)  # hanging
 
 
 @pytest.mark.parametrize(

@@ -209,14 +209,25 @@ def preload_pairs(
     progress: bool = True,
     keys: tuple[str, ...] = BATCH_KEYS,
 ) -> dict:
-    """Every pair (or the first `limit`) as stacked tensors of `keys` (labels as uint8)."""
-    subset = torch.utils.data.Subset(data, range(min(limit, len(data)) if limit else len(data)))
-    loader = torch.utils.data.DataLoader(subset, batch_size=64, num_workers=workers)
-    parts = {key: [] for key in keys}
+    """Every pair (or the first `limit`) as stacked tensors of `keys` (labels as uint8),
+    filled in place: the peak memory is the result's (at 120x160 the Baxter set's 16k
+    training pairs take 15 GB), not twice it."""
+    size = min(limit, len(data)) if limit else len(data)
+    if size == 0:
+        raise ValueError(f"{desc}: the data set's split holds no pairs")
+    loader = torch.utils.data.DataLoader(
+        torch.utils.data.Subset(data, range(size)), batch_size=64, num_workers=workers
+    )
+    stacked, start = {}, 0
     for batch in tqdm(loader, desc=desc, unit="batch", leave=False, disable=not progress):
+        count = len(batch[keys[0]])
         for key in keys:
-            parts[key].append(batch[key].to(torch.uint8) if key == "labels" else batch[key])
-    return {key: torch.cat(value) for key, value in parts.items()}
+            value = batch[key].to(torch.uint8) if key == "labels" else batch[key]
+            if key not in stacked:
+                stacked[key] = torch.empty((size, *value.shape[1:]), dtype=value.dtype)
+            stacked[key][start : start + count] = value
+        start += count
+    return stacked
 
 
 class BatchStream:

@@ -31,6 +31,14 @@ def main(argv=None) -> int:
     parser.add_argument("--resume", action="store_true", help="continue the run in --out")
     parser.add_argument("--iterations", type=int, help="override the preset's iterations")
     parser.add_argument("--train-pairs", type=int, help="use only the first N training pairs")
+    parser.add_argument(
+        "--resolution",
+        type=int,
+        nargs=2,
+        metavar=("H", "W"),
+        help="override the preset's input resolution (must divide the stored images evenly)",
+    )
+    parser.add_argument("--width", type=int, help="override the first conv layer's channels")
     parser.add_argument("--num-masks", type=int, help="K (8 for the Baxter, 3 for boxes)")
     parser.add_argument(
         "--schedule-iterations",
@@ -58,12 +66,15 @@ def main(argv=None) -> int:
     for name in (
         "iterations",
         "train_pairs",
+        "width",
         "num_masks",
         "schedule_iterations",
         "mask_supervision",
     ):
         if getattr(args, name) is not None:
             changes[name] = getattr(args, name)
+    if args.resolution is not None:
+        changes["resolution"] = tuple(args.resolution)
     config = dc.replace(PRESETS[args.config], **changes)
     start = time.perf_counter()
     try:

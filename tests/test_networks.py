@@ -24,6 +24,7 @@ from learned_systems.training import (
     CheckpointError,
     export_checkpoint,
     load_checkpoint,
+    preload_pairs,
     save_checkpoint,
     train,
 )
@@ -326,6 +327,51 @@ def test_training_with_mask_supervision_logs_its_loss(tiny_data, tmp_path):
     assert float(last[header.index("mask_loss")]) > 0
     with pytest.raises(ValueError, match="needs a model with masks"):
         train(tiny_config(model="flow", mask_supervision=0.1), tiny_data, tmp_path / "flow")
+
+
+def test_preloaded_pairs_are_the_data_sets_pairs(tiny_data):
+    data = FlowPairs(tiny_data, "train", resolution=(60, 80))
+    keys = ("cloud", "true_flow", "control", "labels")
+    pairs = preload_pairs(data, workers=0, progress=False, keys=keys)
+    assert len(pairs["cloud"]) == len(data) and pairs["labels"].dtype == torch.uint8
+    for i in (0, len(data) - 1):
+        item = data[i]
+        for key in keys:
+            expected = item[key].to(torch.uint8) if key == "labels" else item[key]
+            assert torch.equal(pairs[key][i], expected), (key, i)
+    # over several loader batches (of 64), each pair lands in its own row
+    numbered = [
+        {"cloud": torch.full((3, 2, 2), float(i)), "labels": torch.tensor(i % 7)}
+        for i in range(150)
+    ]
+    stacked = preload_pairs(numbered, 130, workers=0, progress=False, keys=("cloud", "labels"))
+    assert torch.equal(stacked["cloud"][:, 0, 0, 0], torch.arange(130.0))
+    assert torch.equal(stacked["labels"], (torch.arange(130) % 7).to(torch.uint8))
+    with pytest.raises(ValueError, match="holds no pairs"):
+        preload_pairs([], workers=0, progress=False, keys=keys)
+
+
+def test_train_script_sets_the_resolution_and_width(tiny_data, tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "train.py"
+
+    def run(*args):
+        command = [sys.executable, str(script), "--model", "se3posenet", "--data", str(tiny_data)]
+        return subprocess.run(command + [*args, "--quiet"], capture_output=True, text=True)
+
+    done = run("--resolution", "120", "160", "--width", "4", "--iterations", "2",
+               "--out", str(tmp_path / "run"))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["train"]["resolution"] == [120, 160] and config["model"]["width"] == 4
+    _, checkpoint = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.pt")
+    assert tuple(checkpoint["train_config"]["resolution"]) == (120, 160)
+    refused = run("--resolution", "100", "160", "--out", str(tmp_path / "bad"))
+    assert refused.returncode == 2 and "does not divide" in refused.stderr
 
 
 def test_checkpoints_of_another_model_or_version_are_refused(tiny_data, tmp_path):

@@ -23,13 +23,19 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 from pydrake.common.schema import Transform
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.data_generation import ArmMotionConfig, arm_motion_bounds, full_positions
+from diagrams.data_generation import (
+    ArmMotionConfig,
+    DatasetConfig,
+    arm_motion_bounds,
+    full_positions,
+)
 from diagrams.ground_truth import add_goal_association, label_bodies
 from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud, json_stream
 from diagrams.model_assets import MODELS_DIR
@@ -44,6 +50,7 @@ from learned_systems.systems import (
     ObservationSpaceServo,
     OraclePoseEncoder,
     PoseEncoderSystem,
+    PoseEstimate,
     PoseSpaceServo,
 )
 from learned_systems.training import load_checkpoint
@@ -194,6 +201,63 @@ def baxter_arm_limits(scenario: str = "baxter") -> tuple[np.ndarray, np.ndarray]
     )
 
 
+def prediction_horizon(generator: dict | None = None) -> float:
+    """s between the two frames of a training pair (k / fps of the data's generator
+    settings, a checkpoint's `data_generator`; None: the default generator's): the span
+    over which a transition trained on that data predicts a constant control's effect."""
+    default = DatasetConfig()
+    generator = generator or {}
+    return generator.get("k", default.k) / generator.get("fps", default.fps)
+
+
+@dc.dataclass
+class PoseSensitivity:
+    """How a pose-space model sees each arm joint, at C configurations (thesis 3.5.5's
+    question of whether the pose space encodes every joint). Arrays are (C, 7):
+    `encoded`: ‖h_enc(x(q + δ e_j)) − h_enc(x(q))‖ over the K 3×4 poses for δ = `step` rad;
+    `cosine`: cosine between that change and the transition's predicted change
+    p ⊕ h_trans(p, (δ / horizon) e_j) − p; `ratio`: the predicted change's norm over the
+    encoded one's. A rigid link turning by 0.1 rad moves its own 3×4 pose by ≈ 0.14."""
+
+    step: float
+    encoded: np.ndarray
+    cosine: np.ndarray
+    ratio: np.ndarray
+
+    def medians(self) -> dict[str, list[float]]:
+        return {
+            name: np.median(getattr(self, name), axis=0).tolist()
+            for name in ("encoded", "cosine", "ratio")
+        }
+
+
+def pose_sensitivity(
+    loop: ServoLoop, configurations, horizon: float, step: float = 0.1
+) -> PoseSensitivity:
+    """Measures `PoseSensitivity` of a gn/bp loop's model at each configuration (7 rad)."""
+    if not isinstance(loop.pose_model, LearnedPoseModel):
+        raise ValueError(f"controller {loop.controller!r} has no learned pose model")
+    encoded, cosine, ratio = [], [], []
+    for q in np.asarray(configurations, float):
+        base = loop.encode_at(q)
+        moved = [loop.encode_at(q + step * e) for e in np.eye(len(q))]
+        for estimate in [base, *moved]:
+            if not estimate.ok:
+                raise RuntimeError(f"cannot encode the arm at {q.round(3)}: {estimate.reason}")
+        p0 = np.asarray(base.poses, np.float64).reshape(-1)
+        true = np.array([np.asarray(m.poses, np.float64).reshape(-1) - p0 for m in moved])
+        predict = loop.pose_model.predictor(base)
+        controls = torch.eye(len(q)) * (step / horizon)
+        with torch.no_grad():
+            predicted = predict(controls.to(loop.pose_model.device)).cpu().double().numpy() - p0
+        true_norm = np.linalg.norm(true, axis=1)
+        predicted_norm = np.linalg.norm(predicted, axis=1)
+        encoded.append(true_norm)
+        cosine.append((true * predicted).sum(1) / np.maximum(true_norm * predicted_norm, 1e-12))
+        ratio.append(predicted_norm / np.maximum(true_norm, 1e-12))
+    return PoseSensitivity(step, np.array(encoded), np.array(cosine), np.array(ratio))
+
+
 @dc.dataclass
 class ServoResult:
     """One task's run. errors_deg: (steps + 1, 7), q − q_goal at each control step;
@@ -286,7 +350,7 @@ class ServoLoop:
         builder.Connect(
             self.station.GetOutputPort(f"{robot}.joint_state"), self.joint_error.get_input_port()
         )
-        self.encoder = self.association = None
+        self.encoder = self.association = self.pose_model = None
         self._add_controller(builder, checkpoint, device)
         self.servo.set_name("servo")
         builder.Connect(
@@ -372,6 +436,7 @@ class ServoLoop:
                 self.association.get_output_port(), self.servo.GetInputPort("target_points")
             )
             return
+        self.pose_model = dynamics
         self.servo = builder.AddSystem(PoseSpaceServo(dynamics, *sizes, self.config))
         builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
 
@@ -458,17 +523,32 @@ class ServoLoop:
 
     # ------------------------------------------------------------------ running tasks
 
-    def _set_target(self, context, goal: np.ndarray) -> None:
-        """Shows the scene with the arm at the goal to the controller's perception."""
+    def encode_at(self, q_arm) -> PoseEstimate:
+        """The pose encoder's estimate (gn, bp) of the scene with the arm at q_arm (7 rad)
+        and the others at their defaults, seen through the controller's camera path (with
+        its perturbations); the running simulation is not touched."""
+        if not isinstance(self.encoder, PoseEncoderSystem):
+            raise ValueError(f"controller {self.controller!r} has no pose encoder")
+        target = self._scene_at(q_arm)
+        return self.encoder.encode(
+            self._cloud.Eval(self._cloud_system.GetMyContextFromRoot(target))
+        )
+
+    def _scene_at(self, q_arm):
+        """The loop's spare context with the arm at q_arm (rad), the others held."""
         target = self._target_context
         self.plant.SetPositions(
             self.plant.GetMyMutableContextFromRoot(target),
-            full_positions(self._hold, self._arm, goal),
+            full_positions(self._hold, self._arm, np.asarray(q_arm, float)),
         )
+        return target
+
+    def _set_target(self, context, goal: np.ndarray) -> None:
+        """Shows the scene with the arm at the goal to the controller's perception."""
+        target = self._scene_at(goal)
         servo_context = self.servo.GetMyMutableContextFromRoot(context)
         if self.controller in ("gn", "bp"):
-            cloud = self._cloud.Eval(self._cloud_system.GetMyContextFromRoot(target))
-            estimate = self.encoder.encode(cloud)
+            estimate = self.encode_at(goal)
             if not estimate.ok:
                 raise RuntimeError(f"cannot encode the target: {estimate.reason}")
             self.servo.set_target(servo_context, estimate.poses)

@@ -39,6 +39,8 @@ from learned_systems.visuomotor import (
     ServoTask,
     benchmark_tasks,
     data_joint_box,
+    pose_sensitivity,
+    prediction_horizon,
 )
 
 THESIS = {
@@ -111,6 +113,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="s between logged images and clouds (default: every frame for one task, 1 s "
         "for the benchmark)",
     )
+    parser.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="first measure how the SE3-Pose-Net's poses follow each joint (0.1 rad at each "
+        "task's goal; needs gn or bp): printed and kept in results.json",
+    )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
     args = parser.parse_args(argv)
@@ -118,6 +126,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         parser.error("give --start-q and --goal-q, or --tasks N")
     if "obs" in args.controller and args.se3net_checkpoint is None:
         parser.error("--controller obs needs --se3net-checkpoint")
+    if args.sensitivity and not {"gn", "bp"} & set(args.controller):
+        parser.error("--sensitivity needs --controller gn or bp (a pose-space model)")
     return args
 
 
@@ -144,6 +154,21 @@ def table(results: dict) -> str:
             f"{np.mean([r['controller_ms'] for r in runs]):.1f} | "
             f"{THESIS.get((controller, perturbation), '')} |"
         )
+    return "\n".join(lines)
+
+
+def sensitivity_table(medians: dict, step: float) -> str:
+    rows = {
+        "encoded": f"‖Δp‖ of the encoder per {step} rad",
+        "cosine": "cosine, transition vs encoder",
+        "ratio": "‖predicted‖ / ‖encoded‖",
+    }
+    lines = [
+        "| median over the goals | " + " | ".join(JOINT_NAMES) + " |",
+        "|---" * (len(JOINT_NAMES) + 1) + "|",
+    ]
+    for key, label in rows.items():
+        lines.append(f"| {label} | " + " | ".join(f"{v:.4f}" for v in medians[key]) + " |")
     return "\n".join(lines)
 
 
@@ -177,9 +202,15 @@ def plot(curves: dict, path: Path) -> None:
 def main(argv=None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
+    trained = None
+    if args.tasks is not None or args.sensitivity:
+        try:
+            _, trained = load_checkpoint(args.checkpoint)
+        except CheckpointError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     if args.tasks is not None:
         try:  # the goals lie where the SE3-Pose-Net's training data went
-            _, trained = load_checkpoint(args.checkpoint)
             box = data_joint_box(trained.get("data_generator"))
             tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg, box=box)
         except (CheckpointError, ValueError) as error:
@@ -191,7 +222,7 @@ def main(argv=None) -> int:
     if args.log is not None:
         write_run_config(args.log, args, tasks_list=[dc.asdict(t) for t in tasks])
     image_period = args.log_image_period or (1 / 30 if args.tasks is None else 1.0)
-    results, curves = {}, {}
+    results, curves, sensitivity = {}, {}, None
     rows = []
     conditions = [(c, p) for c in args.controller for p in args.perturbation]
     bar = tqdm(total=len(conditions) * len(tasks), desc="servo", unit="task")
@@ -214,6 +245,11 @@ def main(argv=None) -> int:
             return 2
         runs, errors = [], []
         try:
+            if args.sensitivity and sensitivity is None and controller in ("gn", "bp"):
+                horizon = prediction_horizon(trained.get("data_generator"))
+                measured = pose_sensitivity(loop, [t.goal for t in tasks], horizon)
+                sensitivity = {"step_rad": measured.step, **measured.medians()}
+                tqdm.write(sensitivity_table(sensitivity, measured.step))
             for i, task in enumerate(tasks):
                 result = loop.run(task, args.steps, args.realtime)
                 runs.append(result.summary())
@@ -240,6 +276,8 @@ def main(argv=None) -> int:
                 + (" ok" if r["success"] else " FAILED")
             )
     output = {f"{c}/{p}": runs for (c, p), runs in results.items()}
+    if sensitivity is not None:
+        output["sensitivity"] = sensitivity
     if args.log is not None:
         (args.log / "results.json").write_text(json.dumps(output, indent=2))
         (args.log / "table.md").write_text(report + "\n")

@@ -41,6 +41,8 @@ from learned_systems.visuomotor import (
     baxter_arm_limits,
     benchmark_tasks,
     data_joint_box,
+    pose_sensitivity,
+    prediction_horizon,
 )
 
 
@@ -308,6 +310,41 @@ def test_learned_loops_run_and_log(controller, tmp_path):
         assert {"/servo/masks", "/servo/poses"} <= set(topics)
 
 
+def test_pose_sensitivity_reads_the_encoder_at_moved_joints(tmp_path):
+    blind = ServoLoop("gn", tiny_checkpoint(tmp_path / "blind.pt", "se3posenet"))
+    goals = [t.goal for t in benchmark_tasks(2, seed=3)]
+    horizon = prediction_horizon()
+    assert horizon == pytest.approx(2 / 30)  # the default generator: k = 2 frames at 30 fps
+    # identity-initialised pose heads: the poses do not depend on the cloud at all
+    zero = pose_sensitivity(blind, goals, horizon)
+    assert zero.encoded.shape == (2, 7) and np.all(zero.encoded == 0)
+
+    torch.manual_seed(0)
+    network = make_model("se3posenet", ModelConfig(width=4, fc_width=16))
+    for head in (network.encoder.poses.out, network.transition.delta.out):
+        nn.init.normal_(head.weight, std=0.5)
+    config = TrainConfig(model="se3posenet", resolution=(60, 80), width=4, fc_width=16)
+    save_checkpoint(tmp_path / "seeing.pt", network, None, 0, config, network.config)
+    loop = ServoLoop("gn", tmp_path / "seeing.pt")
+    measured = pose_sensitivity(loop, goals, horizon, step=0.1)
+    q = np.asarray(goals[1])
+    by_hand = loop.encode_at(q + 0.1 * np.eye(7)[0]).poses - loop.encode_at(q).poses
+    assert measured.encoded[1, 0] == pytest.approx(np.linalg.norm(by_hand), rel=1e-6)
+    assert measured.encoded[:, 0].min() > 0  # the shoulder moves most of the arm's pixels
+    assert np.all(np.abs(measured.cosine) <= 1 + 1e-9) and np.all(measured.ratio >= 0)
+    assert set(measured.medians()) == {"encoded", "cosine", "ratio"}
+    # encode_at is what the loop servoes to: the target poses of a task with that goal
+    loop.run(ServoTask(goals[0], goals[0]), steps=0)
+    target = loop.servo.GetOutputPort("target_poses").Eval(
+        loop.servo.GetMyContextFromRoot(loop.simulator.get_context())
+    )
+    np.testing.assert_allclose(
+        np.asarray(target).reshape(-1), loop.encode_at(goals[0]).poses.reshape(-1), rtol=1e-6
+    )
+    with pytest.raises(ValueError, match="no learned pose model"):
+        pose_sensitivity(ServoLoop("oracle"), goals, horizon)
+
+
 def test_pose_transition_system_outputs_the_networks_prediction():
     transition, poses = random_transition(seed=1)
     transition = transition.float()
@@ -384,6 +421,20 @@ def test_servo_script_rejects_bad_input(tmp_path):
     assert result.returncode == 2 and "--se3net-checkpoint" in result.stderr
     result = run_servo("--tasks", "1", "--checkpoint", str(tmp_path / "missing.pt"))
     assert result.returncode == 2 and "cannot read checkpoint" in result.stderr
+    result = run_servo("--tasks", "1", "--controller", "oracle", "--sensitivity")
+    assert result.returncode == 2 and "--sensitivity needs" in result.stderr
+
+
+def test_servo_script_measures_the_pose_sensitivity_first(tmp_path):
+    checkpoint = tiny_checkpoint(tmp_path / "model.pt", "se3posenet")
+    result = run_servo(
+        "--checkpoint", str(checkpoint), "--tasks", "2", "--steps", "2", "--sensitivity",
+        "--json", str(tmp_path / "out.json"),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "cosine, transition vs encoder" in result.stdout
+    measured = json.loads((tmp_path / "out.json").read_text())["sensitivity"]
+    assert measured["step_rad"] == 0.1 and measured["encoded"] == [0.0] * 7  # zero heads
 
 
 @pytest.mark.parametrize("name", ["camera_moved", "occlusion", "distractor", "depth_noise"])

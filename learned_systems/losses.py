@@ -24,6 +24,26 @@ def normalized_3d_loss(
     return (error * valid).sum() / moving
 
 
+def pair_balanced_3d_loss(
+    flow: torch.Tensor,
+    target: torch.Tensor,
+    valid: torch.Tensor,
+    floor_fraction: float = 0.01,
+) -> torch.Tensor:
+    """The normalized 3D loss with every pair weighing the same (ours, beyond the thesis):
+    each pair's Σ_j over valid points divided by its own moving points (at least
+    `floor_fraction` of its pixels, so that a still pair's spurious flow is not divided by
+    ~0), then the mean over the batch. `normalized_3d_loss` divides by the whole batch's
+    moving points, so a pair where only the wrist moves (a few dozen points) weighs next to
+    nothing beside one where the whole arm moves.
+
+    flow, target (B, 3, H, W) m; valid (B, H, W) bool."""
+    error = (normalized_errors(flow, target) * valid).flatten(1).sum(1)
+    moving = ((target.norm(dim=1) > MOVING) & valid).flatten(1).sum(1)
+    floor = floor_fraction * valid[0].numel()
+    return (error / moving.clamp_min(floor)).mean()
+
+
 def normalized_errors(
     flow: torch.Tensor, target: torch.Tensor, alpha: float = 0.5, beta: float = 1e-3, dim: int = 1
 ) -> torch.Tensor:
@@ -88,14 +108,22 @@ def mask_label_loss(masks: torch.Tensor, labels: torch.Tensor, valid: torch.Tens
     return (sums[present] / counts[present]).mean()
 
 
+FLOW_BALANCES = {"points": normalized_3d_loss, "pairs": pair_balanced_3d_loss}
+
+
 def training_loss(
-    out: dict, batch: dict, consistency_weight: float = 10.0, mask_weight: float = 0.0
+    out: dict,
+    batch: dict,
+    consistency_weight: float = 10.0,
+    mask_weight: float = 0.0,
+    flow_balance: str = "points",
 ) -> dict:
     """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only) + mask_weight · `mask_label_loss`
-    (models with masks; batch["labels"] needed when mask_weight > 0); returns the terms
-    and the total."""
+    (models with masks; batch["labels"] needed when mask_weight > 0); L_x is
+    `normalized_3d_loss` ("points", the thesis's) or `pair_balanced_3d_loss` ("pairs").
+    Returns the terms and the total."""
     valid = batch["cloud"][:, 2] > 0
-    terms = {"flow_loss": normalized_3d_loss(out["flow"], batch["flow"], valid)}
+    terms = {"flow_loss": FLOW_BALANCES[flow_balance](out["flow"], batch["flow"], valid)}
     total = terms["flow_loss"]
     if "encoded_next_poses" in out:
         terms["pose_loss"] = pose_consistency_loss(

@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
-from learned_systems.losses import flow_errors, training_loss
+from learned_systems.losses import FLOW_BALANCES, flow_errors, training_loss
 from learned_systems.networks import MODELS, ModelConfig, SE3Net, SE3PoseNet, make_model
 
 CHECKPOINT_FORMAT = "structdyn.flow-model"
@@ -68,6 +68,10 @@ class TrainConfig:
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
     mask k for label k) in the training loss; 0: the thesis's unsupervised masks. Models
     with masks only (SE3-Nets, SE3-Pose-Nets); the labels are used in training only."""
+    flow_balance: str = "points"
+    """How the flow loss weighs the batch (`losses.FLOW_BALANCES`): "points", the thesis's
+    mean over all moving points; "pairs", each pair's own mean, then the mean over pairs
+    (ours: pairs where only the wrist moves weigh as much as whole-arm motions)."""
     schedule_iterations: int = 100_000
     """The sharpening schedule (γ +1 per 500, σ +0.01 per 1000 iterations) is stretched
     by iterations / schedule_iterations, so a short run sharpens as a full one does."""
@@ -277,6 +281,10 @@ def train(
     """Trains `config.model` on the data set; returns the final metrics."""
     if config.model not in MODELS:
         raise ValueError(f"unknown model {config.model!r}; choose from {sorted(MODELS)}")
+    if config.flow_balance not in FLOW_BALANCES:
+        raise ValueError(
+            f"flow_balance must be one of {sorted(FLOW_BALANCES)}, not {config.flow_balance!r}"
+        )
     if config.mask_supervision > 0 and MODELS[config.model][0] not in (SE3Net, SE3PoseNet):
         raise ValueError(f"mask supervision needs a model with masks, not {config.model!r}")
     out = Path(out)
@@ -362,7 +370,11 @@ def train(
             batch = {k: v.to(device) for k, v in fetch(stream.indices(iteration)).items()}
             out_dict = model(batch)
             terms = training_loss(
-                out_dict, batch, config.consistency_weight, config.mask_supervision
+                out_dict,
+                batch,
+                config.consistency_weight,
+                config.mask_supervision,
+                config.flow_balance,
             )
             if optimizer:
                 optimizer.zero_grad()

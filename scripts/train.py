@@ -18,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from learned_systems.losses import FLOW_BALANCES
 from learned_systems.networks import MODELS
 from learned_systems.training import PRESETS, train
 
@@ -51,6 +52,12 @@ def main(argv=None) -> int:
         help="weight of the masks' cross-entropy against the simulator's link labels "
         "(0: the thesis's unsupervised masks; see TrainConfig)",
     )
+    parser.add_argument(
+        "--flow-balance",
+        choices=sorted(FLOW_BALANCES),
+        help="points: the thesis's flow loss over the batch's moving points; pairs: every "
+        "pair weighs the same (see TrainConfig)",
+    )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
@@ -70,6 +77,7 @@ def main(argv=None) -> int:
         "num_masks",
         "schedule_iterations",
         "mask_supervision",
+        "flow_balance",
     ):
         if getattr(args, name) is not None:
             changes[name] = getattr(args, name)

@@ -2,6 +2,7 @@
 bit-identical resume, and clear errors."""
 
 import dataclasses as dc
+import json
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from learned_systems.losses import (
     mask_label_loss,
     normalized_3d_loss,
     one_hot_masks,
+    pair_balanced_3d_loss,
     training_loss,
 )
 from learned_systems.networks import ModelConfig, WeightSharpener, make_model, max_pool_2x2
@@ -199,6 +201,23 @@ def test_normalized_loss_by_hand():
     assert normalized_3d_loss(flow, target, valid).item() == pytest.approx(expected)
 
 
+def test_pair_balanced_loss_by_hand():
+    flow, target = torch.zeros(3, 3, 10, 10), torch.zeros(3, 3, 10, 10)
+    target[0, 0, 0, :4] = 0.01  # pair 0: 4 points move 1 cm, predicted still
+    target[1, 0, 1:6] = 0.02  # pair 1: 50 points move 2 cm, predicted exactly
+    flow[1, 0, 1:6] = 0.02
+    flow[2, 0, 9, 9] = 0.01  # pair 2: nothing moves, one point predicted to move 1 cm
+    valid = torch.ones(3, 10, 10, dtype=torch.bool)
+    small = 4 * 1e-4 / (0.5 * 0.01 + 1e-3)  # pair 0's sum of normalized errors
+    spurious = 1e-4 / 1e-3
+    # each pair over its own moving points, a still one over 1% of its 100 pixels
+    expected = (small / 4 + 0 + spurious / 1) / 3
+    assert pair_balanced_3d_loss(flow, target, valid).item() == pytest.approx(expected)
+    # the thesis's loss divides both by the batch's 54 moving points
+    thesis = normalized_3d_loss(flow, target, valid).item()
+    assert thesis == pytest.approx((small + spurious) / 54)
+
+
 def test_residual_fit_loss_weights_what_the_reference_misses():
     """Two moving points, a (cart) moving 1 cm in x and b (pole) moving 1 cm in y, and a
     static one: the reference moves like a, so the weights fall on b alone; a candidate
@@ -329,6 +348,17 @@ def test_training_with_mask_supervision_logs_its_loss(tiny_data, tmp_path):
         train(tiny_config(model="flow", mask_supervision=0.1), tiny_data, tmp_path / "flow")
 
 
+def test_training_with_the_pair_balanced_flow_loss(tiny_data, tmp_path):
+    result = train(
+        tiny_config(flow_balance="pairs", iterations=4), tiny_data, tmp_path / "run", progress=False
+    )
+    assert np.isfinite(result["flow_mse_cm2"])
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["train"]["flow_balance"] == "pairs"
+    with pytest.raises(ValueError, match="flow_balance must be one of"):
+        train(tiny_config(flow_balance="pixels"), tiny_data, tmp_path / "bad")
+
+
 def test_preloaded_pairs_are_the_data_sets_pairs(tiny_data):
     data = FlowPairs(tiny_data, "train", resolution=(60, 80))
     keys = ("cloud", "true_flow", "control", "labels")
@@ -352,7 +382,6 @@ def test_preloaded_pairs_are_the_data_sets_pairs(tiny_data):
 
 
 def test_train_script_sets_the_resolution_and_width(tiny_data, tmp_path):
-    import json
     import subprocess
     import sys
     from pathlib import Path
@@ -418,7 +447,6 @@ def test_mask_link_shares_find_how_the_masks_split_the_arm(tiny_data):
 
 
 def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
-    import json
     import subprocess
     import sys
     from pathlib import Path

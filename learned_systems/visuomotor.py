@@ -212,8 +212,8 @@ def prediction_horizon(generator: dict | None = None) -> float:
 
 @dc.dataclass
 class PoseSensitivity:
-    """How a pose-space model sees each arm joint, at C configurations (thesis 3.5.5's
-    question of whether the pose space encodes every joint). Arrays are (C, 7):
+    """How a pose-space model sees each arm joint, at C configurations: whether its pose
+    space encodes every joint, and whether its transition predicts it. Arrays are (C, 7):
     `encoded`: ‖h_enc(x(q + δ e_j)) − h_enc(x(q))‖ over the K 3×4 poses for δ = `step` rad;
     `cosine`: cosine between that change and the transition's predicted change
     p ⊕ h_trans(p, (δ / horizon) e_j) − p; `ratio`: the predicted change's norm over the
@@ -545,14 +545,15 @@ class ServoLoop:
 
     def _set_target(self, context, goal: np.ndarray) -> None:
         """Shows the scene with the arm at the goal to the controller's perception."""
-        target = self._scene_at(goal)
         servo_context = self.servo.GetMyMutableContextFromRoot(context)
         if self.controller in ("gn", "bp"):
             estimate = self.encode_at(goal)
             if not estimate.ok:
                 raise RuntimeError(f"cannot encode the target: {estimate.reason}")
             self.servo.set_target(servo_context, estimate.poses)
-        elif self.controller == "oracle":
+            return
+        target = self._scene_at(goal)
+        if self.controller == "oracle":
             X_WC = self.station.GetOutputPort(f"{CAMERA}.X_WC").Eval(
                 self.station.GetMyContextFromRoot(target)
             )

@@ -236,6 +236,48 @@ def mask_link_shares(model, data: FlowPairs, examples: int = 200, seed: int = 0)
     return np.divide(counts, totals, out=np.zeros_like(counts), where=totals > 0)
 
 
+def link_flow_ratios(
+    model,
+    data: FlowPairs,
+    examples: int = 600,
+    seed: int = 0,
+    only_joints: list[int] | None = None,
+    batch_size: int = 32,
+) -> tuple[np.ndarray, int]:
+    """((L,) per true link label: the model's squared flow error over that link's moving
+    points divided by No-Motion's (the squared true flow), NaN where no point moved; the
+    number of pairs used). Over `examples` random pairs, or with `only_joints` (indices
+    of the data's joints) over those among them in which those joints move (> 0.01 rad
+    between the frames) and no other does (< 0.002 rad): what share of each link's motion
+    the model explains when only, say, the wrist moves."""
+    rng = np.random.default_rng(seed)
+    picks = rng.choice(len(data), size=min(examples, len(data)), replace=False)
+    labels = len(data.meta.label_names)
+    error, still, used = np.zeros(labels), np.zeros(labels), 0
+    model.eval()
+    for start in range(0, len(picks), batch_size):
+        items = [data[int(i)] for i in picks[start : start + batch_size]]
+        batch = {k: torch.stack([item[k] for item in items]) for k in items[0]}
+        if only_joints is not None:
+            moved = (batch["next_joint_angles"] - batch["joint_angles"]).abs()
+            others = np.setdiff1d(np.arange(moved.shape[1]), only_joints)
+            keep = (moved[:, only_joints].max(1).values > 0.01) & (
+                moved[:, others].max(1).values < 0.002
+            )
+            batch = {k: v[keep] for k, v in batch.items()}
+        if len(batch["cloud"]) == 0:
+            continue
+        used += len(batch["cloud"])
+        with torch.no_grad():
+            flow = model(batch)["flow"]
+        truth = batch["true_flow"]
+        moving = (truth.norm(dim=1) > MOVING) & (batch["cloud"][:, 2] > 0)
+        link = batch["labels"].long()[moving].numpy()
+        np.add.at(error, link, (flow - truth).pow(2).sum(1)[moving].numpy())
+        np.add.at(still, link, truth.pow(2).sum(1)[moving].numpy())
+    return np.divide(error, still, out=np.full(labels, np.nan), where=still > 0), used
+
+
 def moving_parts(shares: np.ndarray) -> int:
     """How many masks the moving links (rows 1.. of `mask_link_shares`) are split among,
     each link counted at its dominant mask: 7 for a Baxter arm segmented into its links,

@@ -24,6 +24,7 @@ from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import (
     flow_table,
+    link_flow_ratios,
     markdown_table,
     mask_grid,
     mask_link_shares,
@@ -45,6 +46,13 @@ def main(argv=None) -> int:
     parser.add_argument("--horizon", type=int, default=8, help="rollout steps")
     parser.add_argument("--out", type=Path, help="folder for table.md and the figures")
     parser.add_argument("--json", type=Path, help="write every number here")
+    parser.add_argument(
+        "--only-joints",
+        nargs="+",
+        metavar="NAME",
+        help="also split each model's flow error by link over the pairs in which only these "
+        "joints move (names as in the data set, e.g. right_w0 right_w1)",
+    )
     args = parser.parse_args(argv)
     loaded = []
     try:
@@ -72,6 +80,11 @@ def main(argv=None) -> int:
         )
         return 2
     (resolution,) = resolutions
+    meta = read_meta(args.data)
+    unknown = sorted(set(args.only_joints or []) - set(meta.joint_names))
+    if unknown:
+        print(f"error: the data set has no joints {unknown}: {meta.joint_names}", file=sys.stderr)
+        return 2
     results = flow_table(models, args.data, resolution, args.split, args.pairs)
     timing = {}
     for name, path in paths.items():
@@ -84,7 +97,7 @@ def main(argv=None) -> int:
                 "train_seconds": json.loads(result_file.read_text())["train_seconds"],
                 "samples_per_s": float(np.median(rates)) if rates else 0.0,
             }
-    table = markdown_table(results, timing, read_meta(args.data).kind)
+    table = markdown_table(results, timing, meta.kind)
     print(table)
     report = {"split": args.split, "resolution": resolution, "flow": results, "timing": timing}
     if args.out is not None:
@@ -137,6 +150,19 @@ def main(argv=None) -> int:
                 fig.tight_layout()
                 fig.savefig(args.out / f"pose_consistency_{name}.png", dpi=90)
                 plt.close(fig)
+            if model_name(name) != "nomotion":
+                links = link_flow_report(model, data, meta, args.only_joints)
+                report.setdefault("link_flow", {})[name] = links
+                for group, found in list(links.items())[1:]:
+                    ratios = ", ".join(
+                        f"{link} {r:.2f}"
+                        for link, r in found["error_over_no_motion"].items()
+                        if r is not None
+                    )
+                    print(
+                        f"{model_label(name)}, {found['pairs']} pairs with {group} moving: "
+                        f"flow error / no motion per link: {ratios}"
+                    )
             if model_name(name) != "nomotion" and "masks" in model(_one(data)):
                 mask_grid(model, data, args.out / f"masks_{name}.png")
                 shares = mask_link_shares(model, data)
@@ -153,6 +179,27 @@ def main(argv=None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=1))
     return 0
+
+
+def link_flow_report(model, data, meta, only_joints) -> dict:
+    """`link_flow_ratios` over all pairs and, if asked, over those in which only
+    `only_joints` move, keyed by the links' label names (NaN as None)."""
+    names = ["background"] + [
+        " + ".join(body.split("::")[-1] for body in meta.label_names[str(k)])
+        for k in range(1, len(meta.label_names))
+    ]
+    groups = {"all pairs": None}
+    if only_joints:
+        groups["only " + " ".join(only_joints)] = [meta.joint_names.index(j) for j in only_joints]
+    report = {}
+    for group, joints in groups.items():
+        ratios, used = link_flow_ratios(model, data, only_joints=joints)
+        pairs = zip(names, ratios, strict=True)
+        report[group] = {
+            "pairs": used,
+            "error_over_no_motion": {n: None if np.isnan(r) else float(r) for n, r in pairs},
+        }
+    return report
 
 
 def _one(data):

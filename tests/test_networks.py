@@ -11,7 +11,7 @@ import torch
 from diagrams.data_format import read_meta
 from diagrams.data_generation import DatasetConfig, generate_dataset
 from learned_systems.datasets import FlowPairs
-from learned_systems.evaluation import mask_link_shares, moving_parts
+from learned_systems.evaluation import link_flow_ratios, mask_link_shares, moving_parts
 from learned_systems.losses import (
     mask_label_loss,
     normalized_3d_loss,
@@ -446,6 +446,29 @@ def test_mask_link_shares_find_how_the_masks_split_the_arm(tiny_data):
     np.testing.assert_allclose(two_parts[seen, 5], (mask_of_link == 5)[seen])
 
 
+def test_link_flow_ratios_are_one_for_no_motion_and_zero_for_the_truth(tiny_data):
+    class TrueFlow(torch.nn.Module):
+        def forward(self, batch):
+            return {"flow": batch["true_flow"]}
+
+    data = FlowPairs(tiny_data, "train", resolution=(60, 80))
+    still = make_model("nomotion", SMALL)
+    ratios, used = link_flow_ratios(still, data, examples=20)
+    moved = ~np.isnan(ratios)
+    assert used == 20 and moved.sum() >= 2
+    np.testing.assert_allclose(ratios[moved], 1.0)  # No-Motion's error is the motion
+    assert np.all(link_flow_ratios(TrueFlow(), data, examples=20)[0][moved] == 0)
+    # the pairs in which only e1 (joint 3) moves: the tiny set has some (10 of 30)
+    only, count = link_flow_ratios(still, data, examples=len(data), only_joints=[3])
+    expected = 0
+    for i in range(len(data)):
+        step = (data[i]["next_joint_angles"] - data[i]["joint_angles"]).abs()
+        others = torch.cat([step[:3], step[4:]])
+        expected += bool(step[3] > 0.01 and others.max() < 0.002)
+    assert count == expected > 0
+    np.testing.assert_allclose(only[~np.isnan(only)], 1.0)
+
+
 def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     import subprocess
     import sys
@@ -477,6 +500,9 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
             str(out),
             "--json",
             str(out / "flow.json"),
+            "--only-joints",
+            "right_w0",
+            "right_w1",
         ],
         capture_output=True,
         text=True,
@@ -495,6 +521,10 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     assert run_flow["moving_points"] == copy_flow["moving_points"]
     assert run_flow == pytest.approx(copy_flow, rel=1e-6)
     assert report["timing"]["se3posenet@run"]["samples_per_s"] > 0  # from its metrics.csv
+    links = report["link_flow"]["se3posenet@run"]
+    assert set(links) == {"all pairs", "only right_w0 right_w1"}
+    assert links["all pairs"]["pairs"] > 0
+    assert all(r is None or r >= 0 for r in links["all pairs"]["error_over_no_motion"].values())
     assert len(report["rollouts"]["se3posenet@run"]["pose"]) == 3
     shares = np.array(report["masks"]["se3posenet@run"]["link_shares"])
     assert shares.shape == (8, 8) and 1 <= report["masks"]["se3posenet@run"]["moving_parts"] <= 7

@@ -525,6 +525,12 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     assert set(links) == {"all pairs", "only right_w0 right_w1"}
     assert links["all pairs"]["pairs"] > 0
     assert all(r is None or r >= 0 for r in links["all pairs"]["error_over_no_motion"].values())
+    refused = subprocess.run(
+        [sys.executable, str(script), "--checkpoint", str(copy), "--data", str(tiny_data),
+         "--only-joints", "right_w9"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert refused.returncode == 2 and "has no joints ['right_w9']" in refused.stderr
     assert len(report["rollouts"]["se3posenet@run"]["pose"]) == 3
     shares = np.array(report["masks"]["se3posenet@run"]["link_shares"])
     assert shares.shape == (8, 8) and 1 <= report["masks"]["se3posenet@run"]["moving_parts"] <= 7

@@ -216,12 +216,17 @@ def pose_consistency(
     return np.array(joint_errors), np.array(pose_errors)
 
 
+def random_picks(data, examples: int, seed: int) -> np.ndarray:
+    """`examples` distinct random item indices of `data` (all of them if it holds fewer)."""
+    rng = np.random.default_rng(seed)
+    return rng.choice(len(data), size=min(examples, len(data)), replace=False)
+
+
 def mask_link_shares(model, data: FlowPairs, examples: int = 200, seed: int = 0) -> np.ndarray:
     """(L, K): the share of true link l's pixels (l = 0: background) whose arg-max mask is
     k, over `examples` random items; rows of links never seen are zeros. A model that has
     segmented the arm puts each moving link's row on a mask of its own."""
-    rng = np.random.default_rng(seed)
-    picks = rng.choice(len(data), size=min(examples, len(data)), replace=False)
+    picks = random_picks(data, examples, seed)
     counts = None
     model.eval()
     for i in picks:
@@ -250,8 +255,7 @@ def link_flow_ratios(
     of the data's joints) over those among them in which those joints move (> 0.01 rad
     between the frames) and no other does (< 0.002 rad): what share of each link's motion
     the model explains when only, say, the wrist moves."""
-    rng = np.random.default_rng(seed)
-    picks = rng.choice(len(data), size=min(examples, len(data)), replace=False)
+    picks = random_picks(data, examples, seed)
     labels = len(data.meta.label_names)
     error, still, used = np.zeros(labels), np.zeros(labels), 0
     model.eval()
@@ -293,8 +297,7 @@ def mask_grid(model, data: FlowPairs, path, examples: int = 6, seed: int = 0):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rng = np.random.default_rng(seed)
-    picks = rng.choice(len(data), size=min(examples, len(data)), replace=False)
+    picks = random_picks(data, examples, seed)
     fig, axes = plt.subplots(3, len(picks), figsize=(2.2 * len(picks), 5.4), squeeze=False)
     model.eval()
     for column, i in enumerate(picks):

@@ -130,6 +130,8 @@ def main(argv=None) -> int:
         fig.savefig(args.out / "rollout.png", dpi=90)
         plt.close(fig)
         for name, model in models.items():
+            if model_name(name) == "nomotion":
+                continue
             if hasattr(model, "transition"):
                 joints, poses = pose_consistency(model, data)
                 order = np.argsort(joints)
@@ -150,20 +152,19 @@ def main(argv=None) -> int:
                 fig.tight_layout()
                 fig.savefig(args.out / f"pose_consistency_{name}.png", dpi=90)
                 plt.close(fig)
-            if model_name(name) != "nomotion":
-                links = link_flow_report(model, data, meta, args.only_joints)
-                report.setdefault("link_flow", {})[name] = links
-                for group, found in list(links.items())[1:]:
-                    ratios = ", ".join(
-                        f"{link} {r:.2f}"
-                        for link, r in found["error_over_no_motion"].items()
-                        if r is not None
-                    )
-                    print(
-                        f"{model_label(name)}, {found['pairs']} pairs with {group} moving: "
-                        f"flow error / no motion per link: {ratios}"
-                    )
-            if model_name(name) != "nomotion" and "masks" in model(_one(data)):
+            links = link_flow_report(model, data, meta, args.only_joints)
+            report.setdefault("link_flow", {})[name] = links
+            for group, found in list(links.items())[1:]:
+                ratios = ", ".join(
+                    f"{link} {r:.2f}"
+                    for link, r in found["error_over_no_motion"].items()
+                    if r is not None
+                )
+                print(
+                    f"{model_label(name)}, {found['pairs']} pairs with {group} moving: "
+                    f"flow error / no motion per link: {ratios}"
+                )
+            if "masks" in model(_one(data)):
                 mask_grid(model, data, args.out / f"masks_{name}.png")
                 shares = mask_link_shares(model, data)
                 parts = moving_parts(shares)

@@ -16,7 +16,13 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from learned_systems.se3 import PARAMETER_SIZES, blend_transforms, compose, se3_from_params
+from learned_systems.se3 import (
+    PARAMETER_SIZES,
+    blend_transforms,
+    compose,
+    inverse,
+    se3_from_params,
+)
 
 
 @dc.dataclass
@@ -29,6 +35,11 @@ class ModelConfig:
     control_dim: int = 7
     joint_dim: int = 7
     se3_kind: str = "axis_angle"
+    local_deltas: bool = False
+    """SE3-Pose-Net transitions: False, the thesis's Δp in the camera frame; True, Δp in
+    each pose's own frame, D, turned into the camera frame's p ∘ D ∘ p⁻¹ (the authors'
+    `local_delta_se3` option): a joint turning its link is then the same D wherever the
+    arm is, if the pose's frame moves with the link."""
     sharpening: bool = True
     gamma_every: int = 500  # iterations per +1 on the sharpening exponent γ
     gamma_max: float = 100.0
@@ -274,7 +285,8 @@ class PoseEncoder(nn.Module):
 
 class PoseTransition(nn.Module):
     """h_trans(p, u) -> Δp (thesis 3.3.2): 2 FC layers on each input, concatenated, 2 FC
-    layers to K SE(3) deltas (zero-initialised: Δp starts at the identity)."""
+    layers to K SE(3) deltas (zero-initialised: Δp starts at the identity), in the camera
+    frame, or predicted in each pose's frame with `ModelConfig.local_deltas`."""
 
     def __init__(self, config: ModelConfig):
         super().__init__()
@@ -286,7 +298,10 @@ class PoseTransition(nn.Module):
 
     def forward(self, poses: torch.Tensor, control: torch.Tensor) -> torch.Tensor:
         x = torch.cat([self.pose(poses.flatten(1)), self.control(control)], dim=1)
-        return self.delta(x)
+        delta = self.delta(x)
+        if self.config.local_deltas:
+            return compose(compose(poses, delta), inverse(poses))
+        return delta
 
 
 class SE3PoseNet(nn.Module):

@@ -124,6 +124,11 @@ def servo_command(
     return u, error
 
 
+def linear_predictor(J: torch.Tensor, offset: torch.Tensor) -> Predictor:
+    """f(u) = offset + J u: J (D, U), offset (D,)."""
+    return lambda controls: controls @ J.T + offset
+
+
 def pose_predictor(transition: torch.nn.Module, poses: torch.Tensor) -> Predictor:
     """Algorithm 2's f(u) = p ⊕ h_trans(p, u) = Δp ∘ p for one pose set p (K, 3, 4),
     flattened to (N, 12K)."""

@@ -63,6 +63,8 @@ class TrainConfig:
     fc_width: int = 128
     num_masks: int = 8
     se3_kind: str = "axis_angle"
+    local_deltas: bool = False
+    """SE3-Pose-Nets: the transition's deltas in each pose's frame (`ModelConfig`)."""
     consistency_weight: float = 10.0
     mask_supervision: float = 0.0
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
@@ -114,6 +116,7 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
         control_dim=len(meta.control_names),
         joint_dim=len(meta.joint_names),
         se3_kind=config.se3_kind,
+        local_deltas=config.local_deltas,
         gamma_every=max(1, round(500 * scale)),
         sigma_every=max(1, round(1000 * scale)),
     )
@@ -287,6 +290,8 @@ def train(
         )
     if config.mask_supervision > 0 and MODELS[config.model][0] not in (SE3Net, SE3PoseNet):
         raise ValueError(f"mask supervision needs a model with masks, not {config.model!r}")
+    if config.local_deltas and MODELS[config.model][0] is not SE3PoseNet:
+        raise ValueError(f"local deltas need an SE3-Pose-Net, not {config.model!r}")
     out = Path(out)
     checkpoint_path = out / "checkpoints" / "last.pt"
     if checkpoint_path.exists() and not resume:

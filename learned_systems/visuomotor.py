@@ -43,7 +43,7 @@ from diagrams.scenarios import Scenario, load_scenario
 from diagrams.sensors import DepthNoise, OrganizedPointCloud
 from diagrams.station import make_station
 from diagrams.tasks import JointGoalError
-from learned_systems.servo import ServoConfig
+from learned_systems.servo import ServoConfig, linear_predictor, servo_command
 from learned_systems.systems import (
     KinematicPoseModel,
     LearnedPoseModel,
@@ -194,7 +194,11 @@ def baxter_arm_limits(scenario: str = "baxter") -> tuple[np.ndarray, np.ndarray]
     builder = DiagramBuilder()
     loaded = load_scenario(scenario)
     plant: MultibodyPlant = add_plant(builder, loaded)[0]
-    joints = [plant.GetJointByName(name) for name in loaded.driver.joints]
+    return position_limits([plant.GetJointByName(name) for name in loaded.driver.joints])
+
+
+def position_limits(joints) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) position limits (rad) of single-dof joints."""
     return (
         np.array([j.position_lower_limits()[0] for j in joints]),
         np.array([j.position_upper_limits()[0] for j in joints]),
@@ -258,6 +262,40 @@ def pose_sensitivity(
     return PoseSensitivity(step, np.array(encoded), np.array(cosine), np.array(ratio))
 
 
+def encoder_bound(
+    loop: ServoLoop, task: ServoTask, horizon: float, steps: int = 200, step: float = 0.02
+) -> np.ndarray:
+    """How far a perfect transition would servo with this gn/bp loop's encoder: (steps + 1,
+    7) deg, q − q_goal at each control period of a kinematic servo (no physics) whose
+    prediction is the encoder's own response, p(q) + J u·horizon with J = ∂h_enc(x(q))/∂q
+    by forward differences of `step` rad through the renderer (`encode_at`), and whose
+    command is the loop's (`servo_command` with its ServoConfig); the arm then moves by
+    u·period, clipped to the joint limits. A pose space that cannot be servoed this way
+    cannot be servoed by any transition learned on it."""
+    if not isinstance(loop.pose_model, LearnedPoseModel):
+        raise ValueError(f"controller {loop.controller!r} has no learned pose model")
+    config, (lower, upper) = loop.config, position_limits(loop.arm_joints)
+    q, goal = np.asarray(task.start, float), np.asarray(task.goal, float)
+
+    def encoded(q_arm) -> torch.Tensor:
+        estimate = loop.encode_at(q_arm)
+        if not estimate.ok:
+            raise RuntimeError(f"cannot encode the arm at {q_arm.round(3)}: {estimate.reason}")
+        return torch.as_tensor(np.asarray(estimate.poses, np.float64).reshape(-1))
+
+    target, errors, initial = encoded(goal), [q - goal], None
+    for _ in range(steps):
+        p = encoded(q)
+        J = torch.stack([(encoded(q + step * e) - p) / step for e in np.eye(len(q))], 1)
+        u, residual = servo_command(
+            linear_predictor(horizon * J, p), target, len(q), config, initial
+        )
+        initial = residual if initial is None else initial
+        q = np.clip(q + u * config.period, lower, upper)
+        errors.append(q - goal)
+    return np.degrees(np.array(errors))
+
+
 @dc.dataclass
 class ServoResult:
     """One task's run. errors_deg: (steps + 1, 7), q − q_goal at each control step;
@@ -311,6 +349,7 @@ class ServoLoop:
     With `log_path`, the station's standard topics and the servo's (/servo/joint_error,
     /servo/command, /servo/residual, /servo/poses, /servo/masks) go to an MCAP file;
     images, clouds and masks every `log_image_period` s, the rest every control period.
+    `arm_joints` are the plant's 7 driven joints, in the order of the tasks' positions.
     """
 
     def __init__(
@@ -376,7 +415,7 @@ class ServoLoop:
         self.simulator.Initialize()
         self._target_context = self.diagram.CreateDefaultContext()
         self._hold = self.plant.GetDefaultPositions()
-        self._arm = [self.plant.GetJointByName(name) for name in joints]
+        self.arm_joints = [self.plant.GetJointByName(name) for name in joints]
         self._camera_moved = False
 
     def _add_cloud_path(self, builder: DiagramBuilder):
@@ -539,7 +578,7 @@ class ServoLoop:
         target = self._target_context
         self.plant.SetPositions(
             self.plant.GetMyMutableContextFromRoot(target),
-            full_positions(self._hold, self._arm, np.asarray(q_arm, float)),
+            full_positions(self._hold, self.arm_joints, np.asarray(q_arm, float)),
         )
         return target
 
@@ -583,13 +622,13 @@ class ServoLoop:
     def run(self, task: ServoTask, steps: int = 200, realtime: float = 0.0) -> ServoResult:
         """Servos from task.start to task.goal for `steps` control periods."""
         start, goal = np.asarray(task.start, float), np.asarray(task.goal, float)
-        if start.shape != (len(self._arm),) or goal.shape != start.shape:
-            raise ValueError(f"start and goal must hold {len(self._arm)} joint positions")
+        if start.shape != (len(self.arm_joints),) or goal.shape != start.shape:
+            raise ValueError(f"start and goal must hold {len(self.arm_joints)} joint positions")
         context = self.simulator.get_mutable_context()
         self._set_target(context, goal)
         self._move_camera()
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
-        self.plant.SetPositions(plant_context, full_positions(self._hold, self._arm, start))
+        self.plant.SetPositions(plant_context, full_positions(self._hold, self.arm_joints, start))
         self.plant.SetVelocities(plant_context, np.zeros(self.plant.num_velocities()))
         driver = self.station.GetSubsystemByName("driver")
         driver.set_commanded_positions(driver.GetMyMutableContextFromRoot(context), start)

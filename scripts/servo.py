@@ -39,6 +39,7 @@ from learned_systems.visuomotor import (
     ServoTask,
     benchmark_tasks,
     data_joint_box,
+    encoder_bound,
     pose_sensitivity,
     prediction_horizon,
 )
@@ -119,6 +120,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="first measure how the SE3-Pose-Net's poses follow each joint (0.1 rad at each "
         "task's goal; needs gn or bp): printed and kept in results.json",
     )
+    parser.add_argument(
+        "--encoder-bound",
+        action="store_true",
+        help="first servo each task kinematically on the encoder's own Jacobian (by "
+        "rendering; what a perfect transition would reach, needs gn or bp): printed, kept "
+        "in results.json and plotted",
+    )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
     args = parser.parse_args(argv)
@@ -126,8 +134,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         parser.error("give --start-q and --goal-q, or --tasks N")
     if "obs" in args.controller and args.se3net_checkpoint is None:
         parser.error("--controller obs needs --se3net-checkpoint")
-    if args.sensitivity and not {"gn", "bp"} & set(args.controller):
-        parser.error("--sensitivity needs --controller gn or bp (a pose-space model)")
+    diagnostics = {"--sensitivity": args.sensitivity, "--encoder-bound": args.encoder_bound}
+    for flag, given in diagnostics.items():
+        if given and not {"gn", "bp"} & set(args.controller):
+            parser.error(f"{flag} needs --controller gn or bp (a pose-space model)")
     return args
 
 
@@ -172,6 +182,26 @@ def sensitivity_table(medians: dict, step: float) -> str:
     return "\n".join(lines)
 
 
+def bound_summary(errors_deg: list[np.ndarray]) -> dict:
+    """The encoder bound's final errors (deg) per task, per joint on average, successes."""
+    final = np.array([np.abs(e[-1]) for e in errors_deg])
+    return {
+        "final_error_deg": final.tolist(),
+        "mean_final_error_deg": float(final.mean()),
+        "per_joint_mean_deg": final.mean(axis=0).tolist(),
+        "successes": int((final.max(axis=1) < SUCCESS_DEG).sum()),
+        "tasks": len(final),
+    }
+
+
+def bound_line(bound: dict) -> str:
+    return (
+        f"encoder bound (a perfect transition): final error {bound['mean_final_error_deg']:.2f}°"
+        f" on average, per joint {' '.join(f'{e:.1f}' for e in bound['per_joint_mean_deg'])}°,"
+        f" {bound['successes']}/{bound['tasks']} within {SUCCESS_DEG}°"
+    )
+
+
 def plot(curves: dict, path: Path) -> None:
     """convergence.png: per condition, each joint's |error| averaged over the tasks (top)
     and each task's largest joint error (bottom), against control steps."""
@@ -203,7 +233,7 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
     trained = None
-    if args.tasks is not None or args.sensitivity:
+    if args.tasks is not None or args.sensitivity or args.encoder_bound:
         try:
             _, trained = load_checkpoint(args.checkpoint)
         except CheckpointError as error:
@@ -222,7 +252,7 @@ def main(argv=None) -> int:
     if args.log is not None:
         write_run_config(args.log, args, tasks_list=[dc.asdict(t) for t in tasks])
     image_period = args.log_image_period or (1 / 30 if args.tasks is None else 1.0)
-    results, curves, sensitivity = {}, {}, None
+    results, curves, sensitivity, bound = {}, {}, None, None
     rows = []
     conditions = [(c, p) for c in args.controller for p in args.perturbation]
     bar = tqdm(total=len(conditions) * len(tasks), desc="servo", unit="task")
@@ -250,6 +280,15 @@ def main(argv=None) -> int:
                 measured = pose_sensitivity(loop, [t.goal for t in tasks], horizon)
                 sensitivity = {"step_rad": measured.step, **measured.medians()}
                 tqdm.write(sensitivity_table(sensitivity, measured.step))
+            if args.encoder_bound and bound is None and controller in ("gn", "bp"):
+                horizon = prediction_horizon(trained.get("data_generator"))
+                errors_deg = [
+                    encoder_bound(loop, task, horizon, args.steps)
+                    for task in tqdm(tasks, desc="encoder bound", unit="task", leave=False)
+                ]
+                bound = bound_summary(errors_deg)
+                curves[("encoder bound", "none")] = errors_deg
+                tqdm.write(bound_line(bound))
             for i, task in enumerate(tasks):
                 result = loop.run(task, args.steps, args.realtime)
                 runs.append(result.summary())
@@ -278,6 +317,8 @@ def main(argv=None) -> int:
     output = {f"{c}/{p}": runs for (c, p), runs in results.items()}
     if sensitivity is not None:
         output["sensitivity"] = sensitivity
+    if bound is not None:
+        output["encoder_bound"] = bound
     if args.log is not None:
         (args.log / "results.json").write_text(json.dumps(output, indent=2))
         (args.log / "table.md").write_text(report + "\n")

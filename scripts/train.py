@@ -58,6 +58,12 @@ def main(argv=None) -> int:
         help="points: the thesis's flow loss over the batch's moving points; pairs: every "
         "pair weighs the same (see TrainConfig)",
     )
+    parser.add_argument(
+        "--local-deltas",
+        action="store_true",
+        help="SE3-Pose-Nets: the transition predicts each pose's change in that pose's own "
+        "frame (the authors' local_delta_se3; see ModelConfig)",
+    )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
@@ -81,6 +87,8 @@ def main(argv=None) -> int:
     ):
         if getattr(args, name) is not None:
             changes[name] = getattr(args, name)
+    if args.local_deltas:
+        changes["local_deltas"] = True
     if args.resolution is not None:
         changes["resolution"] = tuple(args.resolution)
     config = dc.replace(PRESETS[args.config], **changes)

@@ -19,8 +19,14 @@ from learned_systems.losses import (
     pair_balanced_3d_loss,
     training_loss,
 )
-from learned_systems.networks import ModelConfig, WeightSharpener, make_model, max_pool_2x2
-from learned_systems.se3 import blend_transforms, se3_from_params
+from learned_systems.networks import (
+    ModelConfig,
+    PoseTransition,
+    WeightSharpener,
+    make_model,
+    max_pool_2x2,
+)
+from learned_systems.se3 import blend_transforms, compose, se3_from_params, transform_points
 from learned_systems.training import (
     PRESETS,
     CheckpointError,
@@ -261,6 +267,32 @@ def test_sharpening_schedule_and_its_state():
     assert (sharper.max(1).values >= masks.max(1).values - 1e-6).all()
 
 
+@pytest.mark.parametrize("local", [False, True])
+def test_local_deltas_turn_each_pose_about_its_own_origin(local):
+    """A transition whose head always says "turn 0.3 rad about z": in the camera frame
+    (thesis) that is the delta itself; in each pose's frame it becomes p D p⁻¹, which
+    keeps the pose's origin in place and turns about the pose's own z axis."""
+    torch.manual_seed(0)
+    transition = PoseTransition(ModelConfig(num_masks=2, fc_width=8, local_deltas=local))
+    transition = transition.double()
+    turn = torch.tensor([0.0, 0.0, 0.0, 0.0, 0.0, 0.3], dtype=torch.double)
+    with torch.no_grad():
+        transition.delta.out.bias.copy_(turn.repeat(2))
+    poses = se3_from_params(torch.randn(3, 2, 6, dtype=torch.double))
+    delta = transition(poses, torch.randn(3, 7, dtype=torch.double))
+    D = se3_from_params(turn.expand(3, 2, 6))
+    if not local:
+        torch.testing.assert_close(delta, D)
+        return
+    torch.testing.assert_close(compose(delta, poses), compose(poses, D))
+    origins = poses[..., 3:]
+    torch.testing.assert_close(transform_points(delta, origins), origins)
+    z_axes = poses[..., :3, 2:3]
+    torch.testing.assert_close(delta[..., :3] @ z_axes, z_axes)
+    angle = torch.arccos((delta[..., :3].diagonal(dim1=-2, dim2=-1).sum(-1) - 1) / 2)
+    torch.testing.assert_close(angle, torch.full((3, 2), 0.3, dtype=torch.double))
+
+
 def test_wrong_shapes_and_nan_inputs_are_clear_errors():
     model = make_model("se3net", SMALL).eval()
     batch = rigid_boxes()
@@ -346,6 +378,8 @@ def test_training_with_mask_supervision_logs_its_loss(tiny_data, tmp_path):
     assert float(last[header.index("mask_loss")]) > 0
     with pytest.raises(ValueError, match="needs a model with masks"):
         train(tiny_config(model="flow", mask_supervision=0.1), tiny_data, tmp_path / "flow")
+    with pytest.raises(ValueError, match="local deltas need an SE3-Pose-Net"):
+        train(tiny_config(model="se3net", local_deltas=True), tiny_data, tmp_path / "se3net")
 
 
 def test_training_with_the_pair_balanced_flow_loss(tiny_data, tmp_path):
@@ -381,7 +415,7 @@ def test_preloaded_pairs_are_the_data_sets_pairs(tiny_data):
         preload_pairs([], workers=0, progress=False, keys=keys)
 
 
-def test_train_script_sets_the_resolution_and_width(tiny_data, tmp_path):
+def test_train_script_sets_the_resolution_width_and_local_deltas(tiny_data, tmp_path):
     import subprocess
     import sys
     from pathlib import Path
@@ -393,12 +427,13 @@ def test_train_script_sets_the_resolution_and_width(tiny_data, tmp_path):
         return subprocess.run(command + [*args, "--quiet"], capture_output=True, text=True)
 
     done = run("--resolution", "120", "160", "--width", "4", "--iterations", "2",
-               "--out", str(tmp_path / "run"))  # fmt: skip
+               "--local-deltas", "--out", str(tmp_path / "run"))  # fmt: skip
     assert done.returncode == 0, done.stderr
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["train"]["resolution"] == [120, 160] and config["model"]["width"] == 4
-    _, checkpoint = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.pt")
+    model, checkpoint = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.pt")
     assert tuple(checkpoint["train_config"]["resolution"]) == (120, 160)
+    assert model.transition.config.local_deltas and config["model"]["local_deltas"]
     refused = run("--resolution", "100", "160", "--out", str(tmp_path / "bad"))
     assert refused.returncode == 2 and "does not divide" in refused.stderr
 

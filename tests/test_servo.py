@@ -21,6 +21,7 @@ from learned_systems.servo import (
     ServoConfig,
     finite_difference_jacobian,
     gauss_newton_direction,
+    linear_predictor,
     pose_predictor,
     servo_command,
 )
@@ -41,13 +42,10 @@ from learned_systems.visuomotor import (
     baxter_arm_limits,
     benchmark_tasks,
     data_joint_box,
+    encoder_bound,
     pose_sensitivity,
     prediction_horizon,
 )
-
-
-def linear_predictor(A: torch.Tensor, b: torch.Tensor):
-    return lambda u: u @ A.T + b
 
 
 def test_gauss_newton_step_is_the_damped_least_squares_solution():
@@ -310,6 +308,18 @@ def test_learned_loops_run_and_log(controller, tmp_path):
         assert {"/servo/masks", "/servo/poses"} <= set(topics)
 
 
+def seeing_checkpoint(path):
+    """A tiny SE3-Pose-Net whose random pose and delta heads make its poses depend on the
+    cloud (an identity-initialised one's do not)."""
+    torch.manual_seed(0)
+    network = make_model("se3posenet", ModelConfig(width=4, fc_width=16))
+    for head in (network.encoder.poses.out, network.transition.delta.out):
+        nn.init.normal_(head.weight, std=0.5)
+    config = TrainConfig(model="se3posenet", resolution=(60, 80), width=4, fc_width=16)
+    save_checkpoint(path, network, None, 0, config, network.config)
+    return path
+
+
 def test_pose_sensitivity_reads_the_encoder_at_moved_joints(tmp_path):
     blind = ServoLoop("gn", tiny_checkpoint(tmp_path / "blind.pt", "se3posenet"))
     goals = [t.goal for t in benchmark_tasks(2, seed=3)]
@@ -319,13 +329,7 @@ def test_pose_sensitivity_reads_the_encoder_at_moved_joints(tmp_path):
     zero = pose_sensitivity(blind, goals, horizon)
     assert zero.encoded.shape == (2, 7) and np.all(zero.encoded == 0)
 
-    torch.manual_seed(0)
-    network = make_model("se3posenet", ModelConfig(width=4, fc_width=16))
-    for head in (network.encoder.poses.out, network.transition.delta.out):
-        nn.init.normal_(head.weight, std=0.5)
-    config = TrainConfig(model="se3posenet", resolution=(60, 80), width=4, fc_width=16)
-    save_checkpoint(tmp_path / "seeing.pt", network, None, 0, config, network.config)
-    loop = ServoLoop("gn", tmp_path / "seeing.pt")
+    loop = ServoLoop("gn", seeing_checkpoint(tmp_path / "seeing.pt"))
     measured = pose_sensitivity(loop, goals, horizon, step=0.1)
     q = np.asarray(goals[1])
     by_hand = loop.encode_at(q + 0.1 * np.eye(7)[0]).poses - loop.encode_at(q).poses
@@ -343,6 +347,40 @@ def test_pose_sensitivity_reads_the_encoder_at_moved_joints(tmp_path):
     )
     with pytest.raises(ValueError, match="no learned pose model"):
         pose_sensitivity(ServoLoop("oracle"), goals, horizon)
+
+
+def test_encoder_bound_servoes_on_the_encoders_own_response(tmp_path):
+    loop = ServoLoop("gn", seeing_checkpoint(tmp_path / "seeing.pt"))
+    horizon = prediction_horizon()
+    (task,) = benchmark_tasks(1, seed=2)
+    errors = encoder_bound(loop, task, horizon, steps=3)
+    assert errors.shape == (4, 7)
+    np.testing.assert_allclose(errors[0], np.degrees(np.subtract(task.start, task.goal)))
+    # each step moves the arm by at most u_max for one period, within the joint limits
+    moved = np.linalg.norm(np.radians(np.diff(errors, axis=0)), axis=1)
+    assert np.all(moved <= loop.config.max_speed * loop.config.period + 1e-9) and moved[0] > 0
+    # the first step is the command for the encoder's finite-difference response
+    q = np.asarray(task.start)
+    p = torch.as_tensor(loop.encode_at(q).poses.reshape(-1), dtype=torch.float64)
+    J = (
+        torch.stack(
+            [
+                torch.as_tensor(loop.encode_at(q + 0.02 * e).poses.reshape(-1), dtype=torch.float64)
+                - p
+                for e in np.eye(7)
+            ],
+            1,
+        )
+        / 0.02
+    )
+    target = torch.as_tensor(loop.encode_at(task.goal).poses.reshape(-1), dtype=torch.float64)
+    u, _ = servo_command(linear_predictor(horizon * J, p), target, 7, loop.config)
+    np.testing.assert_allclose(np.radians(errors[1] - errors[0]), u * loop.config.period)
+    # at the goal the residual is zero and the arm stays
+    still = encoder_bound(loop, ServoTask(task.goal, task.goal), horizon, steps=2)
+    assert np.all(still == 0)
+    with pytest.raises(ValueError, match="no learned pose model"):
+        encoder_bound(ServoLoop("oracle"), task, horizon)
 
 
 def test_pose_transition_system_outputs_the_networks_prediction():
@@ -421,8 +459,9 @@ def test_servo_script_rejects_bad_input(tmp_path):
     assert result.returncode == 2 and "--se3net-checkpoint" in result.stderr
     result = run_servo("--tasks", "1", "--checkpoint", str(tmp_path / "missing.pt"))
     assert result.returncode == 2 and "cannot read checkpoint" in result.stderr
-    result = run_servo("--tasks", "1", "--controller", "oracle", "--sensitivity")
-    assert result.returncode == 2 and "--sensitivity needs" in result.stderr
+    for flag in ("--sensitivity", "--encoder-bound"):
+        result = run_servo("--tasks", "1", "--controller", "oracle", flag)
+        assert result.returncode == 2 and f"{flag} needs" in result.stderr
 
 
 def test_servo_script_measures_the_pose_sensitivity_first(tmp_path):
@@ -435,6 +474,20 @@ def test_servo_script_measures_the_pose_sensitivity_first(tmp_path):
     assert "cosine, transition vs encoder" in result.stdout
     measured = json.loads((tmp_path / "out.json").read_text())["sensitivity"]
     assert measured["step_rad"] == 0.1 and measured["encoded"] == [0.0] * 7  # zero heads
+
+
+def test_servo_script_runs_the_encoder_bound_first(tmp_path):
+    checkpoint = seeing_checkpoint(tmp_path / "model.pt")
+    result = run_servo(
+        "--checkpoint", str(checkpoint), "--tasks", "2", "--steps", "2", "--encoder-bound",
+        "--log", str(tmp_path / "run"),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "encoder bound (a perfect transition)" in result.stdout + result.stderr
+    bound = json.loads((tmp_path / "run" / "results.json").read_text())["encoder_bound"]
+    assert bound["tasks"] == 2 and len(bound["final_error_deg"]) == 2
+    assert len(bound["per_joint_mean_deg"]) == 7 and 0 <= bound["successes"] <= 2
+    assert (tmp_path / "run" / "convergence.png").exists()
 
 
 @pytest.mark.parametrize("name", ["camera_moved", "occlusion", "distractor", "depth_noise"])

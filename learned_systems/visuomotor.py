@@ -235,6 +235,23 @@ class PoseSensitivity:
         }
 
 
+def _encoded_poses(loop: ServoLoop, q_arm: np.ndarray) -> np.ndarray:
+    """The loop's encoded poses (12K,) float64 with the arm at q_arm; raises if none."""
+    estimate = loop.encode_at(q_arm)
+    if not estimate.ok:
+        raise RuntimeError(f"cannot encode the arm at {q_arm.round(3)}: {estimate.reason}")
+    return np.asarray(estimate.poses, np.float64).reshape(-1)
+
+
+def encoded_response(loop: ServoLoop, q_arm, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """(p (12K,), the change of p when each joint turns `step` rad (7, 12K)): the
+    encoder's poses with the arm at q_arm (rad) and their forward differences, by
+    rendering (`ServoLoop.encode_at`)."""
+    q_arm = np.asarray(q_arm, float)
+    p = _encoded_poses(loop, q_arm)
+    return p, np.array([_encoded_poses(loop, q_arm + step * e) - p for e in np.eye(len(q_arm))])
+
+
 def pose_sensitivity(
     loop: ServoLoop, configurations, horizon: float, step: float = 0.1
 ) -> PoseSensitivity:
@@ -244,12 +261,7 @@ def pose_sensitivity(
     encoded, cosine, ratio = [], [], []
     for q in np.asarray(configurations, float):
         base = loop.encode_at(q)
-        moved = [loop.encode_at(q + step * e) for e in np.eye(len(q))]
-        for estimate in [base, *moved]:
-            if not estimate.ok:
-                raise RuntimeError(f"cannot encode the arm at {q.round(3)}: {estimate.reason}")
-        p0 = np.asarray(base.poses, np.float64).reshape(-1)
-        true = np.array([np.asarray(m.poses, np.float64).reshape(-1) - p0 for m in moved])
+        p0, true = encoded_response(loop, q, step)
         predict = loop.pose_model.predictor(base)
         controls = torch.eye(len(q)) * (step / horizon)
         with torch.no_grad():
@@ -268,7 +280,7 @@ def encoder_bound(
     """How far a perfect transition would servo with this gn/bp loop's encoder: (steps + 1,
     7) deg, q − q_goal at each control period of a kinematic servo (no physics) whose
     prediction is the encoder's own response, p(q) + J u·horizon with J = ∂h_enc(x(q))/∂q
-    by forward differences of `step` rad through the renderer (`encode_at`), and whose
+    by forward differences of `step` rad through the renderer (`encoded_response`), and whose
     command is the loop's (`servo_command` with its ServoConfig); the arm then moves by
     u·period, clipped to the joint limits. A pose space that cannot be servoed this way
     cannot be servoed by any transition learned on it."""
@@ -276,19 +288,13 @@ def encoder_bound(
         raise ValueError(f"controller {loop.controller!r} has no learned pose model")
     config, (lower, upper) = loop.config, position_limits(loop.arm_joints)
     q, goal = np.asarray(task.start, float), np.asarray(task.goal, float)
-
-    def encoded(q_arm) -> torch.Tensor:
-        estimate = loop.encode_at(q_arm)
-        if not estimate.ok:
-            raise RuntimeError(f"cannot encode the arm at {q_arm.round(3)}: {estimate.reason}")
-        return torch.as_tensor(np.asarray(estimate.poses, np.float64).reshape(-1))
-
-    target, errors, initial = encoded(goal), [q - goal], None
+    target = torch.as_tensor(_encoded_poses(loop, goal))
+    errors, initial = [q - goal], None
     for _ in range(steps):
-        p = encoded(q)
-        J = torch.stack([(encoded(q + step * e) - p) / step for e in np.eye(len(q))], 1)
+        p, change = encoded_response(loop, q, step)
+        J = torch.as_tensor(change.T / step)
         u, residual = servo_command(
-            linear_predictor(horizon * J, p), target, len(q), config, initial
+            linear_predictor(horizon * J, torch.as_tensor(p)), target, len(q), config, initial
         )
         initial = residual if initial is None else initial
         q = np.clip(q + u * config.period, lower, upper)

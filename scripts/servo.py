@@ -248,6 +248,8 @@ def main(argv=None) -> int:
             return 2
     else:
         tasks = [ServoTask(args.start_q, args.goal_q)]
+    # s over which the transition predicts a control's effect (for the diagnostics)
+    horizon = None if trained is None else prediction_horizon(trained.get("data_generator"))
     meshcat = recorded_meshcat(args.meshcat)
     if args.log is not None:
         write_run_config(args.log, args, tasks_list=[dc.asdict(t) for t in tasks])
@@ -276,12 +278,10 @@ def main(argv=None) -> int:
         runs, errors = [], []
         try:
             if args.sensitivity and sensitivity is None and controller in ("gn", "bp"):
-                horizon = prediction_horizon(trained.get("data_generator"))
                 measured = pose_sensitivity(loop, [t.goal for t in tasks], horizon)
                 sensitivity = {"step_rad": measured.step, **measured.medians()}
                 tqdm.write(sensitivity_table(sensitivity, measured.step))
             if args.encoder_bound and bound is None and controller in ("gn", "bp"):
-                horizon = prediction_horizon(trained.get("data_generator"))
                 errors_deg = [
                     encoder_bound(loop, task, horizon, args.steps)
                     for task in tqdm(tasks, desc="encoder bound", unit="task", leave=False)

@@ -235,21 +235,25 @@ class PoseSensitivity:
         }
 
 
-def _encoded_poses(loop: ServoLoop, q_arm: np.ndarray) -> np.ndarray:
-    """The loop's encoded poses (12K,) float64 with the arm at q_arm; raises if none."""
+def _encoded(loop: ServoLoop, q_arm: np.ndarray) -> tuple[PoseEstimate, np.ndarray]:
+    """The loop's estimate with the arm at q_arm and its poses (12K,) float64; raises if
+    the encoder gives none."""
     estimate = loop.encode_at(q_arm)
     if not estimate.ok:
         raise RuntimeError(f"cannot encode the arm at {q_arm.round(3)}: {estimate.reason}")
-    return np.asarray(estimate.poses, np.float64).reshape(-1)
+    return estimate, np.asarray(estimate.poses, np.float64).reshape(-1)
 
 
-def encoded_response(loop: ServoLoop, q_arm, step: float) -> tuple[np.ndarray, np.ndarray]:
-    """(p (12K,), the change of p when each joint turns `step` rad (7, 12K)): the
-    encoder's poses with the arm at q_arm (rad) and their forward differences, by
-    rendering (`ServoLoop.encode_at`)."""
+def encoded_response(
+    loop: ServoLoop, q_arm, step: float
+) -> tuple[PoseEstimate, np.ndarray, np.ndarray]:
+    """(estimate, p (12K,), the change of p when each joint turns `step` rad (7, 12K)):
+    the encoder's estimate and poses with the arm at q_arm (rad) and their forward
+    differences, by rendering (`ServoLoop.encode_at`)."""
     q_arm = np.asarray(q_arm, float)
-    p = _encoded_poses(loop, q_arm)
-    return p, np.array([_encoded_poses(loop, q_arm + step * e) - p for e in np.eye(len(q_arm))])
+    estimate, p = _encoded(loop, q_arm)
+    moved = [_encoded(loop, q_arm + step * e)[1] - p for e in np.eye(len(q_arm))]
+    return estimate, p, np.array(moved)
 
 
 def pose_sensitivity(
@@ -260,8 +264,7 @@ def pose_sensitivity(
         raise ValueError(f"controller {loop.controller!r} has no learned pose model")
     encoded, cosine, ratio = [], [], []
     for q in np.asarray(configurations, float):
-        base = loop.encode_at(q)
-        p0, true = encoded_response(loop, q, step)
+        base, p0, true = encoded_response(loop, q, step)
         predict = loop.pose_model.predictor(base)
         controls = torch.eye(len(q)) * (step / horizon)
         with torch.no_grad():
@@ -288,10 +291,10 @@ def encoder_bound(
         raise ValueError(f"controller {loop.controller!r} has no learned pose model")
     config, (lower, upper) = loop.config, position_limits(loop.arm_joints)
     q, goal = np.asarray(task.start, float), np.asarray(task.goal, float)
-    target = torch.as_tensor(_encoded_poses(loop, goal))
+    target = torch.as_tensor(_encoded(loop, goal)[1])
     errors, initial = [q - goal], None
     for _ in range(steps):
-        p, change = encoded_response(loop, q, step)
+        _, p, change = encoded_response(loop, q, step)
         J = torch.as_tensor(change.T / step)
         u, residual = servo_command(
             linear_predictor(horizon * J, torch.as_tensor(p)), target, len(q), config, initial

@@ -196,6 +196,25 @@ def _check_input(batch: dict, channels: int = 3) -> torch.Tensor:
     return cloud
 
 
+class JointReadout(nn.Module):
+    """A supervised probe of the SE3-Pose-Net encoder's kind: its conv trunk and pooled
+    three-layer FC head, regressing `joints` standardised joint angles from one cloud
+    (B, 3, H, W) in metres. It asks whether such an encoder can read the arm's
+    configuration at all (`learned_systems.readout`)."""
+
+    def __init__(self, width: int, fc_width: int, joints: int):
+        super().__init__()
+        self.encoder = ConvEncoder(3, width)
+        self.head = nn.Sequential(
+            fc_block(12 * self.encoder.channels[-1], fc_width),
+            fc_block(fc_width, fc_width // 2),
+            nn.Linear(fc_width // 2, joints),
+        )
+
+    def forward(self, cloud: torch.Tensor) -> torch.Tensor:
+        return self.head(pooled(self.encoder(_check_input({"cloud": cloud}))[-1]))
+
+
 class SE3Net(nn.Module):
     """SE3-Nets (thesis 2.2): cloud + control -> K masks and K SE(3) motions; the predicted
     next cloud is the transform layer's blend. `use_joints` adds joint angles to the

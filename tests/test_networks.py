@@ -578,3 +578,79 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
         "masks_se3posenet@copy.png",
     ]:
         assert (out / name).stat().st_size > 0
+
+
+def bar_clouds(count: int, seed: int, size: int = 32) -> tuple[torch.Tensor, torch.Tensor]:
+    """Clouds (count, 3, size, size) of a 2 cm wide bar through the image centre at 1 m,
+    turned by a random angle in [-1, 1] rad; 0 off the bar."""
+    angles = torch.empty(count).uniform_(-1, 1, generator=torch.Generator().manual_seed(seed))
+    v, u = torch.meshgrid(
+        torch.arange(size) - size / 2, torch.arange(size) - size / 2, indexing="ij"
+    )
+    x, y = u / size, v / size  # m at 1 m depth: a 1 m wide view
+    across = (
+        x[None] * -torch.sin(angles)[:, None, None] + y[None] * torch.cos(angles)[:, None, None]
+    )
+    on = across.abs() < 0.02
+    clouds = torch.stack([x.expand_as(on) * on, y.expand_as(on) * on, on.float()], dim=1)
+    return clouds, angles[:, None]
+
+
+def test_joint_readout_learns_an_angle_that_the_cloud_shows(tmp_path):
+    from learned_systems.readout import ReadoutConfig, fit_readout
+
+    train_clouds, train_angles = bar_clouds(256, seed=0)
+    val_clouds, val_angles = bar_clouds(64, seed=1)
+    config = ReadoutConfig(width=4, fc_width=32, batch_size=32, iterations=300,
+                           learning_rate=3e-3, eval_every=100, device="cpu")  # fmt: skip
+    result = fit_readout(
+        config,
+        {"cloud": train_clouds, "joint_angles": train_angles},
+        {"cloud": val_clouds, "joint_angles": val_angles},
+        ["bar"],
+        tmp_path,
+        progress=False,
+    )
+    spread = np.degrees(val_angles.std().item())
+    assert result["spread_deg"]["bar"] == pytest.approx(spread, rel=1e-5)
+    # the bar's angle is in the cloud: the probe reads it to a small part of its spread
+    assert result["rmse_deg"]["bar"] < 0.25 * spread
+    rows = (tmp_path / "val.csv").read_text().splitlines()
+    assert rows[0] == "iteration,bar_rmse_deg" and [r.split(",")[0] for r in rows[1:]] == [
+        "100", "200", "300",
+    ]  # fmt: skip
+    assert float(rows[-1].split(",")[1]) == pytest.approx(result["rmse_deg"]["bar"], rel=1e-3)
+    # a target the cloud does not show (here: noise) stays at its spread
+    (tmp_path / "blind").mkdir()
+    noise = torch.randn(256, 1, generator=torch.Generator().manual_seed(2))
+    blind = fit_readout(
+        config,
+        {"cloud": train_clouds, "joint_angles": noise},
+        {"cloud": val_clouds, "joint_angles": torch.randn(64, 1)},
+        ["noise"],
+        tmp_path / "blind",
+        progress=False,
+    )
+    assert blind["rmse_deg"]["noise"] > 0.8 * blind["spread_deg"]["noise"]
+
+
+def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data, tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "probe_joint_readout.py"
+    command = [sys.executable, str(script), "--data", str(tiny_data), "--width", "4",
+               "--iterations", "4", "--out", str(tmp_path / "run"), "--quiet"]  # fmt: skip
+    done = subprocess.run(command, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    run = tmp_path / "run"
+    for name in ("config.json", "metrics.csv", "val.csv", "readout.pt", "readout.png"):
+        assert (run / name).exists(), name
+    result = json.loads((run / "result.json").read_text())
+    joints = read_meta(tiny_data).joint_names
+    assert list(result["rmse_deg"]) == joints and list(result["spread_deg"]) == joints
+    assert all(np.isfinite(v) for v in result["rmse_deg"].values())
+    assert "right_w0" in done.stdout and "run folder" in done.stdout
+    again = subprocess.run(command, capture_output=True, text=True)
+    assert again.returncode == 2 and "already holds" in again.stderr

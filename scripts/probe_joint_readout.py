@@ -1,0 +1,55 @@
+#!/usr/bin/env python3
+"""Can an encoder of the SE3-Pose-Nets' kind read the joint angles from one cloud? Trains
+a supervised probe (the encoder's conv trunk and pooled FC head, the true joint angles as
+targets) on a data set and prints each joint's validation RMSE beside its spread.
+
+Writes a run folder: config.json, metrics.csv, val.csv, readout.pt, readout.png, result.json.
+
+Example:
+  python scripts/probe_joint_readout.py --data data/baxter_r08 --out runs/readout
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from learned_systems.readout import ReadoutConfig, train_joint_readout
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    defaults = ReadoutConfig()
+    parser.add_argument("--data", type=Path, required=True, help="data set folder")
+    parser.add_argument("--out", type=Path, required=True, help="run folder")
+    parser.add_argument("--iterations", type=int, default=defaults.iterations)
+    parser.add_argument(
+        "--resolution", type=int, nargs=2, metavar=("H", "W"), default=defaults.resolution
+    )
+    parser.add_argument("--width", type=int, default=defaults.width, help="first conv channels")
+    parser.add_argument("--seed", type=int, default=defaults.seed)
+    parser.add_argument("--device", default=defaults.device, help="auto, cpu or cuda")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    config = ReadoutConfig(
+        resolution=tuple(args.resolution),
+        width=args.width,
+        iterations=args.iterations,
+        seed=args.seed,
+        device=args.device,
+    )
+    try:
+        result = train_joint_readout(config, args.data, args.out, progress=not args.quiet)
+    except (FileExistsError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"{'joint':<12} {'RMSE (deg)':>10} {'spread (deg)':>12}")
+    for name, rmse in result["rmse_deg"].items():
+        print(f"{name:<12} {rmse:>10.2f} {result['spread_deg'][name]:>12.2f}")
+    print(f"run folder: {args.out} ({result['train_seconds']:.0f} s of training)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

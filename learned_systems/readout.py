@@ -43,6 +43,13 @@ class ReadoutConfig:
     seed: int = 0
     device: str = "auto"
 
+    def __post_init__(self):
+        if self.iterations < 1 or self.batch_size < 1:
+            raise ValueError(
+                f"iterations and batch_size must be at least 1, not {self.iterations} and "
+                f"{self.batch_size}"
+            )
+
 
 def joint_rmse_deg(model: JointReadout, pairs: dict, mean, std, batch_size: int = 128):
     """Per-joint RMSE (deg) of the model's readout on stacked pairs."""

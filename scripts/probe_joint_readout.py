@@ -32,14 +32,14 @@ def main(argv=None) -> int:
     parser.add_argument("--device", default=defaults.device, help="auto, cpu or cuda")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    config = ReadoutConfig(
-        resolution=tuple(args.resolution),
-        width=args.width,
-        iterations=args.iterations,
-        seed=args.seed,
-        device=args.device,
-    )
     try:
+        config = ReadoutConfig(
+            resolution=tuple(args.resolution),
+            width=args.width,
+            iterations=args.iterations,
+            seed=args.seed,
+            device=args.device,
+        )
         result = train_joint_readout(config, args.data, args.out, progress=not args.quiet)
     except (FileExistsError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)

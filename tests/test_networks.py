@@ -654,3 +654,6 @@ def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data
     assert "right_w0" in done.stdout and "run folder" in done.stdout
     again = subprocess.run(command, capture_output=True, text=True)
     assert again.returncode == 2 and "already holds" in again.stderr
+    no_iterations = [*command[:7], "0", "--out", str(tmp_path / "none")]  # --iterations 0
+    refused = subprocess.run(no_iterations, capture_output=True, text=True)
+    assert refused.returncode == 2 and "at least 1" in refused.stderr

@@ -48,7 +48,7 @@ from diagrams.data_format import (
     write_shard,
 )
 from diagrams.ground_truth import poses_in_camera
-from diagrams.scenarios import load_scenario
+from diagrams.scenarios import VISUAL_VARIANTS, load_scenario
 from diagrams.station import (
     add_plant,
     add_rgbd_camera,
@@ -97,6 +97,9 @@ class DatasetConfig:
     simulator) or 'physics' (the PD-driven station under gravity)."""
     seed: int = 0
     motion: ArmMotionConfig = dc.field(default_factory=ArmMotionConfig)
+    visual_variant: str = "primitive"
+    """Baxter only: the scenario's visual variant (`VISUAL_VARIANTS`) the frames are
+    rendered in: 'primitive' (cylinders and boxes) or 'realistic' (robosuite's meshes)."""
     upright_fraction: float = 0.15
     """Cart-pole only: the share of sequences that start near upright (thesis: "we also
     added a few samples showing the cart being balanced")."""
@@ -115,6 +118,14 @@ class DatasetConfig:
             raise DatasetError(f"dynamics must be kinematic or physics, not {self.dynamics!r}")
         if self.motion.kind not in ("thesis", "babbling"):
             raise DatasetError(f"motion kind must be thesis or babbling, not {self.motion.kind!r}")
+        if self.visual_variant not in VISUAL_VARIANTS:
+            raise DatasetError(
+                f"visual_variant must be one of {VISUAL_VARIANTS}, not {self.visual_variant!r}"
+            )
+        if self.visual_variant != "primitive" and self.scenario != "baxter":
+            raise DatasetError(
+                f"visual_variant applies to the baxter scenario, not {self.scenario}"
+            )
         if self.motion.joint_range is not None and not self.motion.joint_range > 0:
             raise DatasetError(f"joint_range must be positive, not {self.motion.joint_range}")
         if not 1 <= self.k < self.frames_per_sequence:
@@ -295,6 +306,7 @@ class BaxterGenerator:
     def __init__(self, config: DatasetConfig):
         self.config = config
         scenario = load_scenario("baxter")
+        scenario.visual_variant = config.visual_variant
         self.scenario = scenario
         builder = DiagramBuilder()
         plant, scene_graph = add_plant(builder, scenario)

@@ -185,6 +185,12 @@ def data_joint_box(
     return arm_motion_bounds(motion, *baxter_arm_limits(scenario), center)
 
 
+def data_visual_variant(generator: dict | None = None) -> str:
+    """The visual variant a data set was rendered in, from its generator configuration (a
+    checkpoint's `data_generator`; sets from before the option was added: 'primitive')."""
+    return (generator or {}).get("visual_variant", DatasetConfig.visual_variant)
+
+
 def baxter_arm_limits(scenario: str = "baxter") -> tuple[np.ndarray, np.ndarray]:
     """Position limits (rad) of the scenario's driven joints."""
     from pydrake.multibody.plant import MultibodyPlant
@@ -355,6 +361,9 @@ class ServoLoop:
     """A closed-loop servoing diagram (see the module doc), built once and reused by `run`.
 
     `checkpoint`: an SE3-Pose-Net (gn, bp) or SE3-Net (obs) checkpoint; unused by oracle.
+    `scenario` given by name is rendered in the visual variant of the checkpoint's training
+    data (`data_visual_variant`), so the model sees the world it learned; a `Scenario`
+    object is used as it is.
     With `log_path`, the station's standard topics and the servo's (/servo/joint_error,
     /servo/command, /servo/residual, /servo/poses, /servo/masks) go to an MCAP file;
     images, clouds and masks every `log_image_period` s, the rest every control period.
@@ -380,7 +389,13 @@ class ServoLoop:
             raise ValueError(f"controller {controller!r} needs a checkpoint")
         self.controller = controller
         self.perturbation = perturbation or Perturbation()
+        model = loaded = None
+        if controller != "oracle":
+            expected = "se3net" if controller == "obs" else "se3posenet"
+            model, loaded = load_checkpoint(checkpoint, expected, device)
         base = load_scenario(scenario) if isinstance(scenario, str) else scenario
+        if isinstance(scenario, str) and loaded is not None:
+            base.visual_variant = data_visual_variant(loaded.get("data_generator"))
         self.scenario = perturbed_scenario(base, self.perturbation)
         self.config = dc.replace(
             config or ServoConfig(), method="bp" if controller == "bp" else "gn"
@@ -399,7 +414,7 @@ class ServoLoop:
             self.station.GetOutputPort(f"{robot}.joint_state"), self.joint_error.get_input_port()
         )
         self.encoder = self.association = self.pose_model = None
-        self._add_controller(builder, checkpoint, device)
+        self._add_controller(builder, model, loaded, device)
         self.servo.set_name("servo")
         builder.Connect(
             self.servo.GetOutputPort("velocity_command"),
@@ -445,13 +460,13 @@ class ServoLoop:
         builder.Connect(noise.get_output_port(), to_cloud.get_input_port())
         return to_cloud.get_output_port(), to_cloud
 
-    def _add_controller(self, builder: DiagramBuilder, checkpoint, device) -> None:
-        """Adds self.encoder (gn, bp, oracle), self.association (obs) and self.servo."""
+    def _add_controller(self, builder: DiagramBuilder, model, loaded, device) -> None:
+        """Adds self.encoder (gn, bp, oracle), self.association (obs) and self.servo, from
+        the loaded checkpoint's `model` and dict `loaded` (None for the oracle)."""
         station, period = self.station, self.config.period
         camera = self.scenario.cameras[CAMERA]
         shape = (camera.height, camera.width)
         if self.controller in ("gn", "bp"):
-            model, loaded = load_checkpoint(checkpoint, "se3posenet", device)
             stride = self._stride(loaded, shape)
             self.encoder = builder.AddSystem(
                 PoseEncoderSystem(model.encoder, shape, stride, period, 0.0, device)
@@ -473,7 +488,6 @@ class ServoLoop:
                 builder.Connect(station.GetOutputPort(source), self.encoder.GetInputPort(port))
             sizes = (len(joints), len(bodies))
         else:
-            model, loaded = load_checkpoint(checkpoint, "se3net", device)
             stride = self._stride(loaded, shape)
             self.association = add_goal_association(builder, station, self.scenario, CAMERA)
             self.servo = builder.AddSystem(

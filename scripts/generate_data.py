@@ -69,6 +69,12 @@ def parse_args(argv=None):
         "workspace in front of the camera; default: the joint limits less 0.5 rad)",
     )
     parser.add_argument(
+        "--visual-variant",
+        choices=["primitive", "realistic"],
+        default=DatasetConfig.visual_variant,
+        help="Baxter: render cylinders and boxes, or robosuite's meshes",
+    )
+    parser.add_argument(
         "--upright-fraction",
         type=float,
         default=DatasetConfig.upright_fraction,
@@ -134,6 +140,7 @@ def main(argv=None) -> int:
         dynamics=args.dynamics,
         seed=args.seed,
         motion=ArmMotionConfig(kind=args.motion, joint_range=args.joint_range),
+        visual_variant=args.visual_variant,
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,
         upright_spread=tuple(args.upright_spread),

@@ -1,5 +1,6 @@
 """Data generation: limits, stored state, determinism, resume, bad shards; the Dataset."""
 
+import dataclasses as dc
 import json
 
 import numpy as np
@@ -24,6 +25,7 @@ from diagrams.data_generation import (
 from diagrams.ground_truth import rigid_flow
 from diagrams.sensors import depth_to_organized_cloud
 from learned_systems.datasets import FlowPairs
+from learned_systems.visuomotor import data_visual_variant
 
 FRAMES = 12
 
@@ -279,3 +281,20 @@ def test_generate_data_script_reports_throughput_and_motion(tmp_path):
     assert "frames/s" in result.stdout and "mean_moving_flow_cm" in result.stdout
     again = subprocess.run([*command, "--k", "3"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 2 and "other settings" in again.stderr
+
+
+def test_the_realistic_variant_renders_meshes_along_the_same_motions(baxter_generator):
+    config = dc.replace(baxter_generator.config, visual_variant="realistic")
+    meshes = make_generator(config)
+    assert meshes.meta().generator["visual_variant"] == "realistic"
+    a, b = baxter_generator.sequence(3), meshes.sequence(3)
+    np.testing.assert_array_equal(a["joint_positions"], b["joint_positions"])
+    np.testing.assert_array_equal(a["X_CB"], b["X_CB"])
+    arm_a, arm_b = a["bodies"] >= 9, b["bodies"] >= 9  # the right arm's links
+    assert arm_a.any() and arm_b.any() and not np.array_equal(arm_a, arm_b)
+    assert data_visual_variant(meshes.meta().generator) == "realistic"
+    assert data_visual_variant(None) == data_visual_variant({}) == "primitive"
+    with pytest.raises(DatasetError, match="visual_variant must be one of"):
+        baxter_config(visual_variant="photoreal").validate()
+    with pytest.raises(DatasetError, match="applies to the baxter scenario"):
+        DatasetConfig(scenario="boxes_single", visual_variant="realistic").validate()

@@ -308,6 +308,24 @@ def test_learned_loops_run_and_log(controller, tmp_path):
         assert {"/servo/masks", "/servo/poses"} <= set(topics)
 
 
+def test_the_loop_renders_the_world_its_model_was_trained_on(tmp_path):
+    network = make_model("se3posenet", ModelConfig(width=4, fc_width=16))
+    config = TrainConfig(model="se3posenet", resolution=(60, 80), width=4, fc_width=16)
+    path = tmp_path / "meshes.pt"
+    save_checkpoint(path, network, None, 0, config, network.config, {"visual_variant": "realistic"})
+    meshes = ServoLoop("gn", path)
+    plain = ServoLoop("gn", tiny_checkpoint(tmp_path / "plain.pt", "se3posenet"))
+    assert meshes.scenario.visual_variant == "realistic"
+    assert plain.scenario.visual_variant == "primitive"
+    (task,) = benchmark_tasks(1, seed=0)
+    clouds = [
+        loop._cloud.Eval(loop._cloud_system.GetMyContextFromRoot(loop._scene_at(task.goal)))
+        for loop in (meshes, plain)
+    ]
+    depth_differs = np.abs(clouds[0][2] - clouds[1][2]) > 0.01  # the same arm, other shapes
+    assert 0.005 < depth_differs.mean() < 0.5
+
+
 def seeing_checkpoint(path):
     """A tiny SE3-Pose-Net whose random pose and delta heads make its poses depend on the
     cloud (an identity-initialised one's do not)."""

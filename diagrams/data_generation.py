@@ -79,6 +79,10 @@ class ArmMotionConfig:
     joint_range: float | None = None
     """rad: if set, every joint also stays within this of its position in the scenario's
     `initial_positions` (a workspace in front of the camera); None: the limits alone."""
+    in_view: bool = False
+    """Sample the sequences' starting configurations and the whole-arm motions' targets
+    where the camera sees the arm's last two links whole (thesis 3.5.1: "configurations
+    sampled to be within the viewpoint of the camera"; `BaxterGenerator.arm_in_view`)."""
     target_speed: float = 1.0  # rad/s, the fastest joint of a whole-arm motion
     target_gain: float = 3.0  # 1/s, proportional approach to the IK solution
     max_target_time: float = 3.0  # s before a whole-arm motion gives up
@@ -193,19 +197,35 @@ def _body_names(plant: MultibodyPlant) -> list[str]:
 # --------------------------------------------------------------------------- Baxter
 
 
+MIN_HAND_FRACTION = 0.0025
+"""Of the image the arm's last link must cover to be in view (192 pixels at 320×240)."""
+IN_VIEW_TRIES = 200
+"""Configurations drawn for one in-view sample before the generator gives up."""
+
+
 class ArmMotion:
     """Per-frame joint-velocity commands for the Baxter right arm (ArmMotionConfig)."""
 
-    def __init__(self, config: ArmMotionConfig, rng, lower, upper, ik: ArmIk, dt: float):
-        """lower, upper: the box (rad) the joints stay in (`arm_motion_bounds`)."""
+    def __init__(
+        self, config: ArmMotionConfig, rng, lower, upper, ik: ArmIk, dt: float, in_view=None
+    ):
+        """lower, upper: the box (rad) the joints stay in (`arm_motion_bounds`); in_view:
+        q -> bool, the test random configurations must pass (None: all do)."""
         self.config, self.rng, self.ik, self.dt = config, rng, ik, dt
         self.lower, self.upper = lower, upper
+        self.in_view = in_view
         self._velocity = np.zeros(len(lower))
         self._goal = None
         self._time_left = 0.0
 
     def random_configuration(self) -> np.ndarray:
-        return self.rng.uniform(self.lower, self.upper)
+        for _ in range(IN_VIEW_TRIES):
+            q = self.rng.uniform(self.lower, self.upper)
+            if self.in_view is None or self.in_view(q):
+                return q
+        raise DatasetError(
+            f"no configuration of {IN_VIEW_TRIES} drawn in the joint box has the arm in view"
+        )
 
     def _new_segment(self, q: np.ndarray) -> None:
         c, rng, n = self.config, self.rng, len(q)
@@ -321,6 +341,8 @@ class BaxterGenerator:
         )
         self.ik = ArmIk(plant, self.arm, self.hold)
         self.station = make_station(scenario) if config.dynamics == "physics" else None
+        self._link_of_body = np.array(body_link_labels(plant, scenario.labelled_joints))
+        self._last_link = int(self._link_of_body.max())
 
     def meta(self) -> DatasetMeta:
         plant = self.scene.plant
@@ -339,11 +361,25 @@ class BaxterGenerator:
     def _full(self, q_arm):
         return full_positions(self.hold, self.arm, q_arm)
 
+    def arm_in_view(self, q_arm: np.ndarray) -> bool:
+        """Whether the camera sees the arm's last two links (the lower forearm; the wrist
+        with the hand) whole at q_arm (rad): neither touches the image border, and the last
+        covers at least `MIN_HAND_FRACTION` of the image."""
+        _, bodies, _ = self.scene.render(self._full(q_arm))
+        links = self._link_of_body[bodies]
+        last = self._last_link
+        for link in (last - 1, last):
+            seen = links == link
+            if seen[0].any() or seen[-1].any() or seen[:, 0].any() or seen[:, -1].any():
+                return False
+        return (links == last).mean() >= MIN_HAND_FRACTION
+
     def sequence(self, index: int) -> dict[str, np.ndarray]:
         c = self.config
         rng = sequence_rng(c.seed, index)
         dt = 1.0 / c.fps
-        motion = ArmMotion(c.motion, rng, self.lower, self.upper, self.ik, dt)
+        in_view = self.arm_in_view if c.motion.in_view else None
+        motion = ArmMotion(c.motion, rng, self.lower, self.upper, self.ik, dt, in_view)
         n = c.frames_per_sequence
         q = np.zeros((n, 7))
         v = np.zeros((n, 7))

@@ -69,6 +69,12 @@ def parse_args(argv=None):
         "workspace in front of the camera; default: the joint limits less 0.5 rad)",
     )
     parser.add_argument(
+        "--in-view",
+        action="store_true",
+        help="Baxter: start sequences and whole-arm motions only where the camera sees the "
+        "wrist and hand whole",
+    )
+    parser.add_argument(
         "--visual-variant",
         choices=["primitive", "realistic"],
         default=DatasetConfig.visual_variant,
@@ -139,7 +145,9 @@ def main(argv=None) -> int:
         k=args.k,
         dynamics=args.dynamics,
         seed=args.seed,
-        motion=ArmMotionConfig(kind=args.motion, joint_range=args.joint_range),
+        motion=ArmMotionConfig(
+            kind=args.motion, joint_range=args.joint_range, in_view=args.in_view
+        ),
         visual_variant=args.visual_variant,
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,

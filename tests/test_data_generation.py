@@ -298,3 +298,22 @@ def test_the_realistic_variant_renders_meshes_along_the_same_motions(baxter_gene
         baxter_config(visual_variant="photoreal").validate()
     with pytest.raises(DatasetError, match="applies to the baxter scenario"):
         DatasetConfig(scenario="boxes_single", visual_variant="realistic").validate()
+
+
+def test_in_view_sequences_start_with_the_wrist_and_hand_whole_in_the_image(monkeypatch):
+    in_view = make_generator(baxter_config(motion=ArmMotionConfig(joint_range=0.8, in_view=True)))
+    anywhere = make_generator(baxter_config(motion=ArmMotionConfig(joint_range=0.8)))
+    last = max(in_view.meta().body_labels)
+    labels = np.array(in_view.meta().body_labels)
+
+    def whole(bodies):
+        links = labels[bodies]
+        edges = np.concatenate([links[0], links[-1], links[:, 0], links[:, -1]])
+        return not np.isin(edges, [last - 1, last]).any() and (links == last).sum() >= 192
+
+    starts = [in_view.sequence(i)["bodies"][0] for i in range(6)]
+    assert all(whole(b) for b in starts)
+    assert not all(whole(anywhere.sequence(i)["bodies"][0]) for i in range(6))
+    monkeypatch.setattr(in_view, "arm_in_view", lambda q: False)
+    with pytest.raises(DatasetError, match="has the arm in view"):
+        in_view.sequence(0)

@@ -52,10 +52,15 @@ class ServoConfig:
     """Below this fraction of the initial residual norm the speed decays linearly to 0."""
     period: float = 1 / 30
     """Control period, s (the thesis's 30 Hz)."""
+    controlled_joints: int = 0
+    """Command only the first N controls and hold the others at 0 (the thesis's benchmark
+    controls six of the Baxter's seven joints); 0: all."""
 
     def validate(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
+        if self.controlled_joints < 0:
+            raise ValueError(f"controlled_joints must be >= 0, not {self.controlled_joints}")
         for name in ("max_speed", "damping", "fd_step", "decay_fraction", "period"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, not {getattr(self, name)!r}")
@@ -109,18 +114,27 @@ def servo_command(
     """(u (U,) float64 rad/s, ‖r‖) for one control step; u = 0 if any number is not finite.
 
     `initial_residual_norm` is ‖r‖ at the task's first step (sets the decay); None means
-    this is the first step."""
+    this is the first step. With `config.controlled_joints` = N > 0 the direction is
+    sought over the first N controls only, the others held at 0."""
+    active = min(config.controlled_joints or num_controls, num_controls)
+    if active < num_controls:
+        every = predict
+
+        def predict(controls: torch.Tensor) -> torch.Tensor:
+            return every(torch.nn.functional.pad(controls, (0, num_controls - active)))
+
     if config.method == "gn":
-        g, r = gauss_newton_direction(predict, target, num_controls, config)
+        g, r = gauss_newton_direction(predict, target, active, config)
     else:
-        g, r = backprop_direction(predict, target, num_controls)
+        g, r = backprop_direction(predict, target, active)
+    u = np.zeros(num_controls)
     error = float(torch.linalg.vector_norm(r))
     norm = float(torch.linalg.vector_norm(g))
     if not (np.isfinite(error) and np.isfinite(norm)) or norm == 0.0:
-        return np.zeros(num_controls), error
+        return u, error
     reference = error if initial_residual_norm is None else initial_residual_norm
     speed = config.max_speed * min(1.0, error / max(config.decay_fraction * reference, 1e-12))
-    u = (-speed / norm) * g.detach().double().cpu().numpy()
+    u[:active] = (-speed / norm) * g.detach().double().cpu().numpy()
     return u, error
 
 

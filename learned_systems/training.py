@@ -12,6 +12,7 @@ import csv
 import dataclasses as dc
 import json
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -119,6 +120,24 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
         local_deltas=config.local_deltas,
         gamma_every=max(1, round(500 * scale)),
         sigma_every=max(1, round(1000 * scale)),
+    )
+
+
+def warn_schedule_change(saved: dict, mcfg: ModelConfig, iteration: int) -> None:
+    """Warns when a resumed run's sharpening schedule differs from the checkpoint's: the
+    schedule is stretched by iterations / schedule_iterations, so resuming with more
+    iterations and the same schedule_iterations re-stretches it and γ steps back."""
+    fields = ("gamma_every", "sigma_every")
+    if all(saved.get(f, getattr(mcfg, f)) == getattr(mcfg, f) for f in fields):
+        return
+    before = min(1 + iteration // saved["gamma_every"], saved["gamma_max"])
+    after = min(1 + iteration // mcfg.gamma_every, mcfg.gamma_max)
+    warnings.warn(
+        f"resuming at iteration {iteration} with another sharpening schedule: γ +1 every "
+        f"{mcfg.gamma_every} iterations instead of {saved['gamma_every']}, so γ goes from "
+        f"{before:g} to {after:g} (keep iterations / schedule_iterations as the run had it to "
+        "continue its schedule)",
+        stacklevel=2,
     )
 
 
@@ -327,6 +346,7 @@ def train(
         if optimizer and checkpoint["optimizer_state"]:
             optimizer.load_state_dict(checkpoint["optimizer_state"])
         start, rng_state = checkpoint["iteration"], checkpoint["torch_rng"]
+        warn_schedule_change(checkpoint["model_config"], mcfg, start)
     keys = batch_keys(config)
     if config.preload:
         pairs = preload_pairs(

@@ -95,6 +95,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         "of the task's initial residual",
     )
     parser.add_argument(
+        "--controlled-joints",
+        type=int,
+        default=ServoConfig.controlled_joints,
+        help="command only the first N joints, the others held (the thesis's benchmark: 6); 0: all",
+    )
+    parser.add_argument(
         "--device",
         default="auto",
         help="where the networks run: auto (CUDA if available), cpu, cuda",
@@ -266,7 +272,11 @@ def main(argv=None) -> int:
                 controller,
                 checkpoint,
                 perturbation=PERTURBATIONS[perturbation],
-                config=ServoConfig(max_speed=args.max_speed, decay_fraction=args.decay_fraction),
+                config=ServoConfig(
+                    max_speed=args.max_speed,
+                    decay_fraction=args.decay_fraction,
+                    controlled_joints=args.controlled_joints,
+                ),
                 device=resolve_device(args.device),
                 meshcat=meshcat,
                 log_path=log_path,

@@ -329,6 +329,14 @@ def tiny_config(**changes):
     return dc.replace(base, **changes)
 
 
+def test_resuming_with_a_restretched_schedule_warns(tiny_data, tmp_path):
+    first = tiny_config(schedule_iterations=6000)  # γ +1 every iteration: 13 at 12
+    train(first, tiny_data, tmp_path, progress=False)
+    longer = dc.replace(first, iterations=24)  # γ +1 every 2 iterations: 7 at 12
+    with pytest.warns(UserWarning, match="γ goes from 13 to 7"):
+        train(longer, tiny_data, tmp_path, resume=True, progress=False)
+
+
 def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     import learned_systems.training as training
 

@@ -104,6 +104,21 @@ def test_speed_is_u_max_far_from_the_goal_and_decays_near_it(method):
     assert np.linalg.norm(u) == pytest.approx(0.1 / 0.25, rel=1e-6)  # ‖r‖ = 0.1 ‖r0‖
 
 
+@pytest.mark.parametrize("method", ["gn", "bp"])
+def test_controlling_the_first_joints_holds_the_others_and_solves_for_those(method):
+    # f(u) = u: the target asks for +1 on every control; with 6 controlled, the step is
+    # the unit vector over those six and the seventh stays 0
+    predict = linear_predictor(
+        torch.eye(7, dtype=torch.float64), torch.zeros(7, dtype=torch.float64)
+    )
+    target = torch.ones(7, dtype=torch.float64)
+    u, error = servo_command(predict, target, 7, ServoConfig(method=method, controlled_joints=6))
+    assert u[6] == 0.0 and error == pytest.approx(np.sqrt(7))
+    assert u[:6] == pytest.approx(np.full(6, 1 / np.sqrt(6)), rel=1e-3)
+    with pytest.raises(ValueError, match="controlled_joints"):
+        ServoConfig(controlled_joints=-1).validate()
+
+
 def true_next_poses(poses: torch.Tensor, u: torch.Tensor, horizon: float = 0.1) -> torch.Tensor:
     """Part 1 turns about z at u0 rad/s and slides at (u1, u2) m/s; part 0 is still."""
     params = torch.zeros(len(u), 2, 6, dtype=poses.dtype)

@@ -27,6 +27,7 @@ from diagrams.data_generation import (
     DatasetConfig,
     generate_dataset,
 )
+from diagrams.scenarios import VISUAL_VARIANTS
 
 
 def parse_args(argv=None):
@@ -76,7 +77,7 @@ def parse_args(argv=None):
     )
     parser.add_argument(
         "--visual-variant",
-        choices=["primitive", "realistic"],
+        choices=VISUAL_VARIANTS,
         default=DatasetConfig.visual_variant,
         help="Baxter: render cylinders and boxes, or robosuite's meshes",
     )

@@ -20,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from diagrams.mcap_logging import LoggingError, add_mcap_logger
 from diagrams.meshcat_tools import save_recording, start_meshcat
 from diagrams.motions import SinusoidalJointVelocity
-from diagrams.scenarios import ScenarioError, available_scenarios, load_scenario
+from diagrams.scenarios import VISUAL_VARIANTS, ScenarioError, available_scenarios, load_scenario
 from diagrams.station import make_station
 
 
@@ -38,7 +38,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--frequency", type=float, default=0.25, help="sinusoid frequency (Hz)")
     parser.add_argument(
         "--visual-variant",
-        choices=["primitive", "realistic"],
+        choices=VISUAL_VARIANTS,
         help="override the scenario's visual variant",
     )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")

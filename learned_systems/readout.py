@@ -22,9 +22,16 @@ from tqdm import tqdm
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.networks import JointReadout
-from learned_systems.training import BatchStream, preload_pairs, resolve_device
+from learned_systems.training import (
+    BatchStream,
+    CheckpointError,
+    preload_pairs,
+    resolve_device,
+)
 
 KEYS = ("cloud", "joint_angles")
+READOUT_FORMAT = "structdyn.joint-readout"
+READOUT_VERSION = 1
 
 
 @dc.dataclass
@@ -51,19 +58,60 @@ class ReadoutConfig:
             )
 
 
-def joint_rmse_deg(model: JointReadout, pairs: dict, mean, std, batch_size: int = 128):
-    """Per-joint RMSE (deg) of the model's readout on stacked pairs."""
-    model.eval()
-    device = next(model.parameters()).device
-    with torch.no_grad():
-        predicted = torch.cat(
-            [
-                model(pairs["cloud"][i : i + batch_size].to(device)).cpu()
-                for i in range(0, len(pairs["cloud"]), batch_size)
-            ]
+@dc.dataclass
+class ReadoutProbe:
+    """A trained probe: the network and the standardisation of its targets (rad)."""
+
+    model: JointReadout
+    mean: torch.Tensor
+    std: torch.Tensor
+    joint_names: list[str]
+
+    def joint_angles(self, clouds: torch.Tensor, batch_size: int = 128) -> torch.Tensor:
+        """Joint angles (N, J) rad read from clouds (N, 3, H, W) m, on the CPU."""
+        self.model.eval()
+        device = next(self.model.parameters()).device
+        with torch.no_grad():
+            standardised = torch.cat(
+                [
+                    self.model(clouds[i : i + batch_size].to(device)).cpu()
+                    for i in range(0, len(clouds), batch_size)
+                ]
+            )
+        return standardised * self.std + self.mean
+
+    def rmse_deg(self, pairs: dict) -> np.ndarray:
+        """Per-joint RMSE (deg) against stacked pairs' true `joint_angles`."""
+        error = self.joint_angles(pairs["cloud"]) - pairs["joint_angles"]
+        return np.degrees(error.pow(2).mean(0).sqrt().numpy())
+
+    def save(self, path: Path, config: ReadoutConfig) -> None:
+        torch.save(
+            {"format": READOUT_FORMAT, "format_version": READOUT_VERSION,
+             "model_state": self.model.state_dict(), "mean": self.mean, "std": self.std,
+             "config": dc.asdict(config), "joint_names": self.joint_names},
+            path,
+        )  # fmt: skip
+
+
+def load_readout(path: str | Path, device: str = "cpu") -> ReadoutProbe:
+    """The probe saved by `train_joint_readout` (readout.pt); CheckpointError on a file of
+    another kind or format version."""
+    try:
+        saved = torch.load(path, map_location=device, weights_only=False)
+    except Exception as error:  # torch raises many kinds for a bad file
+        raise CheckpointError(f"cannot read {str(path)!r}: {error}") from error
+    if not isinstance(saved, dict) or saved.get("format") != READOUT_FORMAT:
+        raise CheckpointError(f"{str(path)!r} is not a structdyn joint-readout probe")
+    if saved.get("format_version") != READOUT_VERSION:
+        raise CheckpointError(
+            f"{str(path)!r} has format version {saved.get('format_version')}, "
+            f"this code reads {READOUT_VERSION}"
         )
-    error = predicted * std + mean - pairs["joint_angles"]
-    return np.degrees(error.pow(2).mean(0).sqrt().numpy())
+    config = saved["config"]
+    model = JointReadout(config["width"], config["fc_width"], len(saved["joint_names"]))
+    model.load_state_dict(saved["model_state"])
+    return ReadoutProbe(model.to(device).eval(), saved["mean"], saved["std"], saved["joint_names"])
 
 
 def train_joint_readout(
@@ -104,6 +152,7 @@ def fit_readout(
     spread = np.degrees(val["joint_angles"].std(0).numpy())
     device = resolve_device(config.device)
     model = JointReadout(config.width, config.fc_width, len(names)).to(device)
+    probe = ReadoutProbe(model, mean, std, names)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
     stream = BatchStream(len(angles), config.batch_size, config.seed)
     metrics = open(out / "metrics.csv", "w", newline="")  # noqa: SIM115
@@ -128,7 +177,7 @@ def fit_readout(
                 metrics.flush()
                 bar.set_postfix(loss=f"{loss.item():.3g}")
             if done % config.eval_every == 0 or done == config.iterations:
-                rmse = joint_rmse_deg(model, val, mean, std)
+                rmse = probe.rmse_deg(val)
                 with open(out / "val.csv", "a", newline="") as f:
                     csv.writer(f).writerow([done, *(f"{r:.4g}" for r in rmse)])
             bar.update(1)
@@ -136,11 +185,7 @@ def fit_readout(
         bar.close()
         metrics.close()
     seconds = time.perf_counter() - start
-    torch.save(
-        {"model_state": model.state_dict(), "mean": mean, "std": std,
-         "config": dc.asdict(config), "joint_names": names},
-        out / "readout.pt",
-    )  # fmt: skip
+    probe.save(out / "readout.pt", config)
     result = {
         "rmse_deg": dict(zip(names, map(float, rmse), strict=True)),
         "spread_deg": dict(zip(names, map(float, spread), strict=True)),

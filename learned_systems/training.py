@@ -60,6 +60,9 @@ class TrainConfig:
     batch_size: int = 16
     learning_rate: float = 1e-4
     iterations: int = 100_000
+    anneal_iterations: int = 0
+    """Over the run's last N iterations the learning rate falls linearly from
+    `learning_rate` to `ANNEAL_FLOOR` of it (`learning_rate_at`); 0: constant."""
     width: int = 32
     fc_width: int = 128
     num_masks: int = 8
@@ -106,6 +109,20 @@ PRESETS = {
         eval_every=500,
     ),
 }
+
+
+ANNEAL_FLOOR = 0.01
+"""The fraction of `learning_rate` that an annealed run ends at."""
+
+
+def learning_rate_at(config: TrainConfig, iteration: int) -> float:
+    """The learning rate of the step that follows `iteration` steps: constant, then, over
+    the last `anneal_iterations`, linearly down to ANNEAL_FLOOR · learning_rate."""
+    remaining = config.iterations - iteration
+    if remaining >= config.anneal_iterations:
+        return config.learning_rate
+    fraction = remaining / config.anneal_iterations  # 1 at the anneal's start, → 0
+    return config.learning_rate * (ANNEAL_FLOOR + (1 - ANNEAL_FLOOR) * fraction)
 
 
 def model_config(config: TrainConfig, meta) -> ModelConfig:
@@ -311,6 +328,11 @@ def train(
         raise ValueError(f"mask supervision needs a model with masks, not {config.model!r}")
     if config.local_deltas and MODELS[config.model][0] is not SE3PoseNet:
         raise ValueError(f"local deltas need an SE3-Pose-Net, not {config.model!r}")
+    if not 0 <= config.anneal_iterations <= config.iterations:
+        raise ValueError(
+            f"anneal_iterations must be between 0 and iterations ({config.iterations}), "
+            f"not {config.anneal_iterations}"
+        )
     out = Path(out)
     checkpoint_path = out / "checkpoints" / "last.pt"
     if checkpoint_path.exists() and not resume:
@@ -379,6 +401,7 @@ def train(
                 "sigma",
                 "samples_per_s",
                 "mask_loss",
+                "learning_rate",
             ]
         )
     val_file = out / "val.csv"
@@ -402,6 +425,9 @@ def train(
                 config.flow_balance,
             )
             if optimizer:
+                # set each step, so a resumed run follows this config, not the saved state
+                for group in optimizer.param_groups:
+                    group["lr"] = learning_rate_at(config, iteration)
                 optimizer.zero_grad()
                 terms["loss"].backward()
                 optimizer.step()
@@ -422,6 +448,7 @@ def train(
                         sharpener.sigma if sharpener else "",
                         f"{rate:.1f}",
                         f"{terms.get('mask_loss', torch.zeros(())).item():.6g}",
+                        f"{learning_rate_at(config, iteration):.6g}",
                     ]
                 )
                 metrics.flush()

@@ -31,6 +31,13 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="run folder")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out")
     parser.add_argument("--iterations", type=int, help="override the preset's iterations")
+    parser.add_argument("--learning-rate", type=float, help="override the preset's Adam lr")
+    parser.add_argument(
+        "--anneal-iterations",
+        type=int,
+        help="the learning rate falls linearly to 1%% of itself over the last N iterations "
+        "(default 0: constant)",
+    )
     parser.add_argument("--train-pairs", type=int, help="use only the first N training pairs")
     parser.add_argument(
         "--resolution",
@@ -78,6 +85,8 @@ def main(argv=None) -> int:
     }
     for name in (
         "iterations",
+        "learning_rate",
+        "anneal_iterations",
         "train_pairs",
         "width",
         "num_masks",

@@ -1,6 +1,7 @@
 """Networks, losses and training: identity init, overfitting a tiny rigid-box batch,
 bit-identical resume, and clear errors."""
 
+import csv
 import dataclasses as dc
 import json
 
@@ -377,6 +378,36 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
         train(tiny_config(), tiny_data, straight, progress=False)
 
 
+def test_the_learning_rate_anneals_linearly_over_the_last_iterations():
+    from learned_systems.training import ANNEAL_FLOOR, learning_rate_at
+
+    config = tiny_config(learning_rate=1e-3, iterations=100, anneal_iterations=40)
+    # constant for the first 60 steps, then 1e-3 · (0.01 + 0.99 · remaining / 40)
+    assert learning_rate_at(config, 0) == learning_rate_at(config, 60) == 1e-3
+    assert learning_rate_at(config, 80) == pytest.approx(1e-3 * (0.01 + 0.99 * 0.5))
+    assert learning_rate_at(config, 99) == pytest.approx(1e-3 * (0.01 + 0.99 / 40))
+    assert learning_rate_at(config, 100) == pytest.approx(1e-3 * ANNEAL_FLOOR)
+    assert learning_rate_at(dc.replace(config, anneal_iterations=0), 99) == 1e-3
+
+
+def test_a_resumed_run_follows_its_configs_learning_rate(tiny_data, tmp_path):
+    """The saved optimizer state carries the old lr; the resumed run uses its config's
+    and logs it, annealed over the last iterations."""
+    train(tiny_config(learning_rate=1e-3), tiny_data, tmp_path, progress=False)  # to 12
+    longer = tiny_config(learning_rate=5e-4, iterations=24, anneal_iterations=8)
+    train(longer, tiny_data, tmp_path, resume=True, progress=False)
+    rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
+    rates = {int(r["iteration"]): float(r["learning_rate"]) for r in rows if r["learning_rate"]}
+    # logged after step i + 1 = 16, 20, 24: the lr of step i (remaining 9, 5, 1 of 8 → const)
+    assert rates[16] == pytest.approx(5e-4)
+    assert rates[20] == pytest.approx(5e-4 * (0.01 + 0.99 * 5 / 8))
+    assert rates[24] == pytest.approx(5e-4 * (0.01 + 0.99 / 8))
+    saved = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)
+    assert saved["optimizer_state"]["param_groups"][0]["lr"] == pytest.approx(rates[24])
+    with pytest.raises(ValueError, match="anneal_iterations must be between"):
+        train(tiny_config(anneal_iterations=13), tiny_data, tmp_path / "bad")
+
+
 def test_training_with_mask_supervision_logs_its_loss(tiny_data, tmp_path):
     train(
         tiny_config(mask_supervision=0.1, iterations=4), tiny_data, tmp_path / "run", progress=False
@@ -660,6 +691,20 @@ def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data
     assert list(result["rmse_deg"]) == joints and list(result["spread_deg"]) == joints
     assert all(np.isfinite(v) for v in result["rmse_deg"].values())
     assert "right_w0" in done.stdout and "run folder" in done.stdout
+    # readout.pt loads back into the probe that gave result.json's figures
+    from learned_systems.datasets import FlowPairs
+    from learned_systems.readout import KEYS, load_readout
+    from learned_systems.training import CheckpointError, preload_pairs
+
+    probe = load_readout(run / "readout.pt")
+    assert probe.joint_names == joints
+    val = preload_pairs(FlowPairs(tiny_data, "val", resolution=(60, 80)), keys=KEYS,
+                        progress=False)  # fmt: skip
+    assert probe.rmse_deg(val) == pytest.approx(list(result["rmse_deg"].values()), rel=1e-4)
+    assert probe.joint_angles(val["cloud"][:3]).shape == (3, len(joints))
+    torch.save({"model_state": probe.model.state_dict()}, tmp_path / "untagged.pt")
+    with pytest.raises(CheckpointError, match="not a structdyn joint-readout"):
+        load_readout(tmp_path / "untagged.pt")
     again = subprocess.run(command, capture_output=True, text=True)
     assert again.returncode == 2 and "already holds" in again.stderr
     no_iterations = [*command[:7], "0", "--out", str(tmp_path / "none")]  # --iterations 0

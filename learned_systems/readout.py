@@ -22,12 +22,7 @@ from tqdm import tqdm
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.networks import JointReadout
-from learned_systems.training import (
-    BatchStream,
-    CheckpointError,
-    preload_pairs,
-    resolve_device,
-)
+from learned_systems.training import BatchStream, preload_pairs, read_tagged, resolve_device
 
 KEYS = ("cloud", "joint_angles")
 READOUT_FORMAT = "structdyn.joint-readout"
@@ -97,17 +92,7 @@ class ReadoutProbe:
 def load_readout(path: str | Path, device: str = "cpu") -> ReadoutProbe:
     """The probe saved by `train_joint_readout` (readout.pt); CheckpointError on a file of
     another kind or format version."""
-    try:
-        saved = torch.load(path, map_location=device, weights_only=False)
-    except Exception as error:  # torch raises many kinds for a bad file
-        raise CheckpointError(f"cannot read {str(path)!r}: {error}") from error
-    if not isinstance(saved, dict) or saved.get("format") != READOUT_FORMAT:
-        raise CheckpointError(f"{str(path)!r} is not a structdyn joint-readout probe")
-    if saved.get("format_version") != READOUT_VERSION:
-        raise CheckpointError(
-            f"{str(path)!r} has format version {saved.get('format_version')}, "
-            f"this code reads {READOUT_VERSION}"
-        )
+    saved = read_tagged(path, READOUT_FORMAT, READOUT_VERSION, "joint-readout probe", device)
     config = saved["config"]
     model = JointReadout(config["width"], config["fc_width"], len(saved["joint_names"]))
     model.load_state_dict(saved["model_state"])

@@ -194,19 +194,28 @@ class CheckpointError(ValueError):
     """A checkpoint of another kind, model or format version."""
 
 
-def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu"):
-    """(model in eval mode, checkpoint dict); CheckpointError on a wrong file."""
+def read_tagged(path: str | Path, kind: str, version: int, what: str, device="cpu") -> dict:
+    """The dict torch saved at `path` with "format" `kind` and "format_version" `version`;
+    CheckpointError (naming `what`) on an unreadable file, another format or version."""
     try:
-        checkpoint = torch.load(path, map_location=device, weights_only=False)
+        saved = torch.load(path, map_location=device, weights_only=False)
     except Exception as error:  # torch raises many kinds for a bad file
         raise CheckpointError(f"cannot read checkpoint {str(path)!r}: {error}") from error
-    if not isinstance(checkpoint, dict) or checkpoint.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"{str(path)!r} is not a structdyn flow-model checkpoint")
-    if checkpoint.get("format_version") != CHECKPOINT_VERSION:
+    if not isinstance(saved, dict) or saved.get("format") != kind:
+        raise CheckpointError(f"{str(path)!r} is not a structdyn {what}")
+    if saved.get("format_version") != version:
         raise CheckpointError(
-            f"{str(path)!r} has format version {checkpoint.get('format_version')}, "
-            f"this code reads {CHECKPOINT_VERSION}"
+            f"{str(path)!r} has format version {saved.get('format_version')}, "
+            f"this code reads {version}"
         )
+    return saved
+
+
+def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu"):
+    """(model in eval mode, checkpoint dict); CheckpointError on a wrong file."""
+    checkpoint = read_tagged(
+        path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "flow-model checkpoint", device
+    )
     if model_name is not None and checkpoint["model_name"] != model_name:
         raise CheckpointError(
             f"{str(path)!r} holds a {checkpoint['model_name']}, not a {model_name}"

@@ -433,10 +433,11 @@ def train(
                 config.mask_supervision,
                 config.flow_balance,
             )
+            lr = learning_rate_at(config, iteration)
             if optimizer:
                 # set each step, so a resumed run follows this config, not the saved state
                 for group in optimizer.param_groups:
-                    group["lr"] = learning_rate_at(config, iteration)
+                    group["lr"] = lr
                 optimizer.zero_grad()
                 terms["loss"].backward()
                 optimizer.step()
@@ -457,7 +458,7 @@ def train(
                         sharpener.sigma if sharpener else "",
                         f"{rate:.1f}",
                         f"{terms.get('mask_loss', torch.zeros(())).item():.6g}",
-                        f"{learning_rate_at(config, iteration):.6g}",
+                        f"{lr:.6g}",
                     ]
                 )
                 metrics.flush()

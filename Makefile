@@ -16,11 +16,12 @@ $(STAMP): pyproject.toml
 
 # The shipped SE3-Pose-Net servos the right arm 25 degrees on 6 joints back to a goal it
 # sees only as a depth image (benchmark task 0 in the joint box of the model's training
-# data), commanding those six as the thesis does, live in Meshcat, logged to runs/demo.
+# data), commanding those six as the thesis does, with Gauss-Newton steps in the space of
+# its masks' centroids (README: "Visuomotor control"), live in Meshcat, logged to runs/demo.
 demo: $(STAMP)
 	$(PY) scripts/servo.py --start-q 0.54,-0.28,0.10,1.33,0.66,1.57,0.08 \
 	  --goal-q 0.10,-0.72,-0.33,0.89,0.23,1.13,0.08 --controlled-joints 6 \
-	  --meshcat --realtime 1 --log runs/demo
+	  --space centroids --speed step --meshcat --realtime 1 --log runs/demo
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

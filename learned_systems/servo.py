@@ -6,16 +6,26 @@ for a control u and a target, E(u) = ‖f(u) − y_T‖², one step ahead, from 
 - Algorithm 2 (SE3-Pose-Nets, pose space): f(u) = p_t ⊕ h_trans(p_t, u), the predicted
   next poses (K·12 numbers), y_T = h_enc(x_T), the encoded target cloud. No data
   association is needed.
+- Centroids (ours, beyond the thesis; SE3-Pose-Nets): f(u) = the centroid of the cloud's
+  points under each of the encoder's K masks after the transform layer has moved them by
+  the transition's deltas h_trans(p_t, u), y_T = the centroids of the target cloud under
+  its own masks. No data association either (masks correspond by index, as poses do); the
+  centroids of a link's hundreds of points move with every joint that moves the link,
+  where the encoder's poses barely follow the wrist.
 - Algorithm 1 (SE3-Nets, observation space): f(u) = the predicted next cloud, y_T = where
   each current point is in the target scene: this needs data association between the
   current and the target clouds.
 
 The direction g is the gradient dE/du (method "bp", by backprop) or the Gauss-Newton step
 (JᵀJ + λI)⁻¹ Jᵀ r with r = f(0) − y_T and J = ∂f/∂u by batched forward differences
-(method "gn": one batch of U + 1 predictions). The command is u = −s · g/‖g‖ with the
-speed s = u_max while the error is large, decaying linearly once ‖r‖ falls below
-`decay_fraction` times the task's initial ‖r‖ (the authors' slow-down near convergence, so
-the arm settles instead of chattering at u_max).
+(method "gn": one batch of U + 1 predictions). With the speed rule "decay" (the thesis's)
+the command is u = −s · g/‖g‖ with the speed s = u_max while the error is large, decaying
+linearly once ‖r‖ falls below `decay_fraction` times the task's initial ‖r‖ (the authors'
+slow-down near convergence, so the arm settles instead of chattering at u_max). With
+"step" (Gauss-Newton only) the command is the step itself, u = −g, shortened to u_max when
+longer: the control that, by the model's linearisation, reaches the target in one
+prediction horizon. Its length follows the remaining error joint by joint, where "decay"
+slows every joint once the largest share of ‖r‖ (the shoulders') is gone.
 
 Pure torch, no Drake: `learned_systems.systems` wraps it as LeafSystems.
 """
@@ -28,12 +38,17 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from learned_systems.se3 import compose
+from learned_systems.se3 import blend_transforms, compose
 
 Predictor = Callable[[torch.Tensor], torch.Tensor]
 """controls (N, U) -> flattened predictions (N, D) for one current observation."""
 
 METHODS = ("gn", "bp")
+SPEED_RULES = ("decay", "step")
+SPACES = ("poses", "centroids")
+MIN_MASK_WEIGHT = 1e-3
+"""Points' worth of mask weight below which a centroid's denominator is held (an empty
+mask's centroid is then about the origin, in the current and the target cloud alike)."""
 
 
 @dc.dataclass
@@ -42,12 +57,18 @@ class ServoConfig:
 
     method: str = "gn"
     """'gn' (Gauss-Newton, finite-difference Jacobian) or 'bp' (gradient by backprop)."""
+    space: str = "poses"
+    """What a learned pose-space controller drives to its target: 'poses' (Algorithm 2) or
+    'centroids' (each mask's centroid of the cloud; `centroid_predictor`)."""
     max_speed: float = 1.0
     """u_max, rad/s: the norm of the commanded joint-velocity vector."""
     damping: float = 1e-4
     """λ of the Gauss-Newton step."""
     fd_step: float = 1e-3
     """ε of the forward differences, in control units (rad/s)."""
+    speed: str = "decay"
+    """'decay' (the thesis's: u_max along the direction, decaying below `decay_fraction`)
+    or 'step' (the Gauss-Newton step's own length, at most u_max; method 'gn' only)."""
     decay_fraction: float = 0.25
     """Below this fraction of the initial residual norm the speed decays linearly to 0."""
     period: float = 1 / 30
@@ -59,6 +80,12 @@ class ServoConfig:
     def validate(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
+        if self.space not in SPACES:
+            raise ValueError(f"space must be one of {SPACES}, not {self.space!r}")
+        if self.speed not in SPEED_RULES:
+            raise ValueError(f"speed must be one of {SPEED_RULES}, not {self.speed!r}")
+        if self.speed == "step" and self.method != "gn":
+            raise ValueError("speed 'step' needs method 'gn' (a backprop gradient has no length)")
         if self.controlled_joints < 0:
             raise ValueError(f"controlled_joints must be >= 0, not {self.controlled_joints}")
         for name in ("max_speed", "damping", "fd_step", "decay_fraction", "period"):
@@ -132,8 +159,11 @@ def servo_command(
     norm = float(torch.linalg.vector_norm(g))
     if not (np.isfinite(error) and np.isfinite(norm)) or norm == 0.0:
         return u, error
-    reference = error if initial_residual_norm is None else initial_residual_norm
-    speed = config.max_speed * min(1.0, error / max(config.decay_fraction * reference, 1e-12))
+    if config.speed == "step":
+        speed = min(norm, config.max_speed)
+    else:
+        reference = error if initial_residual_norm is None else initial_residual_norm
+        speed = config.max_speed * min(1.0, error / max(config.decay_fraction * reference, 1e-12))
     u[:active] = (-speed / norm) * g.detach().double().cpu().numpy()
     return u, error
 
@@ -150,6 +180,36 @@ def pose_predictor(transition: torch.nn.Module, poses: torch.Tensor) -> Predicto
     def predict(controls: torch.Tensor) -> torch.Tensor:
         p = poses.expand(len(controls), *poses.shape)
         return compose(transition(p, controls), p).flatten(1)
+
+    return predict
+
+
+def mask_centroids(
+    cloud: torch.Tensor, masks: torch.Tensor, valid: torch.Tensor | None = None
+) -> torch.Tensor:
+    """(B, K, 3) m: the centroid of each mask's points of clouds (B, 3, h, w) m, camera
+    frame, weighted by the masks (B, K, h, w) and counting only `valid` points ((B, 1, h,
+    w) or broadcastable; default: those with depth z > 0)."""
+    if valid is None:
+        valid = cloud[:, 2:3] > 0
+    weights = masks * valid
+    total = weights.sum((-2, -1)).clamp(min=MIN_MASK_WEIGHT)
+    return torch.einsum("bkhw,bihw->bki", weights, cloud) / total[..., None]
+
+
+def centroid_predictor(
+    transition: torch.nn.Module, poses: torch.Tensor, cloud: torch.Tensor, masks: torch.Tensor
+) -> Predictor:
+    """The centroid space's f(u): the `mask_centroids` of one cloud (3, h, w) after the
+    transform layer has moved its points by the deltas h_trans(p, u) of poses p (K, 3, 4),
+    each point keeping its masks (K, h, w) and its validity, flattened to (N, 3K)."""
+    valid = (cloud[2] > 0)[None, None]
+
+    def predict(controls: torch.Tensor) -> torch.Tensor:
+        n = len(controls)
+        x, m = cloud.expand(n, *cloud.shape), masks.expand(n, *masks.shape)
+        moved = blend_transforms(x, m, transition(poses.expand(n, *poses.shape), controls))
+        return mask_centroids(moved, m, valid).flatten(1)
 
     return predict
 

@@ -7,11 +7,11 @@ Clouds arrive at the camera's resolution (3, H, W) and are subsampled by an inte
 stay exact, as in `learned_systems.datasets`).
 
   PoseEncoderSystem      point_cloud -> estimate (PoseEstimate), poses (K, 3, 4), masks
-                         (the masks on demand: controllers need only the poses)
+                         (the masks on demand, or in every estimate with `with_masks`)
   OraclePoseEncoder      joint_state, X_WC -> estimate with the true link poses
   PoseTransitionSystem   estimate, control -> next_poses (K, 3, 4)
   FlowPredictorSystem    point_cloud, control -> flow (3, h, w) (an SE3-Net or Flow model)
-  PoseSpaceServo         estimate -> velocity_command (Algorithm 2)
+  PoseSpaceServo         estimate -> velocity_command (Algorithm 2, or its centroid space)
   ObservationSpaceServo  point_cloud, target_points -> velocity_command (Algorithm 1)
 
 Controllers update SERVO_DELAY after the encoder's tick, so they act on the frame that was
@@ -38,7 +38,9 @@ from pydrake.systems.framework import LeafSystem
 
 from learned_systems.servo import (
     ServoConfig,
+    centroid_predictor,
     cloud_predictor,
+    mask_centroids,
     pose_predictor,
     servo_command,
 )
@@ -54,14 +56,16 @@ MIN_VALID_FRACTION = 0.05
 @dc.dataclass
 class PoseEstimate:
     """What an encoder made of one frame. `poses` (K, 3, 4) and `cloud` (3, h, w, the
-    subsampled input, camera frame, m) are None when not `ok`; `joint_positions` (rad)
-    only comes from the oracle."""
+    subsampled input, camera frame, m) are None when not `ok`; `masks` (K, h, w) only
+    come from an encoder system built `with_masks`; `joint_positions` (rad) only from the
+    oracle."""
 
     time: float = float("nan")
     ok: bool = False
     reason: str = "no frame yet"
     poses: np.ndarray | None = None
     cloud: np.ndarray | None = None
+    masks: np.ndarray | None = None
     joint_positions: np.ndarray | None = None
 
 
@@ -150,7 +154,9 @@ class PoseEncoderSystem(_CloudNetworkSystem):
     by an SE3-Pose-Net encoder every `period` s. The update runs the encoder without its
     mask decoder; the masks port decodes the estimate's frame when it is evaluated (once
     per estimate: a logger's rate, not the controller's), from the conv features the
-    update kept if they are that frame's, else from the frame; zeros for a lost frame."""
+    update kept if they are that frame's, else from the frame; zeros for a lost frame.
+    `with_masks`: every estimate carries its masks (for the centroid space's controller;
+    a frame whose masks are not finite is then not ok)."""
 
     def __init__(
         self,
@@ -160,8 +166,10 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         period: float = 1 / 30,
         offset: float = 0.0,
         device: str | torch.device = "cpu",
+        with_masks: bool = False,
     ):
         super().__init__(encoder, camera_shape, stride, device)
+        self.with_masks = with_masks
         h, w = camera_shape
         k = encoder.config.num_masks
         self._estimate = self._declare_periodic_result(
@@ -202,7 +210,12 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         if not np.all(np.isfinite(poses)):
             return PoseEstimate(time=t, reason="encoder output is not finite")
         self._last_features = small, features
-        return PoseEstimate(t, True, "", poses, small)
+        if not self.with_masks:
+            return PoseEstimate(t, True, "", poses, small)
+        masks = self._decode(features, small)
+        if not np.all(np.isfinite(masks)):
+            return PoseEstimate(time=t, reason="encoder masks are not finite")
+        return PoseEstimate(t, True, "", poses, small, masks)
 
     @torch.no_grad()
     def _poses_of(self, small: np.ndarray):
@@ -213,18 +226,22 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         non-finite masks (warned)."""
         if not estimate.ok:
             return no_masks
+        if estimate.masks is not None:
+            return estimate.masks
         cached = self._last_features
         if cached is not None and np.array_equal(cached[0], estimate.cloud):
             features = cached[1]
         else:
             features = self._poses_of(estimate.cloud)[1]
-        with torch.no_grad():
-            masks = self.network.masks_of(features, estimate.cloud.shape[-2:])
-        masks = masks[0].cpu().numpy()
+        masks = self._decode(features, estimate.cloud)
         if not np.all(np.isfinite(masks)):
             self._warn("encoder masks are not finite")
             return no_masks
         return masks
+
+    @torch.no_grad()
+    def _decode(self, features: list[torch.Tensor], small: np.ndarray) -> np.ndarray:
+        return self.network.masks_of(features, small.shape[-2:])[0].cpu().numpy()
 
     def _encode_input(self, context) -> PoseEstimate:
         # timed with the rendering that the cloud's evaluation triggers
@@ -262,6 +279,10 @@ class KinematicPoseModel:
         ]
         return np.array(poses)[:, :3]
 
+    def target(self, estimate: PoseEstimate) -> np.ndarray:
+        """The controller's features of an estimate: its poses, flattened (12L,)."""
+        return np.asarray(estimate.poses).reshape(-1)
+
     def predictor(self, estimate: PoseEstimate):
         q = estimate.joint_positions
 
@@ -274,15 +295,42 @@ class KinematicPoseModel:
 
 
 class LearnedPoseModel:
-    """Algorithm 2's dynamics: a trained SE3-Pose-Net transition h_trans."""
+    """Algorithm 2's dynamics: a trained SE3-Pose-Net transition h_trans, predicting in
+    `space` 'poses' (the next poses, 12K numbers) or 'centroids' (each mask's centroid of
+    the moved cloud, 3K numbers; the estimates must carry masks)."""
 
-    def __init__(self, transition: torch.nn.Module, device: str | torch.device = "cpu"):
+    def __init__(
+        self, transition: torch.nn.Module, device: str | torch.device = "cpu", space="poses"
+    ):
+        if space not in ("poses", "centroids"):
+            raise ValueError(f"space must be poses or centroids, not {space!r}")
         self.device, self.dtype = torch.device(device), torch.float32
         self.transition = transition.to(self.device).eval()
+        self.space = space
+
+    def _tensors(self, estimate: PoseEstimate, *names: str) -> list[torch.Tensor]:
+        missing = [n for n in names if getattr(estimate, n) is None]
+        if missing:
+            raise ValueError(f"the {self.space} space needs estimates with {missing}")
+        return [
+            torch.from_numpy(np.asarray(getattr(estimate, n), np.float32)).to(self.device)
+            for n in names
+        ]
+
+    def target(self, estimate: PoseEstimate) -> np.ndarray:
+        """The controller's features of an estimate, flattened: its poses (12K,), or its
+        masks' centroids of its cloud (3K,) m."""
+        if self.space == "poses":
+            return np.asarray(estimate.poses, np.float32).reshape(-1)
+        cloud, masks = self._tensors(estimate, "cloud", "masks")
+        return mask_centroids(cloud[None], masks[None])[0].reshape(-1).cpu().numpy()
 
     def predictor(self, estimate: PoseEstimate):
-        poses = torch.from_numpy(np.asarray(estimate.poses, np.float32)).to(self.device)
-        return pose_predictor(self.transition, poses)
+        if self.space == "poses":
+            (poses,) = self._tensors(estimate, "poses")
+            return pose_predictor(self.transition, poses)
+        poses, cloud, masks = self._tensors(estimate, "poses", "cloud", "masks")
+        return centroid_predictor(self.transition, poses, cloud, masks)
 
 
 class OraclePoseEncoder(_Profiled):
@@ -455,20 +503,23 @@ class _GradientServo(_Profiled):
 
 
 class PoseSpaceServo(_GradientServo):
-    """Algorithm 2: estimate (PoseEstimate) -> velocity_command driving the predicted next
-    poses to the target poses (set once per task from the encoded target cloud,
-    `set_target`). `model` is a LearnedPoseModel (or the oracle's KinematicPoseModel)."""
+    """Algorithm 2: estimate (PoseEstimate) -> velocity_command driving the model's
+    prediction to the target (set once per task from the encoded target cloud,
+    `set_target`): the next poses to the target poses, or in a LearnedPoseModel's
+    centroid space the moved cloud's mask centroids to the target's. `model` is a
+    LearnedPoseModel (or the oracle's KinematicPoseModel); `target_size` the length of its
+    flattened features (12K for poses, 3K for centroids)."""
 
     def __init__(
         self,
         model,
         num_controls: int,
-        num_poses: int,
+        target_size: int,
         config: ServoConfig | None = None,
         offset: float = SERVO_DELAY,
     ):
         super().__init__(num_controls, config or ServoConfig(), offset)
-        self.model, self.num_poses = model, num_poses
+        self.model, self.target_size = model, target_size
         self._estimate = self.DeclareAbstractInputPort(
             "estimate", AbstractValue.Make(PoseEstimate())
         )
@@ -480,17 +531,18 @@ class PoseSpaceServo(_GradientServo):
             prerequisites_of_calc={self.abstract_state_ticket(self._target)},
         )
 
-    def set_target(self, context, poses: np.ndarray) -> None:
-        """The target poses p_T (K, 3, 4), e.g. the encoding of the target cloud."""
-        poses = np.asarray(poses)
-        if poses.shape != (self.num_poses, 3, 4) or not np.all(np.isfinite(poses)):
-            raise ValueError(f"target poses must be finite, shape {(self.num_poses, 3, 4)}")
-        context.get_mutable_abstract_state(self._target).set_value(poses.reshape(-1).copy())
+    def set_target(self, context, target: np.ndarray) -> None:
+        """The target features, e.g. `model.target` of the target cloud's estimate: poses
+        p_T (K, 3, 4) or centroids (K, 3), any shape of `target_size` numbers."""
+        target = np.asarray(target)
+        if target.size != self.target_size or not np.all(np.isfinite(target)):
+            raise ValueError(f"the target must be {self.target_size} finite numbers")
+        context.get_mutable_abstract_state(self._target).set_value(target.reshape(-1).copy())
 
     def _problem(self, context):
         target = context.get_abstract_state(self._target).get_value()
         if target.size == 0:
-            return "no target poses set"
+            return "no target set"
         estimate = self._estimate.Eval(context)
         if not estimate.ok:
             return estimate.reason

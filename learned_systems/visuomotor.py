@@ -4,7 +4,9 @@
 velocity command, with the MCAP logger and Meshcat optional — and runs servo tasks in it,
 one after another (simulated time runs on; each task resets the arm and the target):
 
-  gn, bp   Algorithm 2 with a trained SE3-Pose-Net (Gauss-Newton or backprop direction)
+  gn, bp   Algorithm 2 with a trained SE3-Pose-Net (Gauss-Newton or backprop direction),
+           in its pose space or, with `ServoConfig.space = "centroids"`, in the space of
+           its masks' centroids of the cloud
   obs      Algorithm 1 with a trained SE3-Net, given the simulator's data association
   oracle   Algorithm 2 on the true link poses and kinematics (the upper bound)
 
@@ -397,8 +399,11 @@ class ServoLoop:
         if isinstance(scenario, str) and loaded is not None:
             base.visual_variant = data_visual_variant(loaded.get("data_generator"))
         self.scenario = perturbed_scenario(base, self.perturbation)
+        config = config or ServoConfig()
         self.config = dc.replace(
-            config or ServoConfig(), method="bp" if controller == "bp" else "gn"
+            config,
+            method="bp" if controller == "bp" else "gn",
+            space=config.space if controller in ("gn", "bp") else "poses",
         )
         period = self.config.period
         builder = DiagramBuilder()
@@ -468,13 +473,17 @@ class ServoLoop:
         shape = (camera.height, camera.width)
         if self.controller in ("gn", "bp"):
             stride = self._stride(loaded, shape)
+            space = self.config.space
             self.encoder = builder.AddSystem(
-                PoseEncoderSystem(model.encoder, shape, stride, period, 0.0, device)
+                PoseEncoderSystem(
+                    model.encoder, shape, stride, period, 0.0, device, space == "centroids"
+                )
             )
             self.encoder.set_name("pose_encoder")
             builder.Connect(self._cloud, self.encoder.get_input_port())
-            dynamics = LearnedPoseModel(model.transition, device)
-            sizes = (model.config.control_dim, model.config.num_masks)
+            dynamics = LearnedPoseModel(model.transition, device, space)
+            per_part = 12 if space == "poses" else 3
+            sizes = (model.config.control_dim, per_part * model.config.num_masks)
         elif self.controller == "oracle":
             joints = list(self.scenario.driver.joints)
             bodies = label_bodies(self.plant, self.scenario.labelled_joints)
@@ -486,7 +495,7 @@ class ServoLoop:
                 ("X_WC", f"{CAMERA}.X_WC"),
             ]:
                 builder.Connect(station.GetOutputPort(source), self.encoder.GetInputPort(port))
-            sizes = (len(joints), len(bodies))
+            sizes = (len(joints), 12 * len(bodies))
         else:
             stride = self._stride(loaded, shape)
             self.association = add_goal_association(builder, station, self.scenario, CAMERA)
@@ -560,10 +569,11 @@ class ServoLoop:
 
             def poses(values, t_ns):
                 estimate, target = values
-                current = estimate.poses if estimate.ok else []
+                current = self.pose_model.target(estimate) if estimate.ok else []
                 return json.dumps(
                     {
                         "ok": estimate.ok,
+                        "space": self.config.space,
                         "current": np.asarray(current, float).reshape(-1).tolist(),
                         "target": np.asarray(target, float).reshape(-1).tolist(),
                     }
@@ -612,7 +622,7 @@ class ServoLoop:
             estimate = self.encode_at(goal)
             if not estimate.ok:
                 raise RuntimeError(f"cannot encode the target: {estimate.reason}")
-            self.servo.set_target(servo_context, estimate.poses)
+            self.servo.set_target(servo_context, self.pose_model.target(estimate))
             return
         target = self._scene_at(goal)
         if self.controller == "oracle":

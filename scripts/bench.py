@@ -125,13 +125,15 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
 def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     """Per controller: the closed loop's control steps per wall second (physics included)
     and the perception + control milliseconds per step (render, network, control law),
-    with `threads` torch threads. gn and bp use the shipped SE3-Pose-Net; obs an SE3-Net of
-    the same `cpu` size with untrained weights (the time does not depend on the weights)."""
+    with `threads` torch threads. gn, gn_centroids (the centroid space, which also decodes
+    the masks every step) and bp use the shipped SE3-Pose-Net; obs an SE3-Net of the same
+    `cpu` size with untrained weights (the time does not depend on the weights)."""
     import dataclasses as dc
 
     import torch
 
     from learned_systems.networks import make_model
+    from learned_systems.servo import ServoConfig
     from learned_systems.training import PRESETS, load_checkpoint, model_config, save_checkpoint
     from learned_systems.visuomotor import (
         SHIPPED_CHECKPOINT,
@@ -152,15 +154,17 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     rates = {}
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)
-    for controller, checkpoint in [
-        ("oracle", None),
-        ("gn", SHIPPED_CHECKPOINT),
-        ("bp", SHIPPED_CHECKPOINT),
-        ("obs", se3net),
+    centroids = ServoConfig(space="centroids", speed="step")
+    for key, controller, checkpoint, servo_config in [
+        ("oracle", "oracle", None, None),
+        ("gn", "gn", SHIPPED_CHECKPOINT, None),
+        ("gn_centroids", "gn", SHIPPED_CHECKPOINT, centroids),
+        ("bp", "bp", SHIPPED_CHECKPOINT, None),
+        ("obs", "obs", se3net, None),
     ]:
-        loop = ServoLoop(controller, checkpoint)
+        loop = ServoLoop(controller, checkpoint, config=servo_config)
         loop.run(task, 5)  # warm up the renderer and torch
-        rates[controller] = loop.run(task, steps).summary()
+        rates[key] = loop.run(task, steps).summary()
     torch.set_num_threads(previous)
     return rates
 
@@ -419,18 +423,21 @@ def servo_section(args) -> None:
     labels = {
         "oracle": "oracle (true poses, no rendering)",
         "gn": "SE3-Pose-Nets, Gauss-Newton (Algorithm 2)",
+        "gn_centroids": "SE3-Pose-Nets, Gauss-Newton, centroids",
         "bp": "SE3-Pose-Nets, backprop (Algorithm 2)",
         "obs": "SE3-Nets, Gauss-Newton (Algorithm 1)",
     }
     for controller, r in rates.items():
         ms = r["controller_ms"]
         print(f"{labels[controller]:<44}{r['loop_hz']:>9.1f}{ms:>23.1f}{1000 / ms:>17.1f}")
-    compute = rates["obs"]["controller_ms"] / rates["gn"]["controller_ms"]
-    loop = rates["gn"]["loop_hz"] / rates["obs"]["loop_hz"]
-    print(
-        f"Algorithm 2 (GN) vs Algorithm 1: {compute:.1f}x faster perception + control, "
-        f"{loop:.1f}x faster closed loop\n"
-    )
+    for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "The centroid space (GN)")]:
+        compute = rates["obs"]["controller_ms"] / rates[key]["controller_ms"]
+        loop = rates[key]["loop_hz"] / rates["obs"]["loop_hz"]
+        print(
+            f"{name} vs Algorithm 1: {compute:.1f}x faster perception + control, "
+            f"{loop:.1f}x faster closed loop"
+        )
+    print()
 
 
 def render_section(args) -> None:

@@ -28,7 +28,7 @@ import torch
 from tqdm import tqdm
 
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
-from learned_systems.servo import ServoConfig
+from learned_systems.servo import SPACES, SPEED_RULES, ServoConfig
 from learned_systems.training import CheckpointError, load_checkpoint, resolve_device
 from learned_systems.visuomotor import (
     CONTROLLERS,
@@ -88,6 +88,20 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--steps", type=int, default=200, help="control steps per task")
     parser.add_argument("--max-speed", type=float, default=1.0, help="u_max, rad/s")
     parser.add_argument(
+        "--space",
+        choices=SPACES,
+        default=ServoConfig.space,
+        help="what gn and bp drive to the target: poses (the thesis's Algorithm 2) or "
+        "centroids (each of the encoder's masks' centroid of the cloud; ours)",
+    )
+    parser.add_argument(
+        "--speed",
+        choices=SPEED_RULES,
+        default=ServoConfig.speed,
+        help="decay: u_max along the direction, decaying near the goal (the thesis's); "
+        "step: the Gauss-Newton step's own length, at most u_max (not for bp)",
+    )
+    parser.add_argument(
         "--decay-fraction",
         type=float,
         default=ServoConfig.decay_fraction,
@@ -140,6 +154,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         parser.error("give --start-q and --goal-q, or --tasks N")
     if "obs" in args.controller and args.se3net_checkpoint is None:
         parser.error("--controller obs needs --se3net-checkpoint")
+    if args.speed == "step" and "bp" in args.controller:
+        parser.error(
+            "--speed step needs Gauss-Newton controllers (a backprop gradient has no length)"
+        )
     diagnostics = {"--sensitivity": args.sensitivity, "--encoder-bound": args.encoder_bound}
     for flag, given in diagnostics.items():
         if given and not {"gn", "bp"} & set(args.controller):
@@ -152,7 +170,15 @@ def mean_std(values) -> str:
     return f"{values.mean():.2f} ± {values.std():.2f}"
 
 
-def table(results: dict) -> str:
+def controller_label(controller: str, space: str, speed: str) -> str:
+    """The table's name of a controller, with the space (gn, bp) and the speed rule when
+    they are not the thesis's."""
+    notes = [space] if controller in ("gn", "bp") and space != "poses" else []
+    notes += [f"speed {speed}"] if controller != "bp" and speed != "decay" else []
+    return LABELS[controller] + (f" ({', '.join(notes)})" if notes else "")
+
+
+def table(results: dict, space: str = "poses", speed: str = "decay") -> str:
     lines = [
         "| controller | perturbation | final joint error (deg, mean ± sd) | max joint error "
         f"(deg) | success (all < {SUCCESS_DEG}°) | diverged | loop (Hz) | perception + control "
@@ -162,8 +188,9 @@ def table(results: dict) -> str:
     for (controller, perturbation), runs in results.items():
         final = [r["mean_final_error_deg"] for r in runs]
         worst = [max(r["final_error_deg"]) for r in runs]
+        label = controller_label(controller, space, speed)
         lines.append(
-            f"| {LABELS[controller]} | {perturbation} | {mean_std(final)} | {max(worst):.2f} | "
+            f"| {label} | {perturbation} | {mean_std(final)} | {max(worst):.2f} | "
             f"{sum(r['success'] for r in runs)}/{len(runs)} | "
             f"{sum(r['diverged'] for r in runs)} | "
             f"{np.mean([r['loop_hz'] for r in runs]):.1f} | "
@@ -274,6 +301,8 @@ def main(argv=None) -> int:
                 perturbation=PERTURBATIONS[perturbation],
                 config=ServoConfig(
                     max_speed=args.max_speed,
+                    space=args.space,
+                    speed=args.speed,
                     decay_fraction=args.decay_fraction,
                     controlled_joints=args.controlled_joints,
                 ),
@@ -315,7 +344,7 @@ def main(argv=None) -> int:
         results[(controller, perturbation)] = runs
         curves[(controller, perturbation)] = errors
     bar.close()
-    report = table(results)
+    report = table(results, args.space, args.speed)
     print(report)
     for (controller, perturbation), runs in results.items():
         for i, r in enumerate(runs):

@@ -19,9 +19,11 @@ from learned_systems.networks import ModelConfig, PoseTransition, make_model
 from learned_systems.se3 import compose, se3_from_params
 from learned_systems.servo import (
     ServoConfig,
+    centroid_predictor,
     finite_difference_jacobian,
     gauss_newton_direction,
     linear_predictor,
+    mask_centroids,
     pose_predictor,
     servo_command,
 )
@@ -104,6 +106,25 @@ def test_speed_is_u_max_far_from_the_goal_and_decays_near_it(method):
     assert np.linalg.norm(u) == pytest.approx(0.1 / 0.25, rel=1e-6)  # ‖r‖ = 0.1 ‖r0‖
 
 
+def test_step_speed_commands_the_gauss_newton_step_capped_at_u_max():
+    # f(u) = 2u, target 0.2·(1, -2, 0, ...): the step that reaches it is u = (0.1, -0.2, 0,
+    # ...), shorter than u_max = 1, so it is commanded as it is (up to the damping λ/4);
+    # ten times as far, the same direction at u_max
+    A = 2.0 * torch.eye(7, dtype=torch.float64)
+    config = ServoConfig(speed="step", damping=1e-4)
+    predict = linear_predictor(A, torch.zeros(7, dtype=torch.float64))
+    near = torch.tensor([0.2, -0.4, 0, 0, 0, 0, 0], dtype=torch.float64)
+    u, _ = servo_command(predict, near, 7, config)
+    assert u == pytest.approx([0.1, -0.2, 0, 0, 0, 0, 0], rel=1e-4, abs=1e-12)
+    u, _ = servo_command(predict, 10 * near, 7, config)
+    assert np.linalg.norm(u) == pytest.approx(1.0)
+    assert u[:2] == pytest.approx(np.array([1.0, -2.0]) / np.sqrt(5), rel=1e-6)
+    with pytest.raises(ValueError, match="speed 'step' needs method 'gn'"):
+        ServoConfig(method="bp", speed="step").validate()
+    with pytest.raises(ValueError, match="speed must be one of"):
+        ServoConfig(speed="fast").validate()
+
+
 @pytest.mark.parametrize("method", ["gn", "bp"])
 def test_controlling_the_first_joints_holds_the_others_and_solves_for_those(method):
     # f(u) = u: the target asks for +1 on every control; with 6 controlled, the step is
@@ -117,6 +138,54 @@ def test_controlling_the_first_joints_holds_the_others_and_solves_for_those(meth
     assert u[:6] == pytest.approx(np.full(6, 1 / np.sqrt(6)), rel=1e-3)
     with pytest.raises(ValueError, match="controlled_joints"):
         ServoConfig(controlled_joints=-1).validate()
+
+
+def test_mask_centroids_are_the_mask_weighted_means_of_the_valid_points():
+    # a 1x4 cloud: points at x = 0, 1, 2, 3 m (z = 1), the last without depth (z = 0)
+    cloud = torch.tensor([[[[0.0, 1, 2, 3]], [[0.0, 0, 0, 0]], [[1.0, 1, 1, 0]]]])
+    masks = torch.tensor([[[[1.0, 1, 0, 0]], [[0.0, 0, 1, 1]], [[0.5, 0, 0.5, 0]]]])
+    centroids = mask_centroids(cloud, masks)
+    expected = torch.tensor([[[0.5, 0, 1], [2.0, 0, 1], [1.0, 0, 1]]])  # the 4th point left out
+    torch.testing.assert_close(centroids, expected)
+
+
+class FixedDeltas(nn.Module):
+    """A transition whose deltas turn part 1 about z by u0·0.1 rad and shift it by
+    (u1, u2, 0)·0.1 m; part 0 stays."""
+
+    def forward(self, poses, controls):
+        params = torch.zeros(len(controls), 2, 6, dtype=controls.dtype)
+        params[:, 1, 0:2] = 0.1 * controls[:, 1:3]
+        params[:, 1, 5] = 0.1 * controls[:, 0]
+        return se3_from_params(params)
+
+
+def test_centroid_predictor_moves_each_parts_centroid_by_its_delta():
+    # one-hot masks: part 1's centroid c goes to R c + t, part 0's stays
+    g = torch.Generator().manual_seed(0)
+    cloud = torch.randn(3, 4, 5, generator=g, dtype=torch.float64) + torch.tensor(
+        [0.0, 0.0, 2.0], dtype=torch.float64
+    ).view(3, 1, 1)
+    masks = torch.zeros(2, 4, 5, dtype=torch.float64)
+    masks[1, :, :2] = 1.0
+    masks[0] = 1 - masks[1]
+    poses = torch.eye(3, 4, dtype=torch.float64).expand(2, 3, 4)
+    predict = centroid_predictor(FixedDeltas(), poses, cloud, masks)
+    u = torch.tensor([[0.0, 0, 0], [2.0, 0.5, -1.0]], dtype=torch.float64)
+    predicted = predict(u).view(2, 2, 3)
+    c = mask_centroids(cloud[None], masks[None])[0]
+    torch.testing.assert_close(predicted[0], c)  # zero control: the identity deltas
+    angle = torch.tensor(0.2, dtype=torch.float64)
+    R = torch.tensor(
+        [[angle.cos(), -angle.sin(), 0], [angle.sin(), angle.cos(), 0], [0, 0, 1]],
+        dtype=torch.float64,
+    )
+    torch.testing.assert_close(predicted[1, 1], R @ c[1] + torch.tensor([0.05, -0.1, 0.0]).double())
+    torch.testing.assert_close(predicted[1, 0], c[0])
+    # differentiable in the control, so backprop can servo in this space too
+    controls = torch.zeros(1, 3, dtype=torch.float64, requires_grad=True)
+    (grad,) = torch.autograd.grad(predict(controls)[0, 3], controls)  # part 1's x
+    assert grad[0, 1] == pytest.approx(0.1)  # ∂x/∂u1 = 0.1 m per unit
 
 
 def true_next_poses(poses: torch.Tensor, u: torch.Tensor, horizon: float = 0.1) -> torch.Tensor:
@@ -183,7 +252,7 @@ def encoder_servo_diagram(cloud: np.ndarray):
     transition = PoseTransition(ModelConfig(num_masks=2, fc_width=8, control_dim=7))
     builder = DiagramBuilder()
     encoder = builder.AddSystem(PoseEncoderSystem(NanEncoder(), cloud.shape[1:], 1))
-    servo = builder.AddSystem(PoseSpaceServo(LearnedPoseModel(transition), 7, 2))
+    servo = builder.AddSystem(PoseSpaceServo(LearnedPoseModel(transition), 7, 24))
     builder.Connect(encoder.GetOutputPort("estimate"), servo.get_input_port())
     builder.ExportInput(encoder.get_input_port(), "cloud")
     builder.ExportOutput(servo.GetOutputPort("velocity_command"), "velocity")
@@ -306,11 +375,14 @@ def tiny_checkpoint(path, model: str):
     return path
 
 
-@pytest.mark.parametrize("controller", ["gn", "bp", "obs"])
-def test_learned_loops_run_and_log(controller, tmp_path):
+@pytest.mark.parametrize(
+    "controller, space", [("gn", "poses"), ("bp", "poses"), ("obs", "poses"), ("gn", "centroids")]
+)
+def test_learned_loops_run_and_log(controller, space, tmp_path):
     model = "se3net" if controller == "obs" else "se3posenet"
     checkpoint = tiny_checkpoint(tmp_path / "model.pt", model)
-    loop = ServoLoop(controller, checkpoint, log_path=tmp_path / "log.mcap")
+    config = ServoConfig(space=space)
+    loop = ServoLoop(controller, checkpoint, config=config, log_path=tmp_path / "log.mcap")
     (task,) = benchmark_tasks(1, seed=0)
     result = loop.run(task, steps=4)
     loop.close()
@@ -321,6 +393,9 @@ def test_learned_loops_run_and_log(controller, tmp_path):
     assert {"/servo/joint_error", "/servo/command", "/servo/residual"} <= set(topics)
     if controller != "obs":
         assert {"/servo/masks", "/servo/poses"} <= set(topics)
+        _, last = list(LogReader(tmp_path / "log.mcap").messages("/servo/poses"))[-1]
+        size = 8 * (12 if space == "poses" else 3)
+        assert last["space"] == space and len(last["current"]) == len(last["target"]) == size
 
 
 def test_the_loop_renders_the_world_its_model_was_trained_on(tmp_path):
@@ -492,6 +567,8 @@ def test_servo_script_rejects_bad_input(tmp_path):
     assert result.returncode == 2 and "--se3net-checkpoint" in result.stderr
     result = run_servo("--tasks", "1", "--checkpoint", str(tmp_path / "missing.pt"))
     assert result.returncode == 2 and "cannot read checkpoint" in result.stderr
+    result = run_servo("--tasks", "1", "--controller", "gn", "bp", "--speed", "step")
+    assert result.returncode == 2 and "--speed step needs Gauss-Newton" in result.stderr
     for flag in ("--sensitivity", "--encoder-bound"):
         result = run_servo("--tasks", "1", "--controller", "oracle", flag)
         assert result.returncode == 2 and f"{flag} needs" in result.stderr

@@ -38,7 +38,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from learned_systems.se3 import blend_transforms, compose
+from learned_systems.se3 import compose
 
 Predictor = Callable[[torch.Tensor], torch.Tensor]
 """controls (N, U) -> flattened predictions (N, D) for one current observation."""
@@ -202,14 +202,22 @@ def centroid_predictor(
 ) -> Predictor:
     """The centroid space's f(u): the `mask_centroids` of one cloud (3, h, w) after the
     transform layer has moved its points by the deltas h_trans(p, u) of poses p (K, 3, 4),
-    each point keeping its masks (K, h, w) and its validity, flattened to (N, 3K)."""
-    valid = (cloud[2] > 0)[None, None]
+    each point keeping its masks (K, h, w) and its validity, flattened to (N, 3K).
+
+    Computed without moving the points: with w_kj = m_kj·valid_j, the moved centroid k is
+    Σ_i (R_i A_ki + t_i B_ki) / Σ_j w_kj for A_ki = Σ_j w_kj m_ij x_j and B_ki = Σ_j w_kj m_ij,
+    both summed once per frame (K·K numbers, not N blended clouds)."""
+    weights = masks * (cloud[2] > 0)
+    total = weights.sum((-2, -1)).clamp(min=MIN_MASK_WEIGHT)
+    shares = torch.einsum("khw,ihw->ki", weights, masks)
+    moments = torch.einsum("khw,ihw,chw->kic", weights, masks, cloud)
 
     def predict(controls: torch.Tensor) -> torch.Tensor:
-        n = len(controls)
-        x, m = cloud.expand(n, *cloud.shape), masks.expand(n, *masks.shape)
-        moved = blend_transforms(x, m, transition(poses.expand(n, *poses.shape), controls))
-        return mask_centroids(moved, m, valid).flatten(1)
+        deltas = transition(poses.expand(len(controls), *poses.shape), controls)
+        moved = torch.einsum("nicd,kid->nkc", deltas[..., :3], moments) + torch.einsum(
+            "nic,ki->nkc", deltas[..., 3], shares
+        )
+        return (moved / total[:, None]).flatten(1)
 
     return predict
 

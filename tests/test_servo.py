@@ -16,7 +16,7 @@ from torch import nn
 
 from diagrams.mcap_reader import LogReader
 from learned_systems.networks import ModelConfig, PoseTransition, make_model
-from learned_systems.se3 import compose, se3_from_params
+from learned_systems.se3 import blend_transforms, compose, se3_from_params
 from learned_systems.servo import (
     ServoConfig,
     centroid_predictor,
@@ -186,6 +186,27 @@ def test_centroid_predictor_moves_each_parts_centroid_by_its_delta():
     controls = torch.zeros(1, 3, dtype=torch.float64, requires_grad=True)
     (grad,) = torch.autograd.grad(predict(controls)[0, 3], controls)  # part 1's x
     assert grad[0, 1] == pytest.approx(0.1)  # ∂x/∂u1 = 0.1 m per unit
+
+
+def test_centroid_predictor_equals_the_centroids_of_the_blended_cloud():
+    # soft masks and some points without depth: the predictor's closed form against moving
+    # every point with the transform layer and taking the masks' centroids of the result
+    transition, poses = random_transition()
+    g = torch.Generator().manual_seed(1)
+    cloud = torch.randn(3, 6, 8, generator=g, dtype=torch.float64)
+    cloud[2] = cloud[2].abs() + 0.5
+    cloud[:, 0, :3] = 0.0  # no return
+    masks = torch.softmax(2 * torch.randn(3, 6, 8, generator=g, dtype=torch.float64), dim=0)
+    controls = torch.randn(4, 7, generator=g, dtype=torch.float64)
+    n = len(controls)
+    moved = blend_transforms(
+        cloud.expand(n, -1, -1, -1),
+        masks.expand(n, -1, -1, -1),
+        transition(poses.expand(n, -1, -1, -1), controls),
+    )
+    expected = mask_centroids(moved, masks.expand(n, -1, -1, -1), (cloud[2] > 0)[None, None])
+    predicted = centroid_predictor(transition, poses, cloud, masks)(controls)
+    torch.testing.assert_close(predicted, expected.flatten(1), rtol=1e-10, atol=1e-12)
 
 
 def true_next_poses(poses: torch.Tensor, u: torch.Tensor, horizon: float = 0.1) -> torch.Tensor:

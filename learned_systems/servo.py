@@ -190,11 +190,15 @@ def mask_centroids(
     """(B, K, 3) m: the centroid of each mask's points of clouds (B, 3, h, w) m, camera
     frame, weighted by the masks (B, K, h, w) and counting only `valid` points ((B, 1, h,
     w) or broadcastable; default: those with depth z > 0)."""
-    if valid is None:
-        valid = cloud[:, 2:3] > 0
-    weights = masks * valid
-    total = weights.sum((-2, -1)).clamp(min=MIN_MASK_WEIGHT)
+    weights, total = _centroid_weights(cloud[:, 2:3] > 0 if valid is None else valid, masks)
     return torch.einsum("bkhw,bihw->bki", weights, cloud) / total[..., None]
+
+
+def _centroid_weights(valid: torch.Tensor, masks: torch.Tensor):
+    """(each point's weight in each mask's centroid, each mask's total weight, held at
+    MIN_MASK_WEIGHT or more)."""
+    weights = masks * valid
+    return weights, weights.sum((-2, -1)).clamp(min=MIN_MASK_WEIGHT)
 
 
 def centroid_predictor(
@@ -207,8 +211,7 @@ def centroid_predictor(
     Computed without moving the points: with w_kj = m_kj·valid_j, the moved centroid k is
     Σ_i (R_i A_ki + t_i B_ki) / Σ_j w_kj for A_ki = Σ_j w_kj m_ij x_j and B_ki = Σ_j w_kj m_ij,
     both summed once per frame (K·K numbers, not N blended clouds)."""
-    weights = masks * (cloud[2] > 0)
-    total = weights.sum((-2, -1)).clamp(min=MIN_MASK_WEIGHT)
+    weights, total = _centroid_weights(cloud[2] > 0, masks)
     shares = torch.einsum("khw,ihw->ki", weights, masks)
     moments = torch.einsum("khw,ihw,chw->kic", weights, masks, cloud)
 

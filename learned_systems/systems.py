@@ -37,6 +37,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
 from learned_systems.servo import (
+    SPACES,
     ServoConfig,
     centroid_predictor,
     cloud_predictor,
@@ -302,8 +303,8 @@ class LearnedPoseModel:
     def __init__(
         self, transition: torch.nn.Module, device: str | torch.device = "cpu", space="poses"
     ):
-        if space not in ("poses", "centroids"):
-            raise ValueError(f"space must be poses or centroids, not {space!r}")
+        if space not in SPACES:
+            raise ValueError(f"space must be one of {SPACES}, not {space!r}")
         self.device, self.dtype = torch.device(device), torch.float32
         self.transition = transition.to(self.device).eval()
         self.space = space

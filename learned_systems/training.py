@@ -96,19 +96,33 @@ class TrainConfig:
     """'auto' (CUDA when available, else the CPU), 'cpu' or 'cuda'."""
 
 
+CPU_PRESET = TrainConfig(
+    resolution=(60, 80),
+    batch_size=16,
+    learning_rate=1e-3,
+    iterations=3000,
+    width=12,
+    fc_width=96,
+    preload=True,
+    eval_every=500,
+)
 PRESETS = {
     "paper": TrainConfig(),
-    "cpu": TrainConfig(
-        resolution=(60, 80),
-        batch_size=16,
-        learning_rate=1e-3,
-        iterations=3000,
-        width=12,
-        fc_width=96,
-        preload=True,
-        eval_every=500,
+    "cpu": CPU_PRESET,
+    "cpu_servo": dc.replace(
+        CPU_PRESET,
+        iterations=4500,
+        schedule_iterations=4500,
+        mask_supervision=0.1,
+        local_deltas=True,
     ),
 }
+"""`paper`: the thesis's (240×320, 100K iterations; for a GPU). `cpu`: this project's
+60×80, width-12 budget for every model's flow table (3000 iterations; 18 min of training
+for an SE3-Pose-Net on 2 cores, measured 2026-12-16).
+`cpu_servo`: an SE3-Pose-Net that servoes the Baxter in its masks' centroid space (masks
+also fitted to the link labels, local deltas, 4500 iterations; ~16 min of training on 2
+cores; README "Visuomotor control")."""
 
 
 ANNEAL_FLOOR = 0.01

@@ -143,9 +143,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument(
         "--encoder-bound",
         action="store_true",
-        help="first servo each task kinematically on the encoder's own Jacobian (by "
-        "rendering; what a perfect transition would reach, needs gn or bp): printed, kept "
-        "in results.json and plotted",
+        help="first servo each task kinematically on the encoder's own Jacobian of its "
+        "poses (by rendering; what a perfect transition would reach in pose space, whatever "
+        "--space says; needs gn or bp): printed, kept in results.json and plotted",
     )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")

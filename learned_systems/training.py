@@ -121,8 +121,8 @@ PRESETS = {
 60×80, width-12 budget for every model's flow table (3000 iterations; 18 min of training
 for an SE3-Pose-Net on 2 cores, measured 2026-12-16).
 `cpu_servo`: an SE3-Pose-Net that servoes the Baxter in its masks' centroid space (masks
-also fitted to the link labels, local deltas, 4500 iterations; ~16 min of training on 2
-cores; README "Visuomotor control")."""
+also fitted to the link labels, local deltas, 4500 iterations; 856 s with the loading on
+2 cores, measured 2026-12-18; README "Visuomotor control")."""
 
 
 ANNEAL_FLOOR = 0.01

@@ -264,6 +264,8 @@ class KinematicPoseModel:
         self.joints = [plant.GetJointByName(name) for name in arm_joints]
         self.bodies = [plant.get_body(BodyIndex(b)) for b in label_bodies]
         self.horizon = horizon
+        self.target_size = 12 * len(self.bodies)
+        """Numbers in `target`: the L poses' 3×4 entries."""
         self.device, self.dtype = torch.device("cpu"), torch.float64
         self.X_CW = np.eye(4)
 
@@ -308,6 +310,8 @@ class LearnedPoseModel:
         self.device, self.dtype = torch.device(device), torch.float32
         self.transition = transition.to(self.device).eval()
         self.space = space
+        self.target_size = (12 if space == "poses" else 3) * transition.config.num_masks
+        """Numbers in `target`: K 3×4 poses or K centroids."""
 
     def _tensors(self, estimate: PoseEstimate, *names: str) -> list[torch.Tensor]:
         missing = [n for n in names if getattr(estimate, n) is None]
@@ -508,19 +512,18 @@ class PoseSpaceServo(_GradientServo):
     prediction to the target (set once per task from the encoded target cloud,
     `set_target`): the next poses to the target poses, or in a LearnedPoseModel's
     centroid space the moved cloud's mask centroids to the target's. `model` is a
-    LearnedPoseModel (or the oracle's KinematicPoseModel); `target_size` the length of its
-    flattened features (12K for poses, 3K for centroids)."""
+    LearnedPoseModel (or the oracle's KinematicPoseModel), whose `target_size` is the
+    length of its flattened features (12K for poses, 3K for centroids)."""
 
     def __init__(
         self,
         model,
         num_controls: int,
-        target_size: int,
         config: ServoConfig | None = None,
         offset: float = SERVO_DELAY,
     ):
         super().__init__(num_controls, config or ServoConfig(), offset)
-        self.model, self.target_size = model, target_size
+        self.model = model
         self._estimate = self.DeclareAbstractInputPort(
             "estimate", AbstractValue.Make(PoseEstimate())
         )
@@ -534,10 +537,10 @@ class PoseSpaceServo(_GradientServo):
 
     def set_target(self, context, target: np.ndarray) -> None:
         """The target features, e.g. `model.target` of the target cloud's estimate: poses
-        p_T (K, 3, 4) or centroids (K, 3), any shape of `target_size` numbers."""
-        target = np.asarray(target)
-        if target.size != self.target_size or not np.all(np.isfinite(target)):
-            raise ValueError(f"the target must be {self.target_size} finite numbers")
+        p_T (K, 3, 4) or centroids (K, 3), any shape of the model's `target_size` numbers."""
+        target, size = np.asarray(target), self.model.target_size
+        if target.size != size or not np.all(np.isfinite(target)):
+            raise ValueError(f"the target must be {size} finite numbers")
         context.get_mutable_abstract_state(self._target).set_value(target.reshape(-1).copy())
 
     def _problem(self, context):

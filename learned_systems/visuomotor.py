@@ -482,8 +482,7 @@ class ServoLoop:
             self.encoder.set_name("pose_encoder")
             builder.Connect(self._cloud, self.encoder.get_input_port())
             dynamics = LearnedPoseModel(model.transition, device, space)
-            per_part = 12 if space == "poses" else 3
-            sizes = (model.config.control_dim, per_part * model.config.num_masks)
+            num_controls = model.config.control_dim
         elif self.controller == "oracle":
             joints = list(self.scenario.driver.joints)
             bodies = label_bodies(self.plant, self.scenario.labelled_joints)
@@ -495,7 +494,7 @@ class ServoLoop:
                 ("X_WC", f"{CAMERA}.X_WC"),
             ]:
                 builder.Connect(station.GetOutputPort(source), self.encoder.GetInputPort(port))
-            sizes = (len(joints), 12 * len(bodies))
+            num_controls = len(joints)
         else:
             stride = self._stride(loaded, shape)
             self.association = add_goal_association(builder, station, self.scenario, CAMERA)
@@ -508,7 +507,7 @@ class ServoLoop:
             )
             return
         self.pose_model = dynamics
-        self.servo = builder.AddSystem(PoseSpaceServo(dynamics, *sizes, self.config))
+        self.servo = builder.AddSystem(PoseSpaceServo(dynamics, num_controls, self.config))
         builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
 
     @staticmethod

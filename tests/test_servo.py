@@ -273,7 +273,7 @@ def encoder_servo_diagram(cloud: np.ndarray):
     transition = PoseTransition(ModelConfig(num_masks=2, fc_width=8, control_dim=7))
     builder = DiagramBuilder()
     encoder = builder.AddSystem(PoseEncoderSystem(NanEncoder(), cloud.shape[1:], 1))
-    servo = builder.AddSystem(PoseSpaceServo(LearnedPoseModel(transition), 7, 24))
+    servo = builder.AddSystem(PoseSpaceServo(LearnedPoseModel(transition), 7))
     builder.Connect(encoder.GetOutputPort("estimate"), servo.get_input_port())
     builder.ExportInput(encoder.get_input_port(), "cloud")
     builder.ExportOutput(servo.GetOutputPort("velocity_command"), "velocity")

@@ -266,6 +266,13 @@ def test_sharpening_schedule_and_its_state():
     sharper = restored.eval()(masks)
     torch.testing.assert_close(sharper.sum(1), torch.ones(2, 3, 3))
     assert (sharper.max(1).values >= masks.max(1).values - 1e-6).all()
+    logits = 5 * torch.randn(2, 4, 3, 3)  # out of training masks() is softmax(γ z) ...
+    torch.testing.assert_close(restored.eval().masks(logits), restored(logits.softmax(1)))
+    restored.train()  # ... and in training forward's noisy sharpening
+    torch.manual_seed(1)
+    noisy = restored.masks(logits)
+    torch.manual_seed(1)
+    torch.testing.assert_close(noisy, restored(logits.softmax(1)))
 
 
 @pytest.mark.parametrize("local", [False, True])

@@ -122,12 +122,14 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
         return meta.num_frames / (time.perf_counter() - start)
 
 
-def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
-    """Per controller: the closed loop's control steps per wall second (physics included)
-    and the perception + control milliseconds per step (render, network, control law),
-    with `threads` torch threads. gn, gn_centroids (the centroid space, which also decodes
-    the masks every step) and bp use the shipped SE3-Pose-Net; obs an SE3-Net of the same
-    `cpu` size with untrained weights (the time does not depend on the weights)."""
+def servo_rates(steps: int, work: Path, threads: int, rounds: int) -> dict[str, list[dict]]:
+    """Per controller, one summary per round: the closed loop's control steps per wall
+    second (physics included) and the perception + control milliseconds per step (render,
+    network, control law), with `threads` torch threads. The controllers take turns within
+    each of `rounds` rounds, so a slow spell of the machine falls on all of them alike. gn,
+    gn_centroids (the centroid space, which also decodes the masks every step) and bp use
+    the shipped SE3-Pose-Net; obs an SE3-Net of the same `cpu` size with untrained weights
+    (the time does not depend on the weights)."""
     import dataclasses as dc
 
     import torch
@@ -151,10 +153,10 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
     save_checkpoint(se3net, make_model("se3net", se3net_config), None, 0, config, se3net_config)
     shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
-    rates = {}
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)
     centroids = ServoConfig(space="centroids", speed="step")
+    loops = {}
     for key, controller, checkpoint, servo_config in [
         ("oracle", "oracle", None, None),
         ("gn", "gn", SHIPPED_CHECKPOINT, None),
@@ -162,9 +164,12 @@ def servo_rates(steps: int, work: Path, threads: int) -> dict[str, dict]:
         ("bp", "bp", SHIPPED_CHECKPOINT, None),
         ("obs", "obs", se3net, None),
     ]:
-        loop = ServoLoop(controller, checkpoint, config=servo_config)
-        loop.run(task, 5)  # warm up the renderer and torch
-        rates[key] = loop.run(task, steps).summary()
+        loops[key] = ServoLoop(controller, checkpoint, config=servo_config)
+        loops[key].run(task, 5)  # warm up the renderer and torch
+    rates = {key: [] for key in loops}
+    for _ in range(rounds):
+        for key, loop in loops.items():
+            rates[key].append(loop.run(task, steps).summary())
     torch.set_num_threads(previous)
     return rates
 
@@ -354,6 +359,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds for RTF")
     parser.add_argument("--gen-frames", type=int, default=600, help="frames per generation run")
     parser.add_argument("--servo-steps", type=int, default=90, help="control steps per servo run")
+    parser.add_argument("--servo-rounds", type=int, default=3, help="interleaved servo rounds")
     parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
     parser.add_argument("--repeats", type=int, default=3, help="tabletop runs per setting")
     parser.add_argument("--mppi-repeats", type=int, default=9, help="MPPI rounds per setting")
@@ -412,14 +418,11 @@ def ivg_section(args) -> None:
 
 
 def servo_section(args) -> None:
-    print(f"visuomotor loop, Baxter, 320x240 camera, {args.servo_steps} control steps of 1/30 s")
-    with tempfile.TemporaryDirectory() as work:
-        for threads in (2, 1):
-            rates = servo_rates(args.servo_steps, Path(work), threads)
-            gn_ms = rates["gn"]["controller_ms"]
-            print(f"  {threads} torch thread(s): GN perception + control {gn_ms:.1f} ms")
-    print("with 1 torch thread (scripts/servo.py's default):")
-    print(f"{'controller':<44}{'loop Hz':>9}{'perception+control ms':>23}{'control-only Hz':>17}")
+    rounds = args.servo_rounds
+    print(
+        f"visuomotor loop, Baxter, 320x240 camera, {args.servo_steps} control steps of 1/30 s, "
+        f"median (min-max) of {rounds} interleaved rounds"
+    )
     labels = {
         "oracle": "oracle (true poses, no rendering)",
         "gn": "SE3-Pose-Nets, Gauss-Newton (Algorithm 2)",
@@ -427,17 +430,31 @@ def servo_section(args) -> None:
         "bp": "SE3-Pose-Nets, backprop (Algorithm 2)",
         "obs": "SE3-Nets, Gauss-Newton (Algorithm 1)",
     }
-    for controller, r in rates.items():
-        ms = r["controller_ms"]
-        print(f"{labels[controller]:<44}{r['loop_hz']:>9.1f}{ms:>23.1f}{1000 / ms:>17.1f}")
-    for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "The centroid space (GN)")]:
-        compute = rates["obs"]["controller_ms"] / rates[key]["controller_ms"]
-        loop = rates[key]["loop_hz"] / rates["obs"]["loop_hz"]
-        print(
-            f"{name} vs Algorithm 1: {compute:.1f}x faster perception + control, "
-            f"{loop:.1f}x faster closed loop"
-        )
+    with tempfile.TemporaryDirectory() as work:
+        for threads in (1, 2):
+            rates = servo_rates(args.servo_steps, Path(work), threads, rounds)
+            default = " (scripts/servo.py's default)" if threads == 1 else ""
+            print(f"with {threads} torch thread(s){default}:")
+            print(f"{'controller':<44}{'loop Hz':>16}{'perception+control ms':>26}")
+            for key, runs in rates.items():
+                hz = _spread([r["loop_hz"] for r in runs])
+                ms = _spread([r["controller_ms"] for r in runs])
+                print(f"{labels[key]:<44}{hz:>16}{ms:>26}")
+            for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "centroids (GN)")]:
+                pairs = list(zip(rates[key], rates["obs"], strict=True))
+                compute = _spread([b["controller_ms"] / a["controller_ms"] for a, b in pairs], 2)
+                loop = _spread([a["loop_hz"] / b["loop_hz"] for a, b in pairs], 2)
+                print(
+                    f"  {name} vs Algorithm 1, per round: perception + control {compute}x "
+                    f"faster, closed loop {loop}x faster"
+                )
+    print("(targets: >= 30 Hz closed loop, >= 3x Algorithm 1's closed loop)")
     print()
+
+
+def _spread(values: list[float], digits: int = 1) -> str:
+    """'median (min-max)' of values."""
+    return f"{np.median(values):.{digits}f} ({min(values):.{digits}f}-{max(values):.{digits}f})"
 
 
 def render_section(args) -> None:

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.schema import Rotation
 from pydrake.geometry import Box, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -48,7 +49,7 @@ from diagrams.data_format import (
     write_shard,
 )
 from diagrams.ground_truth import poses_in_camera
-from diagrams.scenarios import VISUAL_VARIANTS, load_scenario
+from diagrams.scenarios import VISUAL_VARIANTS, load_scenario, with_model
 from diagrams.station import (
     add_plant,
     add_rgbd_camera,
@@ -114,6 +115,10 @@ class DatasetConfig:
     upright_spread: tuple[float, float, float, float] = (0.2, 0.15, 0.2, 0.3)
     """Cart-pole only: standard deviations of the near-upright start about upright, in
     (x m, θ rad, ẋ m/s, θ̇ rad/s)."""
+    clutter: int = 0
+    """Baxter only: up to this many of the `CLUTTER_MODEL`'s objects in view per sequence
+    (0, 1, ... as many, equally often; static, between the camera and the arm, labelled
+    background), so that a model learns that objects it has not seen are not the arm."""
 
     def validate(self) -> None:
         if self.scenario not in DATA_SCENARIOS:
@@ -138,6 +143,12 @@ class DatasetConfig:
             raise DatasetError(f"upright_fraction must be in [0, 1], not {self.upright_fraction}")
         if self.upright_forces not in ("lqr", "random"):
             raise DatasetError(f"upright_forces must be lqr or random, not {self.upright_forces!r}")
+        if not 0 <= self.clutter <= len(CLUTTER_OBJECTS):
+            raise DatasetError(
+                f"clutter must be in [0, {len(CLUTTER_OBJECTS)}], not {self.clutter}"
+            )
+        if self.clutter and self.scenario != "baxter":
+            raise DatasetError(f"clutter applies to the baxter scenario, not {self.scenario}")
         if len(self.upright_spread) != 4 or min(self.upright_spread) < 0:
             raise DatasetError(
                 f"upright_spread must be 4 non-negative values (x, θ, ẋ, θ̇), not "
@@ -179,6 +190,10 @@ class RenderScene:
         self._X_WC = self.diagram.GetOutputPort("camera.X_WC")
         self._poses = plant.get_body_poses_output_port()
 
+    def camera_pose(self) -> RigidTransform:
+        """X_WC, the camera's pose in the world."""
+        return self._X_WC.Eval(self.context)
+
     def render(self, positions: np.ndarray):
         """(depth (H, W) float32 m, bodies (H, W) uint8, X_CB (B, 4, 4))."""
         self.plant.SetPositions(self._plant_context, positions)
@@ -196,6 +211,16 @@ def _body_names(plant: MultibodyPlant) -> list[str]:
 
 # --------------------------------------------------------------------------- Baxter
 
+
+CLUTTER_MODEL = "package://structdyn/objects/clutter.sdf"
+CLUTTER_OBJECTS = ("cube", "bar", "slab", "post", "can", "ball")
+"""The clutter model's bodies (free, visual only)."""
+CLUTTER_SPAN = (0.1, 0.7)
+"""Where a clutter object goes on the way from an arm body to the camera (fractions)."""
+CLUTTER_SPREAD = 0.08
+"""m, standard deviation of a clutter object's offset across that line of sight."""
+CLUTTER_PARKED = (0.0, 0.0, -20.0)
+"""m, world: where unused clutter waits, below the floor and out of view."""
 
 MIN_HAND_FRACTION = 0.0025
 """Of the image the arm's last link must cover to be in view (192 pixels at 320×240)."""
@@ -329,17 +354,30 @@ class BaxterGenerator:
         scenario.visual_variant = config.visual_variant
         self.scenario = scenario
         builder = DiagramBuilder()
-        plant, scene_graph = add_plant(builder, scenario)
+        plant, scene_graph = add_plant(
+            builder, with_model(scenario, "clutter", CLUTTER_MODEL) if config.clutter else scenario
+        )
         self.scene = RenderScene(builder, plant, scene_graph, scenario.cameras["camera0"])
         self.arm = [plant.GetJointByName(n) for n in scenario.driver.joints]
-        self.hold = plant.GetDefaultPositions()
+        self.clutter = []
+        if config.clutter:
+            model = plant.GetModelInstanceByName("clutter")
+            self.clutter = [plant.GetBodyByName(name, model) for name in CLUTTER_OBJECTS]
+        self._context = plant.CreateDefaultContext()
+        for i, body in enumerate(self.clutter):
+            plant.SetFreeBodyPose(self._context, body, _parked(i))
+        self.hold = plant.GetPositions(self._context)
         self.lower, self.upper = arm_motion_bounds(
             config.motion,
             np.array([j.position_lower_limits()[0] for j in self.arm]),
             np.array([j.position_upper_limits()[0] for j in self.arm]),
             np.array([scenario.initial_positions.get(j.name(), 0.0) for j in self.arm]),
         )
-        self.ik = ArmIk(plant, self.arm, self.hold)
+        ik_plant, ik_arm = plant, self.arm
+        if config.clutter:  # IK without the clutter's free bodies: the same motions
+            ik_plant, _ = add_plant(DiagramBuilder(), scenario)
+            ik_arm = [ik_plant.GetJointByName(n) for n in scenario.driver.joints]
+        self.ik = ArmIk(ik_plant, ik_arm, ik_plant.GetDefaultPositions())
         self.station = make_station(scenario) if config.dynamics == "physics" else None
         self._link_of_body = np.array(body_link_labels(plant, scenario.labelled_joints))
         self._last_link = int(self._link_of_body.max())
@@ -358,8 +396,34 @@ class BaxterGenerator:
             labels,
         )
 
-    def _full(self, q_arm):
-        return full_positions(self.hold, self.arm, q_arm)
+    def _full(self, q_arm, hold=None):
+        return full_positions(self.hold if hold is None else hold, self.arm, q_arm)
+
+    def clutter_positions(self, rng, q_arm: np.ndarray) -> np.ndarray:
+        """The plant's positions at q_arm with 0..config.clutter clutter objects (as many
+        as an integer drawn uniformly) in view, each at a random orientation between the
+        camera and a random arm body: a `CLUTTER_SPAN` fraction of the way to the camera,
+        offset across the line by N(0, `CLUTTER_SPREAD`²) m; the others parked."""
+        plant, context = self.scene.plant, self._context
+        plant.SetPositions(context, self._full(q_arm))
+        arm_bodies = np.flatnonzero(self._link_of_body > 0)
+        camera = self.scene.camera_pose().translation()
+        count = rng.integers(0, self.config.clutter + 1)
+        shown = set(rng.choice(len(self.clutter), size=count, replace=False).tolist())
+        for i, body in enumerate(self.clutter):
+            if i not in shown:
+                plant.SetFreeBodyPose(context, body, _parked(i))
+                continue
+            anchor = plant.get_body(BodyIndex(int(rng.choice(arm_bodies))))
+            a = plant.EvalBodyPoseInWorld(context, anchor).translation()
+            sight = (camera - a) / np.linalg.norm(camera - a)
+            offset = rng.normal(0.0, CLUTTER_SPREAD, 3)
+            offset -= offset.dot(sight) * sight
+            position = a + rng.uniform(*CLUTTER_SPAN) * (camera - a) + offset
+            quaternion = rng.normal(size=4)
+            rotation = RotationMatrix(Quaternion(quaternion / np.linalg.norm(quaternion)))
+            plant.SetFreeBodyPose(context, body, RigidTransform(rotation, position))
+        return plant.GetPositions(context)
 
     def arm_in_view(self, q_arm: np.ndarray) -> bool:
         """Whether the camera sees the arm's last two links (the lower forearm; the wrist
@@ -385,6 +449,9 @@ class BaxterGenerator:
         v = np.zeros((n, 7))
         u = np.zeros((n, 7))
         q[0] = motion.random_configuration()
+        hold = None
+        if self.clutter:
+            hold = self.clutter_positions(sequence_rng(c.seed, index, stream=2), q[0])
         if self.station is not None:
             simulator, command, state = self._start_physics(q[0])
         for t in range(n):
@@ -400,7 +467,7 @@ class BaxterGenerator:
                 simulator.AdvanceTo((t + 1) * dt)
                 x = state.Eval(self.station.GetMyContextFromRoot(simulator.get_context()))
                 q[t + 1], v[t + 1] = x[:7], x[7:]
-        return self._render(q, v, u, dt)
+        return self._render(q, v, u, dt, hold)
 
     def _start_physics(self, q0):
         scenario = self.scenario
@@ -420,8 +487,8 @@ class BaxterGenerator:
             self.station.GetOutputPort(f"{self.station.robot_name}.joint_state"),
         )
 
-    def _render(self, q, v, u, dt):
-        frames = [self.scene.render(self._full(qt)) for qt in q]
+    def _render(self, q, v, u, dt, hold=None):
+        frames = [self.scene.render(self._full(qt, hold)) for qt in q]
         return {
             "depth": np.array([depth_to_storage(f[0]) for f in frames]),
             "bodies": np.array([f[1] for f in frames]),
@@ -431,6 +498,10 @@ class BaxterGenerator:
             "commands": u,
             "times": np.arange(len(q)) * dt,
         }
+
+
+def _parked(i: int) -> RigidTransform:
+    return RigidTransform(np.array(CLUTTER_PARKED) + [0.5 * i, 0.0, 0.0])
 
 
 # --------------------------------------------------------------------------- boxes

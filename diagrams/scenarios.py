@@ -5,12 +5,14 @@ directives, the cameras, the arm driver and the visual variant; `make_station` t
 one Diagram.
 """
 
+import copy
 import dataclasses as dc
 from pathlib import Path
 
 import yaml
+from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
-from pydrake.multibody.parsing import ModelDirective
+from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.sensors import CameraConfig
 
@@ -121,6 +123,21 @@ def validate_scenario(scenario: Scenario) -> None:
     for name, camera in scenario.cameras.items():
         if camera.width <= 0 or camera.height <= 0:
             raise ScenarioError(f"camera {name!r} has a non-positive image size")
+
+
+def with_model(
+    scenario: Scenario, name: str, file: str, weld_link: str | None = None, position=(0, 0, 0)
+) -> Scenario:
+    """A copy of the scenario with model `name` from `file` (a package URL) added: its
+    bodies free, or with `weld_link` welded to the world at `position` (m)."""
+    scenario = copy.deepcopy(scenario)
+    scenario.directives.append(ModelDirective(add_model=AddModel(name=name, file=file)))
+    if weld_link is not None:
+        weld = AddWeld(
+            parent="world", child=f"{name}::{weld_link}", X_PC=Transform(translation=list(position))
+        )
+        scenario.directives.append(ModelDirective(add_weld=weld))
+    return scenario
 
 
 class _Tagged:

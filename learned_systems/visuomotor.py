@@ -26,9 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from pydrake.common.schema import Transform
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -41,7 +39,7 @@ from diagrams.data_generation import (
 from diagrams.ground_truth import add_goal_association, label_bodies
 from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud, json_stream
 from diagrams.model_assets import MODELS_DIR
-from diagrams.scenarios import Scenario, load_scenario
+from diagrams.scenarios import Scenario, load_scenario, with_model
 from diagrams.sensors import DepthNoise, OrganizedPointCloud
 from diagrams.station import make_station
 from diagrams.tasks import JointGoalError
@@ -101,28 +99,16 @@ so the ball swings across the view in front of the arm (±28 cm)."""
 DISTRACTOR_START = 0.6  # rad
 
 
-def _add_welded_model(scenario: Scenario, name: str, file: str, link: str, position) -> None:
-    """Adds model `name` from `file` with its `link` welded to the world at `position`."""
-    scenario.directives += [
-        ModelDirective(add_model=AddModel(name=name, file=file)),
-        ModelDirective(
-            add_weld=AddWeld(
-                parent="world", child=f"{name}::{link}", X_PC=Transform(translation=list(position))
-            )
-        ),
-    ]
-
-
 def perturbed_scenario(scenario: Scenario, perturbation: Perturbation) -> Scenario:
     """A copy of `scenario` with the perturbation's objects added (the camera is moved
     later, by ServoLoop, so that targets are seen from the original camera)."""
     scenario = copy.deepcopy(scenario)
     if perturbation.occluder:
         file = "package://structdyn/objects/occluder.sdf"
-        _add_welded_model(scenario, "occluder", file, "occluder", OCCLUDER_POSITION)
+        scenario = with_model(scenario, "occluder", file, "occluder", OCCLUDER_POSITION)
     if perturbation.distractor:
         file = "package://structdyn/objects/swinging_ball.sdf"
-        _add_welded_model(scenario, "swinging_ball", file, "pivot", DISTRACTOR_PIVOT)
+        scenario = with_model(scenario, "swinging_ball", file, "pivot", DISTRACTOR_PIVOT)
         scenario.initial_positions["distractor_swing"] = DISTRACTOR_START
     return scenario
 

@@ -82,6 +82,13 @@ def parse_args(argv=None):
         help="Baxter: render cylinders and boxes, or robosuite's meshes",
     )
     parser.add_argument(
+        "--clutter",
+        type=int,
+        default=0,
+        help="Baxter: up to this many static objects in view per sequence, labelled "
+        "background (0-6; 0: none)",
+    )
+    parser.add_argument(
         "--upright-fraction",
         type=float,
         default=DatasetConfig.upright_fraction,
@@ -150,6 +157,7 @@ def main(argv=None) -> int:
             kind=args.motion, joint_range=args.joint_range, in_view=args.in_view
         ),
         visual_variant=args.visual_variant,
+        clutter=args.clutter,
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,
         upright_spread=tuple(args.upright_spread),

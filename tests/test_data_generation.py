@@ -16,6 +16,7 @@ from diagrams.data_format import (
     read_shard,
 )
 from diagrams.data_generation import (
+    CLUTTER_OBJECTS,
     ArmMotionConfig,
     DatasetConfig,
     arm_motion_bounds,
@@ -317,3 +318,50 @@ def test_in_view_sequences_start_with_the_wrist_and_hand_whole_in_the_image(monk
     monkeypatch.setattr(in_view, "arm_in_view", lambda q: False)
     with pytest.raises(DatasetError, match="has the arm in view"):
         in_view.sequence(0)
+
+
+def test_clutter_stands_between_the_camera_and_the_arm_labelled_background(baxter_generator):
+    """The same motions as without clutter; the clutter's bodies are background (label 0)
+    and static, and the depth changes only where they are seen; each shown object lies on
+    the way from the arm to the camera (nearer the camera than the farthest arm body), the
+    others parked below the floor."""
+    config = dc.replace(baxter_generator.config, clutter=len(CLUTTER_OBJECTS))
+    cluttered = make_generator(config)
+    meta = cluttered.meta()
+    clutter = [meta.body_names.index(f"clutter::{name}") for name in CLUTTER_OBJECTS]
+    assert all(meta.body_labels[b] == 0 for b in clutter)
+    seen = 0
+    for index in range(4):
+        a, b = baxter_generator.sequence(index), cluttered.sequence(index)
+        np.testing.assert_array_equal(a["joint_positions"], b["joint_positions"])
+        np.testing.assert_array_equal(
+            b["X_CB"][:, clutter], b["X_CB"][:1, clutter].repeat(FRAMES, 0)
+        )
+        in_view = np.isin(b["bodies"], clutter)
+        seen += in_view.any()
+        # elsewhere the same depth, to the storage's 0.1 mm (the rasteriser rounds alike)
+        outside = b["depth"][~in_view].astype(int) - a["depth"][~in_view]
+        assert np.abs(outside).max() <= 1 and np.mean(outside != 0) < 1e-4
+    assert seen >= 2
+    rng = np.random.default_rng(0)
+    q = baxter_generator.lower + 0.5 * (baxter_generator.upper - baxter_generator.lower)
+    plant = cluttered.scene.plant
+    context = plant.CreateDefaultContext()
+    arm = np.flatnonzero(np.array(meta.body_labels) > 0)
+    camera = cluttered.scene.camera_pose().translation()
+    for _ in range(5):
+        plant.SetPositions(context, cluttered.clutter_positions(rng, q))
+        farthest = max(
+            np.linalg.norm(
+                plant.EvalBodyPoseInWorld(context, plant.get_body(BodyIndex(int(i)))).translation()
+                - camera
+            )
+            for i in arm
+        )
+        for body in cluttered.clutter:
+            p = plant.EvalBodyPoseInWorld(context, body).translation()
+            assert p[2] < -10 or np.linalg.norm(p - camera) < farthest
+    with pytest.raises(DatasetError, match="clutter must be in"):
+        baxter_config(clutter=len(CLUTTER_OBJECTS) + 1).validate()
+    with pytest.raises(DatasetError, match="clutter applies to the baxter"):
+        DatasetConfig(scenario="boxes_single", clutter=1).validate()

@@ -372,9 +372,7 @@ def main() -> None:
         )
         print(f"{'':<46}{'steps/s':>22}{'x real time':>13}")
         for label, rates in tabletop_rates(args.tabletop_steps, args.repeats).items():
-            rate = float(np.median(rates))
-            spread = f"{rate:.1f} ({min(rates):.0f}-{max(rates):.0f})"
-            print(f"{label:<46}{spread:>22}{rate * 0.05:>13.2f}")
+            print(f"{label:<46}{_spread(rates):>22}{float(np.median(rates)) * 0.05:>13.2f}")
         print()
     if "mppi" in args.sections:
         import torch

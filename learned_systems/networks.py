@@ -248,9 +248,16 @@ class SE3Net(nn.Module):
 
     def forward(self, batch: dict) -> dict:
         cloud = _check_input(batch)
-        control = control_input(batch, self.use_joints)
-        features = self.encoder(cloud)
+        return self.motion(cloud, self.encoder(cloud), control_input(batch, self.use_joints))
+
+    def motion(self, cloud: torch.Tensor, features: list[torch.Tensor], control: torch.Tensor):
+        """`forward`'s outputs for controls (B, U) from clouds (B or 1, 3, H, W) and their
+        conv features `encoder(cloud)`, which do not depend on the control: a controller
+        encodes its one cloud once for a batch of B controls (batch-1 clouds and features
+        are broadcast)."""
         u = self.control(control)
+        features = [f.expand(len(u), *f.shape[1:]) for f in features]
+        cloud = cloud.expand(len(u), *cloud.shape[1:])
         logits = self.decoder(features, cloud.shape[-2:], u)
         masks = self.sharpener.masks(logits) if self.config.sharpening else logits.softmax(1)
         transforms = self.se3(torch.cat([pooled(features[-1]), u], dim=1))

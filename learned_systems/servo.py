@@ -227,11 +227,15 @@ def centroid_predictor(
 
 def cloud_predictor(se3net: torch.nn.Module, cloud: torch.Tensor, valid: torch.Tensor) -> Predictor:
     """Algorithm 1's f(u) = the SE3-Net's predicted next cloud (x + flow) at the `valid`
-    pixels of one cloud (3, h, w), flattened to (N, 3·n_valid)."""
+    pixels of one cloud (3, h, w), flattened to (N, 3·n_valid). The cloud is encoded once
+    (its conv features do not depend on u); each batch of controls runs the decoder and
+    the SE(3) head (`SE3Net.motion`)."""
+    cloud = cloud[None]
+    with torch.no_grad():
+        features = se3net.encoder(cloud)
 
     def predict(controls: torch.Tensor) -> torch.Tensor:
-        batch = {"cloud": cloud.expand(len(controls), *cloud.shape), "control": controls}
-        moved = batch["cloud"] + se3net(batch)["flow"]
+        moved = cloud + se3net.motion(cloud, features, controls)["flow"]
         return moved[:, :, valid].flatten(1)
 
     return predict

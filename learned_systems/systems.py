@@ -434,12 +434,15 @@ class FlowPredictorSystem(_CloudNetworkSystem):
 class _GradientServo(_Profiled):
     """The shared loop of both controllers: every period, (predict, target) from the
     inputs, then u = servo_command(...). State: [u (U), ‖r‖, initial ‖r‖ (NaN until the
-    first step)]. Outputs: velocity_command (U, rad/s), residual_norm (1)."""
+    first step)]. Outputs: velocity_command (U, rad/s), residual_norm (1).
+    `association_seconds`: the part of `update_seconds` spent on data association (0 but
+    for Algorithm 1; the thesis's ~10 Hz for Algorithm 1 excludes it)."""
 
     def __init__(self, num_controls: int, config: ServoConfig, offset: float):
         super().__init__()
         config.validate()
         self.config, self.num_controls = config, num_controls
+        self.association_seconds = 0.0
         initial = np.concatenate([np.zeros(num_controls), [np.nan, np.nan]])
         self._state = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(config.period, offset, self._update)
@@ -557,7 +560,9 @@ class PoseSpaceServo(_GradientServo):
 class ObservationSpaceServo(_GradientServo):
     """Algorithm 1: point_cloud (3, H, W) and target_points (3, H, W; where each point is at
     the goal — the simulator's data association, see diagrams.ground_truth.GoalAssociation)
-    -> velocity_command driving the SE3-Net's predicted next cloud to the target points."""
+    -> velocity_command driving the SE3-Net's predicted next cloud to the target points.
+    Evaluating target_points (the simulator's label render and rigid flow) is timed as
+    `association_seconds`."""
 
     def __init__(
         self,
@@ -582,7 +587,9 @@ class ObservationSpaceServo(_GradientServo):
         problem = frame_problem(cloud)
         if problem is not None:
             return problem
+        start = time.perf_counter()
         target = subsample(self._target.Eval(context), self.stride)
+        self.association_seconds += time.perf_counter() - start
         valid = torch.from_numpy(cloud[2] > 0).to(self.device)
         x = torch.from_numpy(cloud).to(self.device)
         target = torch.from_numpy(target).to(self.device)[:, valid].flatten()

@@ -311,7 +311,10 @@ class ServoResult:
     """(steps + 1, 7) rad: the driver's position targets (always within the joint limits)."""
     wall_seconds: float
     controller_seconds: float
+    """Perception + control: the encoder's and the controller's updates (render included)."""
     faults: int
+    association_seconds: float = 0.0
+    """The part of controller_seconds spent on data association (Algorithm 1's)."""
 
     @property
     def steps(self) -> int:
@@ -342,6 +345,9 @@ class ServoResult:
             "steps": self.steps,
             "loop_hz": self.steps / self.wall_seconds,
             "controller_ms": 1e3 * self.controller_seconds / max(self.steps, 1),
+            "association_ms": 1e3 * self.association_seconds / max(self.steps, 1),
+            "loop_hz_without_association": self.steps
+            / (self.wall_seconds - self.association_seconds),
         }
 
 
@@ -660,6 +666,7 @@ class ServoLoop:
         systems = [s for s in (self.encoder, self.servo) if s is not None]
         compute_before = sum(s.update_seconds for s in systems)
         faults_before = self.servo.faults
+        association_before = self.servo.association_seconds
         t0, period = context.get_time(), self.config.period
         wall = time.perf_counter()
         for i in range(steps + 1):
@@ -679,6 +686,7 @@ class ServoLoop:
             wall,
             sum(s.update_seconds for s in systems) - compute_before,
             self.servo.faults - faults_before,
+            self.servo.association_seconds - association_before,
         )
 
     def close(self) -> None:

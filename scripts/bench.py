@@ -129,7 +129,8 @@ def servo_rates(steps: int, work: Path, threads: int, rounds: int) -> dict[str, 
     each of `rounds` rounds, so a slow spell of the machine falls on all of them alike. gn,
     gn_centroids (the centroid space, which also decodes the masks every step) and bp use
     the shipped SE3-Pose-Net; obs an SE3-Net of the same `cpu` size with untrained weights
-    (the time does not depend on the weights)."""
+    (the time does not depend on the weights), whose perception + control includes the
+    simulator's data association (`association_ms` of it)."""
     import dataclasses as dc
 
     import torch
@@ -427,6 +428,7 @@ def servo_section(args) -> None:
         "gn_centroids": "SE3-Pose-Nets, Gauss-Newton, centroids",
         "bp": "SE3-Pose-Nets, backprop (Algorithm 2)",
         "obs": "SE3-Nets, Gauss-Newton (Algorithm 1)",
+        "obs_alone": "  the same, less the simulator's data association",
     }
     with tempfile.TemporaryDirectory() as work:
         for threads in (1, 2):
@@ -434,20 +436,43 @@ def servo_section(args) -> None:
             default = " (scripts/servo.py's default)" if threads == 1 else ""
             print(f"with {threads} torch thread(s){default}:")
             print(f"{'controller':<44}{'loop Hz':>16}{'perception+control ms':>26}")
+            rates["obs_alone"] = [_without_association(r) for r in rates["obs"]]
             for key, runs in rates.items():
                 hz = _spread([r["loop_hz"] for r in runs])
                 ms = _spread([r["controller_ms"] for r in runs])
-                print(f"{labels[key]:<44}{hz:>16}{ms:>26}")
+                print(f"{labels[key]:<58}{hz:>16}{ms:>26}")
             for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "centroids (GN)")]:
-                pairs = list(zip(rates[key], rates["obs"], strict=True))
-                compute = _spread([b["controller_ms"] / a["controller_ms"] for a, b in pairs], 2)
-                loop = _spread([a["loop_hz"] / b["loop_hz"] for a, b in pairs], 2)
-                print(
-                    f"  {name} vs Algorithm 1, per round: perception + control {compute}x "
-                    f"faster, closed loop {loop}x faster"
-                )
-    print("(targets: >= 30 Hz closed loop, >= 3x Algorithm 1's closed loop)")
+                for baseline, what in [("obs_alone", "without"), ("obs", "with")]:
+                    compute, loop = _speedups(rates[key], rates[baseline])
+                    print(
+                        f"  {name} vs Algorithm 1 {what} its association, per round: "
+                        f"perception + control {compute}x faster, closed loop {loop}x faster"
+                    )
+    print(
+        "(targets: >= 30 Hz closed loop, >= 3x Algorithm 1's closed loop; the thesis's ~10 Hz "
+        "for Algorithm 1 excludes the data association)"
+    )
     print()
+
+
+def _speedups(runs: list[dict], baseline: list[dict]) -> tuple[str, str]:
+    """How many times faster `runs` are than `baseline`'s, round by round, as `_spread`s:
+    (perception + control, closed loop)."""
+    pairs = list(zip(runs, baseline, strict=True))
+    return (
+        _spread([b["controller_ms"] / a["controller_ms"] for a, b in pairs], 2),
+        _spread([a["loop_hz"] / b["loop_hz"] for a, b in pairs], 2),
+    )
+
+
+def _without_association(summary: dict) -> dict:
+    """A servo run's rates less its data association's time (Algorithm 1's target points:
+    the simulator's label render and rigid flow, which a real robot would replace by a
+    tracker)."""
+    return {
+        "loop_hz": summary["loop_hz_without_association"],
+        "controller_ms": summary["controller_ms"] - summary["association_ms"],
+    }
 
 
 def _spread(values: list[float], digits: int = 1) -> str:

@@ -194,10 +194,18 @@ def table(results: dict, space: str = "poses", speed: str = "decay") -> str:
             f"{sum(r['success'] for r in runs)}/{len(runs)} | "
             f"{sum(r['diverged'] for r in runs)} | "
             f"{np.mean([r['loop_hz'] for r in runs]):.1f} | "
-            f"{np.mean([r['controller_ms'] for r in runs]):.1f} | "
+            f"{compute_ms(runs)} | "
             f"{THESIS.get((controller, perturbation), '')} |"
         )
     return "\n".join(lines)
+
+
+def compute_ms(runs: list[dict]) -> str:
+    """The mean perception + control ms per step, with the data association's share
+    (Algorithm 1's) when there is one."""
+    text = f"{np.mean([r['controller_ms'] for r in runs]):.1f}"
+    association = np.mean([r.get("association_ms", 0.0) for r in runs])
+    return text + (f" (association {association:.1f})" if association > 0 else "")
 
 
 def sensitivity_table(medians: dict, step: float) -> str:

@@ -20,6 +20,7 @@ from learned_systems.se3 import blend_transforms, compose, se3_from_params
 from learned_systems.servo import (
     ServoConfig,
     centroid_predictor,
+    cloud_predictor,
     finite_difference_jacobian,
     gauss_newton_direction,
     linear_predictor,
@@ -207,6 +208,30 @@ def test_centroid_predictor_equals_the_centroids_of_the_blended_cloud():
     expected = mask_centroids(moved, masks.expand(n, -1, -1, -1), (cloud[2] > 0)[None, None])
     predicted = centroid_predictor(transition, poses, cloud, masks)(controls)
     torch.testing.assert_close(predicted, expected.flatten(1), rtol=1e-10, atol=1e-12)
+
+
+def test_cloud_predictor_equals_the_se3nets_forward_on_each_control():
+    # Algorithm 1's predictor encodes the cloud once; the SE3-Net run on the batch of
+    # (cloud, control) pairs must give the same predicted points, gradient included
+    torch.manual_seed(0)
+    se3net = make_model("se3net", ModelConfig(num_masks=3, width=4, fc_width=16)).double().eval()
+    cloud = torch.randn(3, 8, 12, dtype=torch.float64)
+    cloud[2] = cloud[2].abs() + 0.5
+    cloud[:, 0, :5] = 0.0
+    valid = cloud[2] > 0
+    controls = torch.randn(5, 7, dtype=torch.float64)
+    batch = {"cloud": cloud.expand(5, -1, -1, -1), "control": controls}
+    expected = (batch["cloud"] + se3net(batch)["flow"])[:, :, valid].flatten(1)
+    predict = cloud_predictor(se3net, cloud, valid)
+    torch.testing.assert_close(predict(controls), expected, rtol=1e-10, atol=1e-12)
+    u = controls[:1].clone().requires_grad_(True)
+    (grad,) = torch.autograd.grad(predict(u).sum(), u)
+    u_batch = controls[:1].clone().requires_grad_(True)
+    one = {"cloud": cloud[None], "control": u_batch}
+    (expected_grad,) = torch.autograd.grad(
+        (cloud[None] + se3net(one)["flow"])[:, :, valid].sum(), u_batch
+    )
+    torch.testing.assert_close(grad, expected_grad, rtol=1e-10, atol=1e-12)
 
 
 def true_next_poses(poses: torch.Tensor, u: torch.Tensor, horizon: float = 0.1) -> torch.Tensor:
@@ -410,6 +435,14 @@ def test_learned_loops_run_and_log(controller, space, tmp_path):
     assert result.errors_deg.shape == (5, 7) and np.all(np.isfinite(result.errors_deg))
     assert np.isfinite(result.residuals[1:]).all()
     assert result.faults == 0
+    # Algorithm 1's data association is timed apart, within its perception + control
+    summary = result.summary()
+    if controller == "obs":
+        assert 0 < summary["association_ms"] < summary["controller_ms"]
+        assert summary["loop_hz_without_association"] > summary["loop_hz"]
+    else:
+        assert summary["association_ms"] == 0
+        assert summary["loop_hz_without_association"] == summary["loop_hz"]
     topics = LogReader(tmp_path / "log.mcap").topics()
     assert {"/servo/joint_error", "/servo/command", "/servo/residual"} <= set(topics)
     if controller != "obs":

@@ -435,12 +435,12 @@ def servo_section(args) -> None:
             rates = servo_rates(args.servo_steps, Path(work), threads, rounds)
             default = " (scripts/servo.py's default)" if threads == 1 else ""
             print(f"with {threads} torch thread(s){default}:")
-            print(f"{'controller':<44}{'loop Hz':>16}{'perception+control ms':>26}")
+            print(f"{'controller':<58}{'loop Hz':>22}{'perception+control ms':>24}")
             rates["obs_alone"] = [_without_association(r) for r in rates["obs"]]
             for key, runs in rates.items():
                 hz = _spread([r["loop_hz"] for r in runs])
                 ms = _spread([r["controller_ms"] for r in runs])
-                print(f"{labels[key]:<58}{hz:>16}{ms:>26}")
+                print(f"{labels[key]:<58}{hz:>22}{ms:>24}")
             for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "centroids (GN)")]:
                 for baseline, what in [("obs_alone", "without"), ("obs", "with")]:
                     compute, loop = _speedups(rates[key], rates[baseline])

@@ -194,6 +194,42 @@ def mask_centroids(
     return torch.einsum("bkhw,bihw->bki", weights, cloud) / total[..., None]
 
 
+def centroid_features(cloud: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
+    """The centroid space's features of one cloud (3, h, w) m and its masks (K, h, w),
+    flattened (4K,): each mask's centroid of the valid points (3K, m, `mask_centroids`),
+    then each mask's weight over them (K, in points, `visibility_weighted` compares it)."""
+    centroids = mask_centroids(cloud[None], masks[None])[0]
+    return torch.cat([centroids.flatten(), mask_weights(cloud, masks)])
+
+
+def mask_weights(cloud: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
+    """(K,) each mask's (K, h, w) weight over the valid points of one cloud (3, h, w): how
+    much of its part the cloud shows, in points."""
+    return _centroid_weights(cloud[2:3] > 0, masks)[1]
+
+
+def visibility_weighted(
+    predict: Predictor, weights: torch.Tensor, target: torch.Tensor
+) -> tuple[Predictor, torch.Tensor]:
+    """(f', the target's centroids) for the centroid space's target features `target` (4K,
+    `centroid_features`): f'(u) = c_T + s ⊙ (f(u) − c_T) draws each of the K centroids of
+    `predict` (N, 3K) towards its target by s_k = min(n_k, n_k^T) / max(n_k, n_k^T), from
+    its mask's weight now (`weights`, K) and at the target. A part that the cloud shows
+    much less or more of than at the target (hidden behind an object, or out of view) has a
+    centroid that moved with what is visible, which the transform layer does not model, so
+    its error counts less."""
+    k = len(weights)
+    if target.shape != (4 * k,):
+        raise ValueError(f"the target must hold {4 * k} centroid features, not {target.shape}")
+    goal, seen = target[: 3 * k], target[3 * k :]
+    share = (torch.minimum(weights, seen) / torch.maximum(weights, seen)).repeat_interleave(3)
+
+    def weighted(controls: torch.Tensor) -> torch.Tensor:
+        return goal + share * (predict(controls) - goal)
+
+    return weighted, goal
+
+
 def _centroid_weights(valid: torch.Tensor, masks: torch.Tensor):
     """(each point's weight in each mask's centroid, each mask's total weight, held at
     MIN_MASK_WEIGHT or more)."""

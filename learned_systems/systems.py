@@ -39,11 +39,13 @@ from pydrake.systems.framework import LeafSystem
 from learned_systems.servo import (
     SPACES,
     ServoConfig,
+    centroid_features,
     centroid_predictor,
     cloud_predictor,
-    mask_centroids,
+    mask_weights,
     pose_predictor,
     servo_command,
+    visibility_weighted,
 )
 
 log = logging.getLogger(__name__)
@@ -286,6 +288,10 @@ class KinematicPoseModel:
         """The controller's features of an estimate: its poses, flattened (12L,)."""
         return np.asarray(estimate.poses).reshape(-1)
 
+    def problem(self, estimate: PoseEstimate, target: torch.Tensor):
+        """(predictor, target) for the controller: the true poses' and the target poses."""
+        return self.predictor(estimate), target
+
     def predictor(self, estimate: PoseEstimate):
         q = estimate.joint_positions
 
@@ -300,7 +306,8 @@ class KinematicPoseModel:
 class LearnedPoseModel:
     """Algorithm 2's dynamics: a trained SE3-Pose-Net transition h_trans, predicting in
     `space` 'poses' (the next poses, 12K numbers) or 'centroids' (each mask's centroid of
-    the moved cloud, 3K numbers; the estimates must carry masks)."""
+    the moved cloud, 3K numbers; the estimates must carry masks, and the targets also
+    hold the masks' weights, `servo.centroid_features`)."""
 
     def __init__(
         self, transition: torch.nn.Module, device: str | torch.device = "cpu", space="poses"
@@ -310,8 +317,8 @@ class LearnedPoseModel:
         self.device, self.dtype = torch.device(device), torch.float32
         self.transition = transition.to(self.device).eval()
         self.space = space
-        self.target_size = (12 if space == "poses" else 3) * transition.config.num_masks
-        """Numbers in `target`: K 3×4 poses or K centroids."""
+        self.target_size = (12 if space == "poses" else 4) * transition.config.num_masks
+        """Numbers in `target`: K 3×4 poses, or K centroids and K mask weights."""
 
     def _tensors(self, estimate: PoseEstimate, *names: str) -> list[torch.Tensor]:
         missing = [n for n in names if getattr(estimate, n) is None]
@@ -324,11 +331,21 @@ class LearnedPoseModel:
 
     def target(self, estimate: PoseEstimate) -> np.ndarray:
         """The controller's features of an estimate, flattened: its poses (12K,), or its
-        masks' centroids of its cloud (3K,) m."""
+        masks' centroids of its cloud (3K, m) and the masks' weights (K, points)."""
         if self.space == "poses":
             return np.asarray(estimate.poses, np.float32).reshape(-1)
         cloud, masks = self._tensors(estimate, "cloud", "masks")
-        return mask_centroids(cloud[None], masks[None])[0].reshape(-1).cpu().numpy()
+        return centroid_features(cloud, masks).cpu().numpy()
+
+    def problem(self, estimate: PoseEstimate, target: torch.Tensor):
+        """(predictor, target) for the controller at this estimate and the target
+        features: in pose space `predictor` and the target poses; in the centroid space
+        the centroid predictor weighted by how much of each mask is in view now and at the
+        target (`servo.visibility_weighted`), and the target's centroids."""
+        if self.space == "poses":
+            return self.predictor(estimate), target
+        cloud, masks = self._tensors(estimate, "cloud", "masks")
+        return visibility_weighted(self.predictor(estimate), mask_weights(cloud, masks), target)
 
     def predictor(self, estimate: PoseEstimate):
         if self.space == "poses":
@@ -516,7 +533,7 @@ class PoseSpaceServo(_GradientServo):
     `set_target`): the next poses to the target poses, or in a LearnedPoseModel's
     centroid space the moved cloud's mask centroids to the target's. `model` is a
     LearnedPoseModel (or the oracle's KinematicPoseModel), whose `target_size` is the
-    length of its flattened features (12K for poses, 3K for centroids)."""
+    length of its flattened features (12K for poses, 4K for centroids and mask weights)."""
 
     def __init__(
         self,
@@ -540,7 +557,8 @@ class PoseSpaceServo(_GradientServo):
 
     def set_target(self, context, target: np.ndarray) -> None:
         """The target features, e.g. `model.target` of the target cloud's estimate: poses
-        p_T (K, 3, 4) or centroids (K, 3), any shape of the model's `target_size` numbers."""
+        p_T (K, 3, 4) or `servo.centroid_features` (4K,), any shape of the model's `target_size`
+        numbers."""
         target, size = np.asarray(target), self.model.target_size
         if target.size != size or not np.all(np.isfinite(target)):
             raise ValueError(f"the target must be {size} finite numbers")
@@ -554,7 +572,7 @@ class PoseSpaceServo(_GradientServo):
         if not estimate.ok:
             return estimate.reason
         target = torch.as_tensor(target, dtype=self.model.dtype, device=self.model.device)
-        return self.model.predictor(estimate), target
+        return self.model.problem(estimate, target)
 
 
 class ObservationSpaceServo(_GradientServo):

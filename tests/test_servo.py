@@ -19,6 +19,7 @@ from learned_systems.networks import ModelConfig, PoseTransition, make_model
 from learned_systems.se3 import blend_transforms, compose, se3_from_params
 from learned_systems.servo import (
     ServoConfig,
+    centroid_features,
     centroid_predictor,
     cloud_predictor,
     finite_difference_jacobian,
@@ -27,6 +28,7 @@ from learned_systems.servo import (
     mask_centroids,
     pose_predictor,
     servo_command,
+    visibility_weighted,
 )
 from learned_systems.systems import (
     FlowPredictorSystem,
@@ -208,6 +210,40 @@ def test_centroid_predictor_equals_the_centroids_of_the_blended_cloud():
     expected = mask_centroids(moved, masks.expand(n, -1, -1, -1), (cloud[2] > 0)[None, None])
     predicted = centroid_predictor(transition, poses, cloud, masks)(controls)
     torch.testing.assert_close(predicted, expected.flatten(1), rtol=1e-10, atol=1e-12)
+
+
+def test_centroid_features_are_the_centroids_then_the_masks_weights_over_valid_points():
+    cloud = torch.zeros(3, 2, 2)
+    cloud[:, 0, 0] = torch.tensor([1.0, 0.0, 2.0])
+    cloud[:, 0, 1] = torch.tensor([3.0, 0.0, 2.0])
+    cloud[:, 1, 0] = torch.tensor([0.0, 1.0, 4.0])  # (1, 1) has no depth
+    masks = torch.zeros(2, 2, 2)
+    masks[0, 0] = 1.0  # the top row
+    masks[1, 1] = 1.0  # the bottom row: one valid point
+    features = centroid_features(cloud, masks)
+    torch.testing.assert_close(features, torch.tensor([2.0, 0, 2, 0, 1, 4, 2, 1]))
+
+
+def test_visibility_weighted_shrinks_the_error_of_a_part_seen_less_than_at_the_target():
+    # part 0 in view as much as at the target keeps its residual; part 1, half as much in
+    # view, halves it; both keep their Jacobians' directions, scaled alike
+    goal = torch.tensor([0.0, 0, 1, 0.5, 0, 1], dtype=torch.float64)
+    target = torch.cat([goal, torch.tensor([100.0, 40.0], dtype=torch.float64)])
+    J = torch.randn(6, 3, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    offset = goal + torch.tensor([0.1, 0.2, 0.0, -0.2, 0.4, 0.2], dtype=torch.float64)
+    predict = linear_predictor(J, offset)
+    weighted, reference = visibility_weighted(
+        predict, torch.tensor([100.0, 20.0], dtype=torch.float64), target
+    )
+    torch.testing.assert_close(reference, goal)
+    u = torch.randn(4, 3, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    share = torch.tensor([1.0, 1, 1, 0.5, 0.5, 0.5], dtype=torch.float64)
+    torch.testing.assert_close(weighted(u) - goal, share * (predict(u) - goal))
+    # the same share when the part shows twice as much as at the target
+    more, _ = visibility_weighted(predict, torch.tensor([100.0, 80.0], dtype=torch.float64), target)
+    torch.testing.assert_close(more(u), weighted(u))
+    with pytest.raises(ValueError, match="8 centroid features"):
+        visibility_weighted(predict, torch.ones(2, dtype=torch.float64), goal)
 
 
 def test_cloud_predictor_equals_the_se3nets_forward_on_each_control():
@@ -448,7 +484,7 @@ def test_learned_loops_run_and_log(controller, space, tmp_path):
     if controller != "obs":
         assert {"/servo/masks", "/servo/poses"} <= set(topics)
         _, last = list(LogReader(tmp_path / "log.mcap").messages("/servo/poses"))[-1]
-        size = 8 * (12 if space == "poses" else 3)
+        size = 8 * (12 if space == "poses" else 4)
         assert last["space"] == space and len(last["current"]) == len(last["target"]) == size
 
 

@@ -531,7 +531,8 @@ class PoseSpaceServo(_GradientServo):
     """Algorithm 2: estimate (PoseEstimate) -> velocity_command driving the model's
     prediction to the target (set once per task from the encoded target cloud,
     `set_target`): the next poses to the target poses, or in a LearnedPoseModel's
-    centroid space the moved cloud's mask centroids to the target's. `model` is a
+    centroid space the moved cloud's mask centroids to the target's, each error weighted
+    by how much of its mask is in view (`LearnedPoseModel.problem`). `model` is a
     LearnedPoseModel (or the oracle's KinematicPoseModel), whose `target_size` is the
     length of its flattened features (12K for poses, 4K for centroids and mask weights)."""
 

@@ -84,7 +84,7 @@ def parse_args(argv=None):
     parser.add_argument(
         "--clutter",
         type=int,
-        default=0,
+        default=DatasetConfig.clutter,
         help="Baxter: up to this many static objects in view per sequence, labelled "
         "background (0-6; 0: none)",
     )

@@ -204,7 +204,7 @@ def compute_ms(runs: list[dict]) -> str:
     """The mean perception + control ms per step, with the data association's share
     (Algorithm 1's) when there is one."""
     text = f"{np.mean([r['controller_ms'] for r in runs]):.1f}"
-    association = np.mean([r.get("association_ms", 0.0) for r in runs])
+    association = np.mean([r["association_ms"] for r in runs])
     return text + (f" (association {association:.1f})" if association > 0 else "")
 
 

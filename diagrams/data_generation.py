@@ -57,6 +57,7 @@ from diagrams.station import (
     body_link_labels,
     camera_info,
     make_station,
+    moved_camera_pose,
 )
 
 DATA_SCENARIOS = ("baxter", "boxes_single", "boxes_multiple", "cartpole")
@@ -119,6 +120,12 @@ class DatasetConfig:
     """Baxter only: up to this many of the `CLUTTER_MODEL`'s objects in view per sequence
     (0, 1, ... as many, equally often; static, between the camera and the arm, labelled
     background), so that a model learns that objects it has not seen are not the arm."""
+    camera_shift: float = 0.0
+    """Baxter only, m: each sequence's camera moved by up to this along each world axis
+    (uniform), so that a model sees the arm from more than one place."""
+    camera_turn_deg: float = 0.0
+    """Baxter only, deg: and turned about its position by up to this in each of roll,
+    pitch and yaw (uniform, world axes)."""
 
     def validate(self) -> None:
         if self.scenario not in DATA_SCENARIOS:
@@ -149,6 +156,16 @@ class DatasetConfig:
             )
         if self.clutter and self.scenario != "baxter":
             raise DatasetError(f"clutter applies to the baxter scenario, not {self.scenario}")
+        if not (self.camera_shift >= 0 and 0 <= self.camera_turn_deg <= 45):
+            raise DatasetError(
+                f"camera_shift must be >= 0 m and camera_turn_deg in [0, 45], not "
+                f"{self.camera_shift} and {self.camera_turn_deg}"
+            )
+        if (self.camera_shift or self.camera_turn_deg) and self.scenario != "baxter":
+            raise DatasetError(
+                f"camera_shift and camera_turn_deg apply to the baxter scenario, not "
+                f"{self.scenario}"
+            )
         if len(self.upright_spread) != 4 or min(self.upright_spread) < 0:
             raise DatasetError(
                 f"upright_spread must be 4 non-negative values (x, θ, ẋ, θ̇), not "
@@ -179,11 +196,15 @@ class RenderScene:
         assign_render_labels(plant, scene_graph, np.arange(plant.num_bodies()))
         config = copy.copy(camera)
         config.rgb = False
-        add_rgbd_camera(builder, plant, scene_graph, "camera", config)
+        self._sensor = add_rgbd_camera(builder, plant, scene_graph, "camera", config)
         self.info = camera_info(config)
         self.plant = plant
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
+        self.default_camera = RigidTransform(  # a copy: GetX_PB refers into the context
+            self._sensor.GetX_PB(self._sensor.GetMyContextFromRoot(self.context))
+        )
+        """X_PC, the camera's pose in its parent frame as the config places it."""
         self._plant_context = plant.GetMyMutableContextFromRoot(self.context)
         self._depth = self.diagram.GetOutputPort("camera.depth_image")
         self._bodies = self.diagram.GetOutputPort("camera.label_image")
@@ -193,6 +214,10 @@ class RenderScene:
     def camera_pose(self) -> RigidTransform:
         """X_WC, the camera's pose in the world."""
         return self._X_WC.Eval(self.context)
+
+    def place_camera(self, X_PC: RigidTransform) -> None:
+        """Puts the camera at X_PC in its parent frame, for the renders that follow."""
+        self._sensor.SetX_PB(self._sensor.GetMyMutableContextFromRoot(self.context), X_PC)
 
     def render(self, positions: np.ndarray):
         """(depth (H, W) float32 m, bodies (H, W) uint8, X_CB (B, 4, 4))."""
@@ -425,6 +450,17 @@ class BaxterGenerator:
             plant.SetFreeBodyPose(context, body, RigidTransform(rotation, position))
         return plant.GetPositions(context)
 
+    def camera_placement(self, rng) -> RigidTransform:
+        """The camera's pose for one sequence: the config's, moved by up to
+        `camera_shift` m along each world axis and turned by up to `camera_turn_deg` in
+        each of roll, pitch and yaw (uniform draws)."""
+        c = self.config
+        return moved_camera_pose(
+            self.scene.default_camera,
+            rng.uniform(-c.camera_shift, c.camera_shift, 3),
+            rng.uniform(-c.camera_turn_deg, c.camera_turn_deg, 3),
+        )
+
     def arm_in_view(self, q_arm: np.ndarray) -> bool:
         """Whether the camera sees the arm's last two links (the lower forearm; the wrist
         with the hand) whole at q_arm (rad): neither touches the image border, and the last
@@ -442,6 +478,8 @@ class BaxterGenerator:
         c = self.config
         rng = sequence_rng(c.seed, index)
         dt = 1.0 / c.fps
+        if c.camera_shift or c.camera_turn_deg:
+            self.scene.place_camera(self.camera_placement(sequence_rng(c.seed, index, stream=3)))
         in_view = self.arm_in_view if c.motion.in_view else None
         motion = ArmMotion(c.motion, rng, self.lower, self.upper, self.ik, dt, in_view)
         n = c.frames_per_sequence

@@ -42,6 +42,7 @@ from pydrake.geometry import (
     RoleAssign,
     SceneGraph,
 )
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import (
@@ -308,6 +309,23 @@ def add_rgbd_camera(
     builder.ExportOutput(cloud.get_output_port(), f"{name}.point_cloud")
     builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{name}.X_WC")
     return sensor
+
+
+def moved_camera_pose(
+    X_PC: RigidTransform,
+    translation=(0.0, 0.0, 0.0),
+    rotation_deg=(0.0, 0.0, 0.0),
+    advance: float = 0.0,
+) -> RigidTransform:
+    """A camera's pose X_PC (in its parent frame P, z its optical axis, as Drake's camera
+    frames) moved by `translation` (m, P), `advance` (m, forward along its optical axis)
+    and turned about its own position by the roll-pitch-yaw `rotation_deg` (deg, P's
+    axes: with P the world, a yaw pans it, positive to the left)."""
+    R = RollPitchYaw(np.radians(rotation_deg)).ToRotationMatrix()
+    forward = X_PC.rotation().matrix()[:, 2]
+    return RigidTransform(
+        R @ X_PC.rotation(), X_PC.translation() + np.asarray(translation) + advance * forward
+    )
 
 
 def _vtk_params(config: CameraConfig) -> RenderEngineVtkParams:

@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -41,7 +40,7 @@ from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud, j
 from diagrams.model_assets import MODELS_DIR
 from diagrams.scenarios import Scenario, load_scenario, with_model
 from diagrams.sensors import DepthNoise, OrganizedPointCloud
-from diagrams.station import make_station
+from diagrams.station import make_station, moved_camera_pose
 from diagrams.tasks import JointGoalError
 from learned_systems.servo import ServoConfig, linear_predictor, servo_command
 from learned_systems.systems import (
@@ -70,9 +69,16 @@ class Perturbation:
     """Changes to the scene or the camera path for one servoing condition (Table 3.2)."""
 
     camera_translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    """m, added to the camera's position (world frame) after the targets are encoded."""
+    """m, added to the camera's position (world frame)."""
+    camera_advance: float = 0.0
+    """m, added to the camera's position along its optical axis (forward)."""
     camera_rotation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    """Roll-pitch-yaw (deg) composed onto the camera's orientation, likewise."""
+    """Roll-pitch-yaw (deg, world axes) composed onto the camera's orientation about its
+    position: a yaw pans it, positive to the left."""
+    camera_before_targets: bool = False
+    """True: the camera is in its new pose from the start, so the targets are seen from it
+    too (thesis 3.5.6's camera variations: a view unlike the training data's).
+    False: it moves after the targets are seen, and every target in its frame is off."""
     occluder: bool = False
     """A 12 x 12 x 30 cm block between the camera and the arm."""
     distractor: bool = False
@@ -86,6 +92,9 @@ PERTURBATIONS = {
     "camera_moved": Perturbation(
         camera_translation=(0.0, 0.05, 0.03), camera_rotation_deg=(0.0, 0.0, 3.0)
     ),
+    "camera_forward": Perturbation(camera_advance=0.10, camera_before_targets=True),
+    "camera_left": Perturbation(camera_rotation_deg=(0.0, 0.0, 10.0), camera_before_targets=True),
+    "camera_right": Perturbation(camera_rotation_deg=(0.0, 0.0, -10.0), camera_before_targets=True),
     "occlusion": Perturbation(occluder=True),
     "distractor": Perturbation(distractor=True),
     "depth_noise": Perturbation(depth_noise="scaled"),
@@ -100,8 +109,8 @@ DISTRACTOR_START = 0.6  # rad
 
 
 def perturbed_scenario(scenario: Scenario, perturbation: Perturbation) -> Scenario:
-    """A copy of `scenario` with the perturbation's objects added (the camera is moved
-    later, by ServoLoop, so that targets are seen from the original camera)."""
+    """A copy of `scenario` with the perturbation's objects added (ServoLoop moves the
+    camera, before or after the targets are seen as `camera_before_targets` says)."""
     scenario = copy.deepcopy(scenario)
     if perturbation.occluder:
         file = "package://structdyn/objects/occluder.sdf"
@@ -111,13 +120,6 @@ def perturbed_scenario(scenario: Scenario, perturbation: Perturbation) -> Scenar
         scenario = with_model(scenario, "swinging_ball", file, "pivot", DISTRACTOR_PIVOT)
         scenario.initial_positions["distractor_swing"] = DISTRACTOR_START
     return scenario
-
-
-def moved_camera_pose(X_WC: RigidTransform, perturbation: Perturbation) -> RigidTransform:
-    R = RollPitchYaw(np.radians(perturbation.camera_rotation_deg)).ToRotationMatrix()
-    return RigidTransform(
-        R @ X_WC.rotation(), X_WC.translation() + np.asarray(perturbation.camera_translation)
-    )
 
 
 @dc.dataclass
@@ -437,7 +439,10 @@ class ServoLoop:
         self._target_context = self.diagram.CreateDefaultContext()
         self._hold = self.plant.GetDefaultPositions()
         self.arm_joints = [self.plant.GetJointByName(name) for name in joints]
-        self._camera_moved = False
+        self._camera_moved = self.perturbation.camera_before_targets
+        if self._camera_moved:
+            for context in (self.simulator.get_mutable_context(), self._target_context):
+                self._move_camera(context)
 
     def _add_cloud_path(self, builder: DiagramBuilder):
         """(the point-cloud port the controllers see, the system that owns it): the
@@ -630,18 +635,15 @@ class ServoLoop:
             )
             self.association.set_goal(self.association.GetMyMutableContextFromRoot(context), X_CL)
 
-    def _move_camera(self) -> None:
-        """Applies the perturbation's camera motion (once; targets were seen before it)."""
-        if self._camera_moved:
-            return
+    def _move_camera(self, context) -> None:
+        """Applies the perturbation's camera motion to the camera in `context` (root)."""
+        sensor_context = self._sensor.GetMyMutableContextFromRoot(context)
+        X_PB = self._sensor.GetX_PB(sensor_context)
         p = self.perturbation
-        if any(p.camera_translation) or any(p.camera_rotation_deg):
-            context = self.simulator.get_mutable_context()
-            X_PB = self._sensor.GetX_PB(self._sensor.GetMyContextFromRoot(context))
-            self._sensor.SetX_PB(
-                self._sensor.GetMyMutableContextFromRoot(context), moved_camera_pose(X_PB, p)
-            )
-        self._camera_moved = True
+        moved = moved_camera_pose(
+            X_PB, p.camera_translation, p.camera_rotation_deg, p.camera_advance
+        )
+        self._sensor.SetX_PB(sensor_context, moved)
 
     def run(self, task: ServoTask, steps: int = 200, realtime: float = 0.0) -> ServoResult:
         """Servos from task.start to task.goal for `steps` control periods."""
@@ -650,7 +652,9 @@ class ServoLoop:
             raise ValueError(f"start and goal must hold {len(self.arm_joints)} joint positions")
         context = self.simulator.get_mutable_context()
         self._set_target(context, goal)
-        self._move_camera()
+        if not self._camera_moved:  # once, after the first targets were seen
+            self._move_camera(context)
+            self._camera_moved = True
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
         self.plant.SetPositions(plant_context, full_positions(self._hold, self.arm_joints, start))
         self.plant.SetVelocities(plant_context, np.zeros(self.plant.num_velocities()))

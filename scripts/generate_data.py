@@ -89,6 +89,18 @@ def parse_args(argv=None):
         "background (0-6; 0: none)",
     )
     parser.add_argument(
+        "--camera-shift",
+        type=float,
+        default=DatasetConfig.camera_shift,
+        help="Baxter, m: move each sequence's camera by up to this along each world axis",
+    )
+    parser.add_argument(
+        "--camera-turn",
+        type=float,
+        default=DatasetConfig.camera_turn_deg,
+        help="Baxter, deg: and turn it by up to this in each of roll, pitch and yaw",
+    )
+    parser.add_argument(
         "--upright-fraction",
         type=float,
         default=DatasetConfig.upright_fraction,
@@ -158,6 +170,8 @@ def main(argv=None) -> int:
         ),
         visual_variant=args.visual_variant,
         clutter=args.clutter,
+        camera_shift=args.camera_shift,
+        camera_turn_deg=args.camera_turn,
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,
         upright_spread=tuple(args.upright_spread),

@@ -49,6 +49,9 @@ THESIS = {
     ("gn", "none"): "≈0 / 0 (sim.)",
     ("bp", "none"): "≈0 / 0 (sim.)",
     ("gn", "camera_moved"): "1.4 / 1 (real)",
+    ("gn", "camera_forward"): "1.4 / 1 (real, 3 poses)",
+    ("gn", "camera_left"): "1.4 / 1 (real, 3 poses)",
+    ("gn", "camera_right"): "1.4 / 1 (real, 3 poses)",
     ("gn", "occlusion"): "1.9 / 1 (real)",
     ("gn", "distractor"): "2.5 / 2 (real)",
 }
@@ -181,18 +184,20 @@ def controller_label(controller: str, space: str, speed: str) -> str:
 def table(results: dict, space: str = "poses", speed: str = "decay") -> str:
     lines = [
         "| controller | perturbation | final joint error (deg, mean ± sd) | max joint error "
-        f"(deg) | success (all < {SUCCESS_DEG}°) | diverged | loop (Hz) | perception + control "
-        "(ms/step) | thesis (error / failures) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"(deg) | success (all < {SUCCESS_DEG}°) | diverged | error of the tasks not diverged "
+        "(deg, the thesis's measure) | loop (Hz) | perception + control (ms/step) | thesis "
+        "(error / failures) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (controller, perturbation), runs in results.items():
         final = [r["mean_final_error_deg"] for r in runs]
         worst = [max(r["final_error_deg"]) for r in runs]
+        kept = [f for f, r in zip(final, runs, strict=True) if not r["diverged"]]
         label = controller_label(controller, space, speed)
         lines.append(
             f"| {label} | {perturbation} | {mean_std(final)} | {max(worst):.2f} | "
             f"{sum(r['success'] for r in runs)}/{len(runs)} | "
-            f"{sum(r['diverged'] for r in runs)} | "
+            f"{len(runs) - len(kept)} | {f'{np.mean(kept):.2f}' if kept else '–'} | "
             f"{np.mean([r['loop_hz'] for r in runs]):.1f} | "
             f"{compute_ms(runs)} | "
             f"{THESIS.get((controller, perturbation), '')} |"

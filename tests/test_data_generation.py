@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 import torch
+from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import BodyIndex
 
 from diagrams.data_format import (
@@ -365,3 +366,35 @@ def test_clutter_stands_between_the_camera_and_the_arm_labelled_background(baxte
         baxter_config(clutter=len(CLUTTER_OBJECTS) + 1).validate()
     with pytest.raises(DatasetError, match="clutter applies to the baxter"):
         DatasetConfig(scenario="boxes_single", clutter=1).validate()
+
+
+def test_camera_placement_moves_each_sequence_s_camera_within_its_bounds(baxter_generator):
+    """The same motions as with the fixed camera; within a sequence every body's pose in
+    the camera frame differs from the fixed camera's by one rigid motion, the camera's
+    (X_C'B = X_C'W X_WC X_CB), whose shift (world axes) and roll-pitch-yaw stay within the
+    config's bounds, and which differs between sequences."""
+    shift, turn = 0.1, 10.0
+    config = dc.replace(baxter_generator.config, camera_shift=shift, camera_turn_deg=turn)
+    placed = make_generator(config)
+    X_WC = baxter_generator.scene.camera_pose()
+    positions, first = [], None
+    for index in range(3):
+        a, b = baxter_generator.sequence(index), placed.sequence(index)
+        np.testing.assert_array_equal(a["joint_positions"], b["joint_positions"])
+        X_WCm = np.linalg.inv(b["X_CB"][0, 0])  # the world body's pose, inverted
+        expected = np.linalg.inv(X_WCm) @ X_WC.GetAsMatrix4() @ a["X_CB"]
+        np.testing.assert_allclose(b["X_CB"], expected, atol=1e-9)
+        moved = X_WCm[:3, 3] - X_WC.translation()
+        assert np.all(np.abs(moved) <= shift) and np.linalg.norm(moved) > 1e-3
+        turned = RollPitchYaw(RotationMatrix(X_WCm[:3, :3] @ X_WC.rotation().matrix().T))
+        assert np.all(np.abs(np.degrees(turned.vector())) <= turn + 1e-9)
+        assert np.mean(np.abs(a["depth"].astype(int) - b["depth"]) > 100) > 0.01  # 1 cm
+        positions.append(X_WCm[:3, 3])
+        first = b if index == 0 else first
+    assert np.linalg.norm(positions[0] - positions[1]) > 1e-3
+    again = placed.sequence(0)  # each placement is drawn from the config's, not the last
+    np.testing.assert_array_equal(again["X_CB"], first["X_CB"])
+    with pytest.raises(DatasetError, match="camera_shift must be"):
+        baxter_config(camera_shift=-0.1).validate()
+    with pytest.raises(DatasetError, match="apply to the baxter"):
+        DatasetConfig(scenario="boxes_single", camera_turn_deg=5.0).validate()

@@ -1,6 +1,7 @@
 """Visuomotor servoing (thesis 3.4): the control law on problems with known answers, the
 systems' safety behaviour, and closed loops in the Baxter station."""
 
+import importlib.util
 import json
 import logging
 import subprocess
@@ -15,6 +16,7 @@ from pydrake.systems.framework import DiagramBuilder
 from torch import nn
 
 from diagrams.mcap_reader import LogReader
+from diagrams.station import moved_camera_pose
 from learned_systems.networks import ModelConfig, PoseTransition, make_model
 from learned_systems.se3 import blend_transforms, compose, se3_from_params
 from learned_systems.servo import (
@@ -40,6 +42,7 @@ from learned_systems.systems import (
 )
 from learned_systems.training import TrainConfig, save_checkpoint
 from learned_systems.visuomotor import (
+    CAMERA,
     PERTURBATIONS,
     SUCCESS_DEG,
     ServoLoop,
@@ -650,6 +653,21 @@ def test_servo_script_runs_one_task_and_writes_its_run_folder(tmp_path):
     assert "/servo/joint_error" in LogReader(tmp_path / "run" / "oracle_none.mcap").topics()
 
 
+def test_servo_table_averages_the_tasks_not_diverged_as_the_thesis_does():
+    spec = importlib.util.spec_from_file_location("servo_script", SERVO_SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    run = dict(loop_hz=30.0, controller_ms=10.0, association_ms=0.0, success=False)
+    runs = [
+        dict(run, mean_final_error_deg=40.0, final_error_deg=[80.0, 0.0], diverged=True),
+        dict(run, mean_final_error_deg=1.0, final_error_deg=[1.5, 0.5], diverged=False),
+    ]
+    row = script.table({("gn", "camera_left"): runs}).splitlines()[-1].split(" | ")
+    assert row[2:7] == ["20.50 ± 19.50", "80.00", "0/2", "1", "1.00"]
+    (row,) = script.table({("gn", "none"): runs[:1]}).splitlines()[2:]
+    assert row.split(" | ")[6] == "–"
+
+
 def test_servo_script_rejects_bad_input(tmp_path):
     result = run_servo("--start-q", "0,0,0", "--goal-q", "0,0,0,0,0,0,0")
     assert result.returncode == 2 and "expected 7 comma-separated radians" in result.stderr
@@ -688,6 +706,37 @@ def test_servo_script_runs_the_encoder_bound_first(tmp_path):
     assert bound["tasks"] == 2 and len(bound["final_error_deg"]) == 2
     assert len(bound["per_joint_mean_deg"]) == 7 and 0 <= bound["successes"] <= 2
     assert (tmp_path / "run" / "convergence.png").exists()
+
+
+@pytest.mark.parametrize("name", ["camera_moved", "camera_forward", "camera_left"])
+def test_the_camera_moves_before_or_after_the_targets_are_seen(name):
+    """camera_moved moves the running camera once the targets are seen, so they stay seen
+    from the scenario's camera; camera_forward and camera_left (thesis 3.5.6) have targets
+    and run alike seen from the moved one: 10 cm along the optical axis, or a 10 degree pan
+    that leaves the camera where it was."""
+    perturbation = PERTURBATIONS[name]
+    loop = ServoLoop("oracle", None, perturbation=perturbation)
+    (task,) = benchmark_tasks(1, seed=0)
+    port = loop.station.GetOutputPort(f"{CAMERA}.X_WC")
+    scenario = loop.scenario.cameras[CAMERA].X_PB.GetDeterministicValue()  # in the world
+    loop.run(task, steps=1)
+    running, target = (
+        port.Eval(loop.station.GetMyContextFromRoot(context))
+        for context in (loop.simulator.get_context(), loop._target_context)
+    )
+    p = perturbation
+    moved = moved_camera_pose(
+        scenario, p.camera_translation, p.camera_rotation_deg, p.camera_advance
+    )
+    assert running.IsNearlyEqualTo(moved, 1e-12)
+    assert target.IsNearlyEqualTo(moved if perturbation.camera_before_targets else scenario, 1e-12)
+    if name == "camera_forward":
+        step = moved.translation() - scenario.translation()
+        np.testing.assert_allclose(step, 0.10 * scenario.rotation().col(2), atol=1e-12)
+    if name == "camera_left":
+        np.testing.assert_allclose(moved.translation(), scenario.translation(), atol=1e-12)
+        angle = np.degrees(np.arccos(scenario.rotation().col(2) @ moved.rotation().col(2)))
+        assert 5 < angle <= 10 + 1e-9  # the optical axis turns by at most the pan
 
 
 @pytest.mark.parametrize("name", ["camera_moved", "occlusion", "distractor", "depth_noise"])

@@ -126,6 +126,10 @@ class DatasetConfig:
     camera_turn_deg: float = 0.0
     """Baxter only, deg: and turned about its position by up to this in each of roll,
     pitch and yaw (uniform, world axes)."""
+    camera_fraction: float = 1.0
+    """Baxter only: the fraction of sequences whose camera is moved and turned as above
+    (drawn per sequence); the others see from the config's camera, so that a model keeps
+    the nominal view's precision."""
 
     def validate(self) -> None:
         if self.scenario not in DATA_SCENARIOS:
@@ -161,6 +165,8 @@ class DatasetConfig:
                 f"camera_shift must be >= 0 m and camera_turn_deg in [0, 45], not "
                 f"{self.camera_shift} and {self.camera_turn_deg}"
             )
+        if not 0 <= self.camera_fraction <= 1:
+            raise DatasetError(f"camera_fraction must be in [0, 1], not {self.camera_fraction}")
         if (self.camera_shift or self.camera_turn_deg) and self.scenario != "baxter":
             raise DatasetError(
                 f"camera_shift and camera_turn_deg apply to the baxter scenario, not "
@@ -461,6 +467,15 @@ class BaxterGenerator:
             rng.uniform(-c.camera_turn_deg, c.camera_turn_deg, 3),
         )
 
+    def sequence_camera(self, index: int) -> RigidTransform:
+        """The camera's pose for sequence `index`: moved (`camera_placement`) in a
+        `camera_fraction` of the sequences, the config's in the others. The choice has its
+        own random stream, so the placements are those of `camera_fraction` 1."""
+        c = self.config
+        placement = self.camera_placement(sequence_rng(c.seed, index, stream=3))
+        moved = sequence_rng(c.seed, index, stream=4).uniform() < c.camera_fraction
+        return placement if moved else self.scene.default_camera
+
     def arm_in_view(self, q_arm: np.ndarray) -> bool:
         """Whether the camera sees the arm's last two links (the lower forearm; the wrist
         with the hand) whole at q_arm (rad): neither touches the image border, and the last
@@ -479,7 +494,7 @@ class BaxterGenerator:
         rng = sequence_rng(c.seed, index)
         dt = 1.0 / c.fps
         if c.camera_shift or c.camera_turn_deg:
-            self.scene.place_camera(self.camera_placement(sequence_rng(c.seed, index, stream=3)))
+            self.scene.place_camera(self.sequence_camera(index))
         in_view = self.arm_in_view if c.motion.in_view else None
         motion = ArmMotion(c.motion, rng, self.lower, self.upper, self.ik, dt, in_view)
         n = c.frames_per_sequence

@@ -101,6 +101,13 @@ def parse_args(argv=None):
         help="Baxter, deg: and turn it by up to this in each of roll, pitch and yaw",
     )
     parser.add_argument(
+        "--camera-fraction",
+        type=float,
+        default=DatasetConfig.camera_fraction,
+        help="Baxter: move the camera in this fraction of the sequences (the others keep "
+        "the scenario's camera)",
+    )
+    parser.add_argument(
         "--upright-fraction",
         type=float,
         default=DatasetConfig.upright_fraction,
@@ -172,6 +179,7 @@ def main(argv=None) -> int:
         clutter=args.clutter,
         camera_shift=args.camera_shift,
         camera_turn_deg=args.camera_turn,
+        camera_fraction=args.camera_fraction,
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,
         upright_spread=tuple(args.upright_spread),

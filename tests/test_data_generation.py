@@ -23,6 +23,7 @@ from diagrams.data_generation import (
     arm_motion_bounds,
     generate_dataset,
     make_generator,
+    sequence_rng,
 )
 from diagrams.ground_truth import rigid_flow
 from diagrams.sensors import depth_to_organized_cloud
@@ -396,5 +397,28 @@ def test_camera_placement_moves_each_sequence_s_camera_within_its_bounds(baxter_
     np.testing.assert_array_equal(again["X_CB"], first["X_CB"])
     with pytest.raises(DatasetError, match="camera_shift must be"):
         baxter_config(camera_shift=-0.1).validate()
+    with pytest.raises(DatasetError, match="camera_fraction must be"):
+        baxter_config(camera_fraction=1.5).validate()
     with pytest.raises(DatasetError, match="apply to the baxter"):
         DatasetConfig(scenario="boxes_single", camera_turn_deg=5.0).validate()
+
+
+def test_camera_fraction_moves_that_share_of_sequences_with_the_same_placements(
+    baxter_generator,
+):
+    """camera_fraction 0.5: about half of 40 sequences see from the config's camera, the
+    others from the placement that camera_fraction 1 gives them (its own draws)."""
+    config = dc.replace(
+        baxter_generator.config, camera_shift=0.05, camera_turn_deg=5.0, camera_fraction=0.5
+    )
+    half = make_generator(config)
+    nominal = half.scene.default_camera.GetAsMatrix4()
+    moved = 0
+    for index in range(40):
+        X = half.sequence_camera(index).GetAsMatrix4()
+        placement = half.camera_placement(sequence_rng(config.seed, index, stream=3))
+        if np.array_equal(X, nominal):
+            continue
+        np.testing.assert_array_equal(X, placement.GetAsMatrix4())
+        moved += 1
+    assert 10 <= moved <= 30

@@ -240,8 +240,8 @@ def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu
 
 
 def export_checkpoint(source: str | Path, target: str | Path) -> Path:
-    """Writes `source` without its optimizer state (a deployable, smaller checkpoint that
-    loads as the original but cannot resume training)."""
+    """Writes `source` without its optimizer state: a deployable, smaller checkpoint that
+    loads as the original; a run resumed from it (a fine-tune) starts Adam afresh."""
     model, checkpoint = load_checkpoint(source)
     config = TrainConfig(
         **{
@@ -390,6 +390,12 @@ def train(
         model.load_state_dict(checkpoint["model_state"])
         if optimizer and checkpoint["optimizer_state"]:
             optimizer.load_state_dict(checkpoint["optimizer_state"])
+        elif optimizer:
+            warnings.warn(
+                f"{checkpoint_path} has no optimizer state (an exported checkpoint): the "
+                f"weights go on from iteration {checkpoint['iteration']}, Adam starts afresh",
+                stacklevel=2,
+            )
         start, rng_state = checkpoint["iteration"], checkpoint["torch_rng"]
         warn_schedule_change(checkpoint["model_config"], mcfg, start)
     keys = batch_keys(config)

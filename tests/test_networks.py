@@ -4,6 +4,7 @@ bit-identical resume, and clear errors."""
 import csv
 import dataclasses as dc
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -381,6 +382,20 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     )
     exported = export_checkpoint(straight / "checkpoints" / "last.pt", tmp_path / "small.pt")
     assert torch.load(exported, weights_only=False)["data_generator"] == generator
+    # a fine-tune: a run folder holding the exported checkpoint, resumed for 6 more steps
+    tuned = tmp_path / "tuned"
+    (tuned / "checkpoints").mkdir(parents=True)
+    shutil.copy(exported, tuned / "checkpoints" / "last.pt")
+    longer = tiny_config(
+        iterations=18, schedule_iterations=tiny_config().schedule_iterations * 3 // 2
+    )
+    with pytest.warns(UserWarning, match="no optimizer state.*Adam starts afresh"):
+        train(longer, tiny_data, tuned, resume=True, progress=False)
+    after = torch.load(tuned / "checkpoints" / "last.pt", weights_only=False)
+    assert after["iteration"] == 18 and after["optimizer_state"] is not None
+    assert any(not torch.equal(after["model_state"][key], a[key]) for key in a)
+    rows = (tuned / "metrics.csv").read_text().splitlines()
+    assert rows[0].startswith("iteration,") and [r.split(",")[0] for r in rows[1:]] == ["16", "18"]
     with pytest.raises(FileExistsError, match="resume"):
         train(tiny_config(), tiny_data, straight, progress=False)
 

@@ -472,9 +472,9 @@ class BaxterGenerator:
         `camera_fraction` of the sequences, the config's in the others. The choice has its
         own random stream, so the placements are those of `camera_fraction` 1."""
         c = self.config
-        placement = self.camera_placement(sequence_rng(c.seed, index, stream=3))
-        moved = sequence_rng(c.seed, index, stream=4).uniform() < c.camera_fraction
-        return placement if moved else self.scene.default_camera
+        if sequence_rng(c.seed, index, stream=4).uniform() >= c.camera_fraction:
+            return self.scene.default_camera
+        return self.camera_placement(sequence_rng(c.seed, index, stream=3))
 
     def arm_in_view(self, q_arm: np.ndarray) -> bool:
         """Whether the camera sees the arm's last two links (the lower forearm; the wrist

@@ -117,7 +117,7 @@ def test_pose_encoder_gives_poses_alone_and_their_features_decode_the_masks(name
 # Each network's learning rate: 500 full-batch steps end chaotically (the SE3-Net at
 # 3e-3 at 22% of the motion with 2 threads, 13% with 1 on one machine), so each rate is
 # one at which the error ends at 8-15% of the motion with 1 and with 2 threads. The masks
-# sharpen by 1 every 50 steps (γ 10 at the end): with SMALL's 20 the SE3-Pose-Net ended at
+# sharpen by 1 every 50 steps (γ 11 at the end): with SMALL's 20 the SE3-Pose-Net ended at
 # 23-25% on a second machine (AMD EPYC, 2026-12-21), where 50 gives 11% with 1 and 2 threads
 # and each box 75-88% in one mask.
 @pytest.mark.parametrize("name, lr", [("se3posenet", 4e-3), ("se3net", 1e-3), ("flow", 3e-3)])

@@ -344,10 +344,13 @@ class LearnedPoseModel:
         target (`servo.visibility_weighted`), and the target's centroids."""
         if self.space == "poses":
             return self.predictor(estimate), target
-        cloud, masks = self._tensors(estimate, "cloud", "masks")
-        return visibility_weighted(self.predictor(estimate), mask_weights(cloud, masks), target)
+        poses, cloud, masks = self._tensors(estimate, "poses", "cloud", "masks")
+        predict = centroid_predictor(self.transition, poses, cloud, masks)
+        return visibility_weighted(predict, mask_weights(cloud, masks), target)
 
     def predictor(self, estimate: PoseEstimate):
+        """f(u) at this estimate: the next poses (N, 12K), or the moved cloud's centroids
+        (N, 3K) without the visibility weighting that `problem` adds."""
         if self.space == "poses":
             (poses,) = self._tensors(estimate, "poses")
             return pose_predictor(self.transition, poses)

@@ -122,7 +122,9 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
         return meta.num_frames / (time.perf_counter() - start)
 
 
-def servo_rates(steps: int, work: Path, threads: int, rounds: int) -> dict[str, list[dict]]:
+def servo_rates(
+    steps: int, work: Path, threads: int, rounds: int, resolution: tuple[int, int] | None = None
+) -> dict[str, list[dict]]:
     """Per controller, one summary per round: the closed loop's control steps per wall
     second (physics included) and the perception + control milliseconds per step (render,
     network, control law), with `threads` torch threads. The controllers take turns within
@@ -130,7 +132,9 @@ def servo_rates(steps: int, work: Path, threads: int, rounds: int) -> dict[str, 
     gn_centroids (the centroid space, which also decodes the masks every step) and bp use
     the shipped SE3-Pose-Net; obs an SE3-Net of the same `cpu` size with untrained weights
     (the time does not depend on the weights), whose perception + control includes the
-    simulator's data association (`association_ms` of it)."""
+    simulator's data association (`association_ms` of it). With a network `resolution`
+    (h, w) other than the shipped 60×80, the SE3-Pose-Net is untrained too, of the shipped
+    size (`cpu_servo`), and both networks see the 320×240 cloud subsampled to (h, w)."""
     import dataclasses as dc
 
     import torch
@@ -145,13 +149,20 @@ def servo_rates(steps: int, work: Path, threads: int, rounds: int) -> dict[str, 
         data_joint_box,
     )
 
-    config = dc.replace(PRESETS["cpu"], model="se3net")
-
     names = [f"joint{i}" for i in range(7)]
     meta = SimpleNamespace(control_names=names, joint_names=names)
-    se3net_config = model_config(config, meta)
-    se3net = work / "se3net_cpu_untrained.pt"
-    save_checkpoint(se3net, make_model("se3net", se3net_config), None, 0, config, se3net_config)
+
+    def untrained(model: str, preset: str) -> Path:
+        config = dc.replace(PRESETS[preset], model=model)
+        if resolution is not None:
+            config = dc.replace(config, resolution=resolution)
+        network = model_config(config, meta)
+        path = work / f"{model}_{preset}_untrained.pt"
+        save_checkpoint(path, make_model(model, network), None, 0, config, network)
+        return path
+
+    se3net = untrained("se3net", "cpu")
+    pose_net = SHIPPED_CHECKPOINT if resolution is None else untrained("se3posenet", "cpu_servo")
     shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
     previous = torch.get_num_threads()
@@ -160,9 +171,9 @@ def servo_rates(steps: int, work: Path, threads: int, rounds: int) -> dict[str, 
     loops = {}
     for key, controller, checkpoint, servo_config in [
         ("oracle", "oracle", None, None),
-        ("gn", "gn", SHIPPED_CHECKPOINT, None),
-        ("gn_centroids", "gn", SHIPPED_CHECKPOINT, centroids),
-        ("bp", "bp", SHIPPED_CHECKPOINT, None),
+        ("gn", "gn", pose_net, None),
+        ("gn_centroids", "gn", pose_net, centroids),
+        ("bp", "bp", pose_net, None),
         ("obs", "obs", se3net, None),
     ]:
         loops[key] = ServoLoop(controller, checkpoint, config=servo_config)
@@ -361,6 +372,14 @@ def main() -> None:
     parser.add_argument("--gen-frames", type=int, default=600, help="frames per generation run")
     parser.add_argument("--servo-steps", type=int, default=90, help="control steps per servo run")
     parser.add_argument("--servo-rounds", type=int, default=3, help="interleaved servo rounds")
+    parser.add_argument(
+        "--servo-resolutions",
+        type=_resolution,
+        nargs="*",
+        default=[(120, 160), (240, 320)],
+        metavar="HxW",
+        help="network input sizes timed with untrained networks, after the shipped 60x80",
+    )
     parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
     parser.add_argument("--repeats", type=int, default=3, help="tabletop runs per setting")
     parser.add_argument("--mppi-repeats", type=int, default=9, help="MPPI rounds per setting")
@@ -422,6 +441,28 @@ def servo_section(args) -> None:
         f"visuomotor loop, Baxter, 320x240 camera, {args.servo_steps} control steps of 1/30 s, "
         f"median (min-max) of {rounds} interleaved rounds"
     )
+    with tempfile.TemporaryDirectory() as work:
+        for threads in (1, 2):
+            default = " (scripts/servo.py's default)" if threads == 1 else ""
+            print(f"with {threads} torch thread(s){default}, the shipped networks' 60x80:")
+            servo_table(servo_rates(args.servo_steps, Path(work), threads, rounds))
+        for resolution in args.servo_resolutions:
+            h, w = resolution
+            print(
+                f"with 1 torch thread, untrained networks of the shipped sizes seeing the "
+                f"cloud at {h}x{w}:"
+            )
+            servo_table(servo_rates(args.servo_steps, Path(work), 1, rounds, (h, w)))
+    print(
+        "(targets: >= 30 Hz closed loop, >= 3x Algorithm 1's closed loop; the thesis's ~10 Hz "
+        "for Algorithm 1 excludes the data association; its networks saw 240x320)"
+    )
+    print()
+
+
+def servo_table(rates: dict[str, list[dict]]) -> None:
+    """Prints `servo_rates`' loops (Hz and perception + control ms, `_spread`s) and the
+    pose-space controllers' speed-ups over Algorithm 1 with and without its association."""
     labels = {
         "oracle": "oracle (true poses, no rendering)",
         "gn": "SE3-Pose-Nets, Gauss-Newton (Algorithm 2)",
@@ -430,29 +471,19 @@ def servo_section(args) -> None:
         "obs": "SE3-Nets, Gauss-Newton (Algorithm 1)",
         "obs_alone": "  the same, less the simulator's data association",
     }
-    with tempfile.TemporaryDirectory() as work:
-        for threads in (1, 2):
-            rates = servo_rates(args.servo_steps, Path(work), threads, rounds)
-            default = " (scripts/servo.py's default)" if threads == 1 else ""
-            print(f"with {threads} torch thread(s){default}:")
-            print(f"{'controller':<58}{'loop Hz':>22}{'perception+control ms':>24}")
-            rates["obs_alone"] = [_without_association(r) for r in rates["obs"]]
-            for key, runs in rates.items():
-                hz = _spread([r["loop_hz"] for r in runs])
-                ms = _spread([r["controller_ms"] for r in runs])
-                print(f"{labels[key]:<58}{hz:>22}{ms:>24}")
-            for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "centroids (GN)")]:
-                for baseline, what in [("obs_alone", "without"), ("obs", "with")]:
-                    compute, loop = _speedups(rates[key], rates[baseline])
-                    print(
-                        f"  {name} vs Algorithm 1 {what} its association, per round: "
-                        f"perception + control {compute}x faster, closed loop {loop}x faster"
-                    )
-    print(
-        "(targets: >= 30 Hz closed loop, >= 3x Algorithm 1's closed loop; the thesis's ~10 Hz "
-        "for Algorithm 1 excludes the data association)"
-    )
-    print()
+    print(f"{'controller':<58}{'loop Hz':>22}{'perception+control ms':>24}")
+    rates["obs_alone"] = [_without_association(r) for r in rates["obs"]]
+    for key, runs in rates.items():
+        hz = _spread([r["loop_hz"] for r in runs])
+        ms = _spread([r["controller_ms"] for r in runs])
+        print(f"{labels[key]:<58}{hz:>22}{ms:>24}")
+    for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "centroids (GN)")]:
+        for baseline, what in [("obs_alone", "without"), ("obs", "with")]:
+            compute, loop = _speedups(rates[key], rates[baseline])
+            print(
+                f"  {name} vs Algorithm 1 {what} its association, per round: "
+                f"perception + control {compute}x faster, closed loop {loop}x faster"
+            )
 
 
 def _speedups(runs: list[dict], baseline: list[dict]) -> tuple[str, str]:
@@ -473,6 +504,19 @@ def _without_association(summary: dict) -> dict:
         "loop_hz": summary["loop_hz_without_association"],
         "controller_ms": summary["controller_ms"] - summary["association_ms"],
     }
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    """'HxW' -> (H, W): a network input size that divides the 240x320 camera image."""
+    try:
+        h, w = (int(n) for n in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected HxW such as 120x160, not {text!r}") from None
+    if h <= 0 or w <= 0 or 240 % h or 320 % w or 240 // h != 320 // w:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not the 240x320 image subsampled by one integer stride"
+        )
+    return h, w
 
 
 def _spread(values: list[float], digits: int = 1) -> str:

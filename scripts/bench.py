@@ -130,11 +130,11 @@ def servo_rates(
     network, control law), with `threads` torch threads. The controllers take turns within
     each of `rounds` rounds, so a slow spell of the machine falls on all of them alike. gn,
     gn_centroids (the centroid space, which also decodes the masks every step) and bp use
-    the shipped SE3-Pose-Net; obs an SE3-Net of the same `cpu` size with untrained weights
-    (the time does not depend on the weights), whose perception + control includes the
-    simulator's data association (`association_ms` of it). With a network `resolution`
-    (h, w) other than the shipped 60×80, the SE3-Pose-Net is untrained too, of the shipped
-    size (`cpu_servo`), and both networks see the 320×240 cloud subsampled to (h, w)."""
+    the shipped SE3-Pose-Net; obs an SE3-Net of the `cpu` size at the same input size with
+    untrained weights (the time does not depend on the weights), whose perception + control
+    includes the simulator's data association (`association_ms` of it). With a network
+    `resolution` (h, w), the SE3-Pose-Net is untrained too, of the shipped size
+    (`cpu_servo`), and both networks see the 320×240 cloud subsampled to (h, w)."""
     import dataclasses as dc
 
     import torch
@@ -152,10 +152,11 @@ def servo_rates(
     names = [f"joint{i}" for i in range(7)]
     meta = SimpleNamespace(control_names=names, joint_names=names)
 
+    shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
+    size = resolution or tuple(shipped["train_config"]["resolution"])
+
     def untrained(model: str, preset: str) -> Path:
-        config = dc.replace(PRESETS[preset], model=model)
-        if resolution is not None:
-            config = dc.replace(config, resolution=resolution)
+        config = dc.replace(PRESETS[preset], model=model, resolution=size)
         network = model_config(config, meta)
         path = work / f"{model}_{preset}_untrained.pt"
         save_checkpoint(path, make_model(model, network), None, 0, config, network)
@@ -163,7 +164,6 @@ def servo_rates(
 
     se3net = untrained("se3net", "cpu")
     pose_net = SHIPPED_CHECKPOINT if resolution is None else untrained("se3posenet", "cpu_servo")
-    shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)
@@ -378,7 +378,7 @@ def main() -> None:
         nargs="*",
         default=[(120, 160), (240, 320)],
         metavar="HxW",
-        help="network input sizes timed with untrained networks, after the shipped 60x80",
+        help="network input sizes timed with untrained networks, after the shipped model's own",
     )
     parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
     parser.add_argument("--repeats", type=int, default=3, help="tabletop runs per setting")
@@ -444,7 +444,7 @@ def servo_section(args) -> None:
     with tempfile.TemporaryDirectory() as work:
         for threads in (1, 2):
             default = " (scripts/servo.py's default)" if threads == 1 else ""
-            print(f"with {threads} torch thread(s){default}, the shipped networks' 60x80:")
+            print(f"with {threads} torch thread(s){default}, the shipped model's input size:")
             servo_table(servo_rates(args.servo_steps, Path(work), threads, rounds))
         for resolution in args.servo_resolutions:
             h, w = resolution

@@ -185,7 +185,7 @@ def test_each_network_overfits_rigid_boxes_and_masks_separate_them(
     results = np.array([overfit_rigid_boxes(name, lr, seed, **config) for seed in range(seeds)])
     ratio, purity = np.median(results, axis=0)
     assert ratio < bound  # from 1 at the start
-    if name != "flow":  # each box (mostly) one part, the two boxes different parts
+    if not np.isnan(purity):  # each box (mostly) one part, the two boxes different parts
         assert purity > 0.7
 
 

@@ -246,10 +246,14 @@ def centroid_predictor(
 
     Computed without moving the points: with w_kj = m_kj·valid_j, the moved centroid k is
     Σ_i (R_i A_ki + t_i B_ki) / Σ_j w_kj for A_ki = Σ_j w_kj m_ij x_j and B_ki = Σ_j w_kj m_ij,
-    both summed once per frame (K·K numbers, not N blended clouds)."""
+    both summed once per frame (K·K numbers, not N blended clouds), as two matrix products
+    (a three-operand einsum without opt_einsum took 5× as long at 120×160)."""
     weights, total = _centroid_weights(cloud[2] > 0, masks)
-    shares = torch.einsum("khw,ihw->ki", weights, masks)
-    moments = torch.einsum("khw,ihw,chw->kic", weights, masks, cloud)
+    k = len(masks)
+    weights, flat_masks = weights.reshape(k, -1), masks.reshape(k, -1)
+    shares = weights @ flat_masks.T
+    masked_points = (flat_masks[:, None] * cloud.reshape(1, 3, -1)).reshape(3 * k, -1)
+    moments = (weights @ masked_points.T).reshape(k, k, 3)
 
     def predict(controls: torch.Tensor) -> torch.Tensor:
         deltas = transition(poses.expand(len(controls), *poses.shape), controls)

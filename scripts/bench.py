@@ -376,7 +376,7 @@ def main() -> None:
         "--servo-resolutions",
         type=_resolution,
         nargs="*",
-        default=[(120, 160), (240, 320)],
+        default=[(60, 80), (240, 320)],
         metavar="HxW",
         help="network input sizes timed with untrained networks, after the shipped model's own",
     )

@@ -40,10 +40,11 @@ from learned_systems.systems import (
     PoseSpaceServo,
     PoseTransitionSystem,
 )
-from learned_systems.training import TrainConfig, save_checkpoint
+from learned_systems.training import TrainConfig, load_checkpoint, save_checkpoint
 from learned_systems.visuomotor import (
     CAMERA,
     PERTURBATIONS,
+    SHIPPED_CHECKPOINT,
     SUCCESS_DEG,
     ServoLoop,
     ServoTask,
@@ -432,6 +433,19 @@ def test_oracle_servo_converges_from_25_degrees(oracle_loop):
     assert np.abs(result.errors_deg[0]).max() == pytest.approx(25.0)
     assert result.success and not result.diverged
     assert result.final_error_deg.max() < 0.1
+
+
+def test_shipped_se3posenet_brings_the_demo_task_home_in_the_centroid_space():
+    """`make demo`'s task (benchmark task 0 in its data's joint box, 25° off on six joints):
+    the shipped checkpoint, from the depth image alone, ends every joint within the
+    benchmark's 2.5° (0.16° at most when shipped) without diverging."""
+    data = load_checkpoint(SHIPPED_CHECKPOINT)[1].get("data_generator")
+    (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(data))
+    config = ServoConfig(space="centroids", speed="step", controlled_joints=6)
+    result = ServoLoop("gn", SHIPPED_CHECKPOINT, config=config).run(task, steps=200)
+    assert np.abs(result.errors_deg[0][:6]).max() == pytest.approx(25.0)
+    assert result.success and not result.diverged
+    assert result.final_error_deg.max() < SUCCESS_DEG
 
 
 def test_oracle_at_the_goal_commands_nothing(oracle_loop):

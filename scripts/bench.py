@@ -156,8 +156,11 @@ def servo_rates(
     size = resolution or tuple(shipped["train_config"]["resolution"])
 
     def untrained(model: str, preset: str) -> Path:
+        """A checkpoint of initial weights, the same in every run (their commands drive
+        the arm, so that every run times the same motions)."""
         config = dc.replace(PRESETS[preset], model=model, resolution=size)
         network = model_config(config, meta)
+        torch.manual_seed(0)
         path = work / f"{model}_{preset}_untrained.pt"
         save_checkpoint(path, make_model(model, network), None, 0, config, network)
         return path

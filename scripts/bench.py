@@ -156,8 +156,8 @@ def servo_rates(
     size = resolution or tuple(shipped["train_config"]["resolution"])
 
     def untrained(model: str, preset: str) -> Path:
-        """A checkpoint of initial weights, the same in every run (their commands drive
-        the arm, so that every run times the same motions)."""
+        """A checkpoint of initial weights from one seed: a step's time does not depend
+        on them, but their commands drive the arm, and so every run times the same motions."""
         config = dc.replace(PRESETS[preset], model=model, resolution=size)
         network = model_config(config, meta)
         torch.manual_seed(0)

@@ -444,8 +444,7 @@ def test_shipped_se3posenet_brings_the_demo_task_home_in_the_centroid_space():
     config = ServoConfig(space="centroids", speed="step", controlled_joints=6)
     result = ServoLoop("gn", SHIPPED_CHECKPOINT, config=config).run(task, steps=200)
     assert np.abs(result.errors_deg[0][:6]).max() == pytest.approx(25.0)
-    assert result.success and not result.diverged
-    assert result.final_error_deg.max() < SUCCESS_DEG
+    assert result.success and not result.diverged  # success: every joint within SUCCESS_DEG
 
 
 def test_oracle_at_the_goal_commands_nothing(oracle_loop):

@@ -40,6 +40,11 @@ class ModelConfig:
     each pose's own frame, D, turned into the camera frame's p ∘ D ∘ p⁻¹ (the authors'
     `local_delta_se3` option): a joint turning its link is then the same D wherever the
     arm is, if the pose's frame moves with the link."""
+    mask_stride: int = 1
+    """Masks decoded at 1/mask_stride of the input's height and width (a power of 2: the
+    mask decoder stops log2(mask_stride) stages short), then nearest-upsampled to it. At
+    2 the decoder's last, costliest stage goes: 2.9 against 7.3 ms at 120x160 (one
+    thread). 1: the thesis's full-resolution masks."""
     sharpening: bool = True
     gamma_every: int = 500  # iterations per +1 on the sharpening exponent γ
     gamma_max: float = 100.0
@@ -131,14 +136,24 @@ class ConvEncoder(nn.Module):
 
 class SkipDecoder(nn.Module):
     """5 upsample + conv stages with skip-adds of the encoder's features, then a 1x1 conv
-    to `cout` channels at the input resolution."""
+    to `cout` channels at the input resolution; with `stride` 2^n the last n stages are
+    left out and the output is at the input's resolution / 2^n (the encoder's features
+    there: rounded up)."""
 
-    def __init__(self, channels: list[int], cout: int, bottleneck_extra: int = 0):
+    def __init__(self, channels: list[int], cout: int, bottleneck_extra: int = 0, stride: int = 1):
         super().__init__()
+        dropped = stride.bit_length() - 1
+        if stride < 1 or stride != 1 << dropped or dropped >= len(channels):
+            raise ValueError(
+                f"stride must be a power of 2 below {1 << len(channels)}, not {stride}"
+            )
         reverse = channels[::-1]  # e.g. 256 256 128 64 32
         self.inject = nn.Conv2d(reverse[0] + bottleneck_extra, reverse[0], 1)
-        outs = reverse[1:] + [reverse[-1]]
-        self.stages = nn.ModuleList(conv_block(a, b) for a, b in zip(reverse, outs, strict=True))
+        stages = len(channels) - dropped
+        outs = (reverse[1:] + [reverse[-1]])[:stages]
+        self.stages = nn.ModuleList(
+            conv_block(a, b) for a, b in zip(reverse[:stages], outs, strict=True)
+        )
         self.head = nn.Conv2d(outs[-1], cout, 1)
 
     def forward(self, features: list[torch.Tensor], size, extra: torch.Tensor | None = None):
@@ -146,13 +161,25 @@ class SkipDecoder(nn.Module):
         if extra is not None:
             x = torch.cat([x, extra[..., None, None].expand(-1, -1, *x.shape[-2:])], dim=1)
         x = self.inject(x)
-        skips = features[-2::-1] + [None]
+        skips = (features[-2::-1] + [None])[: len(self.stages)]
         for stage, skip in zip(self.stages, skips, strict=True):
             target = skip.shape[-2:] if skip is not None else size
             x = stage(F.interpolate(x, size=target, mode="nearest"))
             if skip is not None:
                 x = x + skip
         return self.head(x)
+
+
+def decoded_masks(
+    logits: torch.Tensor, size, config: ModelConfig, sharpener: WeightSharpener
+) -> torch.Tensor:
+    """Masks (B, K, H, W) at `size` (H, W) from a mask decoder's logits (B, K, h, w):
+    sharpened (or, without sharpening, a softmax), then nearest-upsampled to `size` when
+    the decoder stopped short (`ModelConfig.mask_stride`)."""
+    masks = sharpener.masks(logits) if config.sharpening else logits.softmax(1)
+    if masks.shape[-2:] != tuple(size):
+        masks = F.interpolate(masks, size=tuple(size), mode="nearest")
+    return masks
 
 
 class PoseHead(nn.Module):
@@ -236,7 +263,9 @@ class SE3Net(nn.Module):
         self.encoder = ConvEncoder(3, config.width)
         self.control = control_encoder(config, use_joints)
         bottleneck = self.encoder.channels[-1]
-        self.decoder = SkipDecoder(self.encoder.channels, config.num_masks, config.fc_width // 2)
+        self.decoder = SkipDecoder(
+            self.encoder.channels, config.num_masks, config.fc_width // 2, config.mask_stride
+        )
         self.se3 = PoseHead(
             12 * bottleneck,
             config.fc_width,
@@ -259,7 +288,7 @@ class SE3Net(nn.Module):
         features = [f.expand(len(u), *f.shape[1:]) for f in features]
         cloud = cloud.expand(len(u), *cloud.shape[1:])
         logits = self.decoder(features, cloud.shape[-2:], u)
-        masks = self.sharpener.masks(logits) if self.config.sharpening else logits.softmax(1)
+        masks = decoded_masks(logits, cloud.shape[-2:], self.config, self.sharpener)
         transforms = self.se3(torch.cat([pooled(features[-1]), u], dim=1))
         next_cloud = blend_transforms(cloud, masks, transforms)
         return {"flow": next_cloud - cloud, "masks": masks, "transforms": transforms}
@@ -273,7 +302,9 @@ class PoseEncoder(nn.Module):
         super().__init__()
         self.config, self.use_joints = config, use_joints
         self.encoder = ConvEncoder(3, config.width)
-        self.decoder = SkipDecoder(self.encoder.channels, config.num_masks)
+        self.decoder = SkipDecoder(
+            self.encoder.channels, config.num_masks, stride=config.mask_stride
+        )
         extra = config.joint_dim if use_joints else 0
         self.poses = PoseHead(
             12 * self.encoder.channels[-1],
@@ -308,8 +339,7 @@ class PoseEncoder(nn.Module):
         return self._masks(features, size)
 
     def _masks(self, features: list[torch.Tensor], size) -> torch.Tensor:
-        logits = self.decoder(features, size)
-        return self.sharpener.masks(logits) if self.config.sharpening else logits.softmax(1)
+        return decoded_masks(self.decoder(features, size), size, self.config, self.sharpener)
 
     def _pose_head(self, features: list[torch.Tensor], joint_angles: torch.Tensor | None):
         inputs = pooled(features[-1])

@@ -69,6 +69,8 @@ class TrainConfig:
     se3_kind: str = "axis_angle"
     local_deltas: bool = False
     """SE3-Pose-Nets: the transition's deltas in each pose's frame (`ModelConfig`)."""
+    mask_stride: int = 1
+    """Masks decoded at 1/mask_stride of the input resolution (`ModelConfig`)."""
     consistency_weight: float = 10.0
     mask_supervision: float = 0.0
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
@@ -149,6 +151,7 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
         joint_dim=len(meta.joint_names),
         se3_kind=config.se3_kind,
         local_deltas=config.local_deltas,
+        mask_stride=config.mask_stride,
         gamma_every=max(1, round(500 * scale)),
         sigma_every=max(1, round(1000 * scale)),
     )
@@ -239,17 +242,35 @@ def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu
     return model.to(device).eval(), checkpoint
 
 
-def export_checkpoint(source: str | Path, target: str | Path) -> Path:
+def export_checkpoint(
+    source: str | Path, target: str | Path, mask_stride: int | None = None
+) -> Path:
     """Writes `source` without its optimizer state: a deployable, smaller checkpoint that
-    loads as the original; a run resumed from it (a fine-tune) starts Adam afresh."""
+    loads as the original; a run resumed from it (a fine-tune) starts Adam afresh.
+    `mask_stride`: the model rebuilt with that `ModelConfig.mask_stride`, keeping every
+    weight it still has (a stride 2 drops the mask decoder's last stage; the 1x1 head
+    keeps its weights when the channels match, as for the cpu presets' width): the start
+    of a fine-tune at that stride."""
     model, checkpoint = load_checkpoint(source)
+    changes = {} if mask_stride is None else {"mask_stride": mask_stride}
     config = TrainConfig(
         **{
             **checkpoint["train_config"],
             "resolution": tuple(checkpoint["train_config"]["resolution"]),
+            **changes,
         }
     )
-    mcfg = ModelConfig(**checkpoint["model_config"])
+    mcfg = ModelConfig(**{**checkpoint["model_config"], **changes})
+    if changes:
+        weights = model.state_dict()
+        model = make_model(checkpoint["model_name"], mcfg)
+        wanted = model.state_dict()
+        kept = {
+            name: value
+            for name, value in weights.items()
+            if name in wanted and wanted[name].shape == value.shape
+        }
+        model.load_state_dict(kept, strict=False)
     save_checkpoint(
         Path(target),
         model,

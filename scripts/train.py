@@ -71,6 +71,12 @@ def main(argv=None) -> int:
         help="SE3-Pose-Nets: the transition predicts each pose's change in that pose's own "
         "frame (the authors' local_delta_se3; see ModelConfig)",
     )
+    parser.add_argument(
+        "--mask-stride",
+        type=int,
+        help="decode the masks at 1/N of the input resolution, then upsample them "
+        "(a power of 2; default 1; see ModelConfig)",
+    )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
@@ -93,6 +99,7 @@ def main(argv=None) -> int:
         "schedule_iterations",
         "mask_supervision",
         "flow_balance",
+        "mask_stride",
     ):
         if getattr(args, name) is not None:
             changes[name] = getattr(args, name)

@@ -114,6 +114,25 @@ def test_pose_encoder_gives_poses_alone_and_their_features_decode_the_masks(name
     assert poses.shape == (8, 3, 3, 4) and masks.shape == (8, 3, 16, 16)
 
 
+@pytest.mark.parametrize("name", ["se3posenet", "se3net"])
+def test_masks_at_a_stride_are_the_input_size_in_blocks_and_train_every_decoder_stage(name):
+    model = make_model(name, dc.replace(SMALL, mask_stride=2))
+    decoder = model.decoder if name == "se3net" else model.encoder.decoder
+    assert len(decoder.stages) == 4  # the full-resolution stage is left out
+    batch = rigid_boxes()
+    out = model(batch)
+    masks = out["masks"]
+    assert masks.shape == (8, 3, 16, 16)
+    blocks = masks[..., ::2, ::2].repeat_interleave(2, -2).repeat_interleave(2, -1)
+    torch.testing.assert_close(masks, blocks)  # each 2x2 block is one decoded pixel
+    torch.testing.assert_close(masks.sum(1), torch.ones(8, 16, 16))
+    training_loss(out, batch)["loss"].backward()
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in decoder.parameters())
+    for stride in (3, 32):
+        with pytest.raises(ValueError, match="power of 2 below 32"):
+            make_model(name, dc.replace(SMALL, mask_stride=stride))
+
+
 @pytest.fixture
 def one_torch_thread():
     """Runs a test on one torch thread: the tiny networks train faster on it (500 steps of
@@ -437,6 +456,35 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
         train(tiny_config(), tiny_data, straight, progress=False)
 
 
+def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_fine_tunes(
+    tiny_data, tmp_path
+):
+    run = tmp_path / "run"
+    train(tiny_config(model="se3posenet", iterations=2), tiny_data, run, progress=False)
+    source = torch.load(run / "checkpoints" / "last.pt", weights_only=False)["model_state"]
+    tuned = tmp_path / "tuned" / "checkpoints" / "last.pt"
+    export_checkpoint(run / "checkpoints" / "last.pt", tuned, mask_stride=2)
+    model, checkpoint = load_checkpoint(tuned)
+    assert checkpoint["model_config"]["mask_stride"] == 2
+    assert checkpoint["train_config"]["mask_stride"] == 2
+    derived = model.state_dict()
+    # width 4: the decoder's fourth stage has the 4 channels the 1x1 head reads, as the last
+    dropped = {k for k in source if k.startswith("encoder.decoder.stages.4.")}
+    assert dropped and source.keys() - derived.keys() == dropped
+    assert derived.keys() <= source.keys()
+    for key in derived:
+        assert torch.equal(derived[key], source[key]), key
+    with pytest.warns(UserWarning, match="no optimizer state"):
+        train(
+            tiny_config(model="se3posenet", iterations=4, mask_stride=2),
+            tiny_data,
+            tuned.parent.parent,
+            resume=True,
+            progress=False,
+        )
+    assert torch.load(tuned, weights_only=False)["iteration"] == 4
+
+
 def test_the_learning_rate_anneals_linearly_over_the_last_iterations():
     from learned_systems.training import ANNEAL_FLOOR, learning_rate_at
 
@@ -513,7 +561,7 @@ def test_preloaded_pairs_are_the_data_sets_pairs(tiny_data):
         preload_pairs([], workers=0, progress=False, keys=keys)
 
 
-def test_train_script_sets_the_resolution_width_and_local_deltas(tiny_data, tmp_path):
+def test_train_script_sets_the_resolution_width_local_deltas_and_mask_stride(tiny_data, tmp_path):
     import subprocess
     import sys
     from pathlib import Path
@@ -525,13 +573,14 @@ def test_train_script_sets_the_resolution_width_and_local_deltas(tiny_data, tmp_
         return subprocess.run(command + [*args, "--quiet"], capture_output=True, text=True)
 
     done = run("--resolution", "120", "160", "--width", "4", "--iterations", "2",
-               "--local-deltas", "--out", str(tmp_path / "run"))  # fmt: skip
+               "--local-deltas", "--mask-stride", "2", "--out", str(tmp_path / "run"))  # fmt: skip
     assert done.returncode == 0, done.stderr
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["train"]["resolution"] == [120, 160] and config["model"]["width"] == 4
     model, checkpoint = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.pt")
     assert tuple(checkpoint["train_config"]["resolution"]) == (120, 160)
     assert model.transition.config.local_deltas and config["model"]["local_deltas"]
+    assert config["model"]["mask_stride"] == 2 and len(model.encoder.decoder.stages) == 4
     refused = run("--resolution", "100", "160", "--out", str(tmp_path / "bad"))
     assert refused.returncode == 2 and "does not divide" in refused.stderr
 

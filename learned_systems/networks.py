@@ -444,6 +444,16 @@ MODELS = {
 }
 
 
+def mask_decoder(model: nn.Module) -> SkipDecoder:
+    """The decoder of an SE3-Net's or SE3-Pose-Net's masks; ValueError for a model
+    without masks."""
+    if isinstance(model, SE3Net):
+        return model.decoder
+    if isinstance(model, SE3PoseNet):
+        return model.encoder.decoder
+    raise ValueError(f"a {type(model).__name__} has no mask decoder")
+
+
 def make_model(name: str, config: ModelConfig) -> nn.Module:
     if name not in MODELS:
         raise ValueError(f"unknown model {name!r}; choose from {sorted(MODELS)}")

@@ -17,15 +17,24 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from torch import nn
 from tqdm import tqdm
 
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.losses import FLOW_BALANCES, flow_errors, training_loss
-from learned_systems.networks import MODELS, ModelConfig, SE3Net, SE3PoseNet, make_model
+from learned_systems.networks import (
+    MODELS,
+    ModelConfig,
+    SE3Net,
+    SE3PoseNet,
+    make_model,
+    mask_decoder,
+)
 
 CHECKPOINT_FORMAT = "structdyn.flow-model"
 CHECKPOINT_VERSION = 1
+TRAINED_PARTS = ("all", "mask_decoder")
 BATCH_KEYS = (
     "cloud",
     "next_cloud",
@@ -71,6 +80,11 @@ class TrainConfig:
     """SE3-Pose-Nets: the transition's deltas in each pose's frame (`ModelConfig`)."""
     mask_stride: int = 1
     """Masks decoded at 1/mask_stride of the input resolution (`ModelConfig`)."""
+    trained: str = "all"
+    """The parameters trained (`TRAINED_PARTS`): "all", or "mask_decoder", the masks'
+    decoder alone (SE3-Nets, SE3-Pose-Nets), everything else frozen with its BatchNorm
+    statistics: a fine-tune that adapts the masks (to a new `mask_stride`, say) and
+    keeps the poses and their transition as they were."""
     consistency_weight: float = 10.0
     mask_supervision: float = 0.0
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
@@ -368,8 +382,13 @@ def train(
         raise ValueError(
             f"flow_balance must be one of {sorted(FLOW_BALANCES)}, not {config.flow_balance!r}"
         )
-    if config.mask_supervision > 0 and MODELS[config.model][0] not in (SE3Net, SE3PoseNet):
+    with_masks = MODELS[config.model][0] in (SE3Net, SE3PoseNet)
+    if config.mask_supervision > 0 and not with_masks:
         raise ValueError(f"mask supervision needs a model with masks, not {config.model!r}")
+    if config.trained not in TRAINED_PARTS:
+        raise ValueError(f"trained must be one of {TRAINED_PARTS}, not {config.trained!r}")
+    if config.trained == "mask_decoder" and not with_masks:
+        raise ValueError(f"trained='mask_decoder' needs a model with masks, not {config.model!r}")
     if config.local_deltas and MODELS[config.model][0] is not SE3PoseNet:
         raise ValueError(f"local deltas need an SE3-Pose-Net, not {config.model!r}")
     if not 0 <= config.anneal_iterations <= config.iterations:
@@ -403,6 +422,9 @@ def train(
     val = preload_pairs(val_data, config.val_pairs, config.loader_workers, "loading val", progress)
     device = resolve_device(config.device)
     model = make_model(config.model, mcfg).to(device)
+    if config.trained == "mask_decoder":
+        model.requires_grad_(False)
+        mask_decoder(model).requires_grad_(True)
     trainable = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.Adam(trainable, lr=config.learning_rate) if trainable else None
     start, rng_state = 0, None
@@ -465,6 +487,11 @@ def train(
     try:
         for iteration in range(start, config.iterations):
             model.train()
+            for module in model.modules():  # frozen layers keep their statistics
+                if isinstance(module, nn.BatchNorm2d) and not any(
+                    p.requires_grad for p in module.parameters()
+                ):
+                    module.eval()
             batch = {k: v.to(device) for k, v in fetch(stream.indices(iteration)).items()}
             out_dict = model(batch)
             terms = training_loss(

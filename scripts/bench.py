@@ -134,7 +134,8 @@ def servo_rates(
     untrained weights (the time does not depend on the weights), whose perception + control
     includes the simulator's data association (`association_ms` of it). With a network
     `resolution` (h, w), the SE3-Pose-Net is untrained too, of the shipped size
-    (`cpu_servo`), and both networks see the 320×240 cloud subsampled to (h, w)."""
+    (`cpu_servo`, with its mask stride), and both networks see the 320×240 cloud
+    subsampled to (h, w)."""
     import dataclasses as dc
 
     import torch
@@ -155,10 +156,10 @@ def servo_rates(
     shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
     size = resolution or tuple(shipped["train_config"]["resolution"])
 
-    def untrained(model: str, preset: str) -> Path:
+    def untrained(model: str, preset: str, **changes) -> Path:
         """A checkpoint of initial weights from one seed: a step's time does not depend
         on them, but their commands drive the arm, and so every run times the same motions."""
-        config = dc.replace(PRESETS[preset], model=model, resolution=size)
+        config = dc.replace(PRESETS[preset], model=model, resolution=size, **changes)
         network = model_config(config, meta)
         torch.manual_seed(0)
         path = work / f"{model}_{preset}_untrained.pt"
@@ -166,7 +167,13 @@ def servo_rates(
         return path
 
     se3net = untrained("se3net", "cpu")
-    pose_net = SHIPPED_CHECKPOINT if resolution is None else untrained("se3posenet", "cpu_servo")
+    pose_net = (
+        SHIPPED_CHECKPOINT
+        if resolution is None
+        else untrained(
+            "se3posenet", "cpu_servo", mask_stride=shipped["model_config"].get("mask_stride", 1)
+        )
+    )
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
     previous = torch.get_num_threads()
     torch.set_num_threads(threads)

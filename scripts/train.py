@@ -20,7 +20,7 @@ from pathlib import Path
 
 from learned_systems.losses import FLOW_BALANCES
 from learned_systems.networks import MODELS
-from learned_systems.training import PRESETS, train
+from learned_systems.training import PRESETS, TRAINED_PARTS, train
 
 
 def main(argv=None) -> int:
@@ -77,6 +77,12 @@ def main(argv=None) -> int:
         help="decode the masks at 1/N of the input resolution, then upsample them "
         "(a power of 2; default 1; see ModelConfig)",
     )
+    parser.add_argument(
+        "--trained",
+        choices=TRAINED_PARTS,
+        help="the parameters trained: all (default), or the mask decoder alone, the rest "
+        "frozen (a fine-tune of the masks, say to a new --mask-stride; see TrainConfig)",
+    )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
@@ -100,6 +106,7 @@ def main(argv=None) -> int:
         "mask_supervision",
         "flow_balance",
         "mask_stride",
+        "trained",
     ):
         if getattr(args, name) is not None:
             changes[name] = getattr(args, name)

@@ -456,7 +456,7 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
         train(tiny_config(), tiny_data, straight, progress=False)
 
 
-def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_fine_tunes(
+def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_tunes_its_masks(
     tiny_data, tmp_path
 ):
     run = tmp_path / "run"
@@ -474,15 +474,26 @@ def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_fine_tunes
     assert derived.keys() <= source.keys()
     for key in derived:
         assert torch.equal(derived[key], source[key]), key
+    # the fine-tune of the masks alone: the poses, the transition and their BatchNorm
+    # statistics stay as they were
     with pytest.warns(UserWarning, match="no optimizer state"):
         train(
-            tiny_config(model="se3posenet", iterations=4, mask_stride=2),
+            tiny_config(model="se3posenet", iterations=4, mask_stride=2, trained="mask_decoder"),
             tiny_data,
             tuned.parent.parent,
             resume=True,
             progress=False,
         )
-    assert torch.load(tuned, weights_only=False)["iteration"] == 4
+    after = torch.load(tuned, weights_only=False)
+    assert after["iteration"] == 4
+    changed = {k for k in derived if not torch.equal(after["model_state"][k], derived[k])}
+    schedule = {k for k in changed if k.endswith("sharpener.iteration")}  # one buffer, 2 names
+    assert schedule and changed - schedule
+    assert all(k.startswith("encoder.decoder.") for k in changed - schedule)
+    with pytest.raises(ValueError, match="trained must be one of"):
+        train(tiny_config(trained="decoder"), tiny_data, tmp_path / "bad", progress=False)
+    with pytest.raises(ValueError, match="needs a model with masks"):
+        train(tiny_config(model="flow", trained="mask_decoder"), tiny_data, tmp_path / "bad")
 
 
 def test_the_learning_rate_anneals_linearly_over_the_last_iterations():

@@ -171,13 +171,17 @@ class SkipDecoder(nn.Module):
 
 
 def decoded_masks(
-    logits: torch.Tensor, size, config: ModelConfig, sharpener: WeightSharpener
+    logits: torch.Tensor,
+    size,
+    config: ModelConfig,
+    sharpener: WeightSharpener,
+    upsample: bool = True,
 ) -> torch.Tensor:
     """Masks (B, K, H, W) at `size` (H, W) from a mask decoder's logits (B, K, h, w):
-    sharpened (or, without sharpening, a softmax), then nearest-upsampled to `size` when
-    the decoder stopped short (`ModelConfig.mask_stride`)."""
+    sharpened (or, without sharpening, a softmax), then, when the decoder stopped short
+    (`ModelConfig.mask_stride`) and `upsample`, nearest-upsampled to `size`."""
     masks = sharpener.masks(logits) if config.sharpening else logits.softmax(1)
-    if masks.shape[-2:] != tuple(size):
+    if upsample and masks.shape[-2:] != tuple(size):
         masks = F.interpolate(masks, size=tuple(size), mode="nearest")
     return masks
 
@@ -333,13 +337,17 @@ class PoseEncoder(nn.Module):
         params = self._pose_head(features, joint_angles)
         return se3_from_params(params, self.config.se3_kind), features
 
-    def masks_of(self, features: list[torch.Tensor], size: tuple[int, int]) -> torch.Tensor:
+    def masks_of(
+        self, features: list[torch.Tensor], size: tuple[int, int], upsample: bool = True
+    ) -> torch.Tensor:
         """The masks (B, K, H, W) of `forward` from `poses_alone`'s features of an (H, W)
-        cloud."""
-        return self._masks(features, size)
+        cloud; without `upsample`, at the decoder's own resolution (H, W divided by
+        `ModelConfig.mask_stride`, rounded up)."""
+        return self._masks(features, size, upsample)
 
-    def _masks(self, features: list[torch.Tensor], size) -> torch.Tensor:
-        return decoded_masks(self.decoder(features, size), size, self.config, self.sharpener)
+    def _masks(self, features: list[torch.Tensor], size, upsample: bool = True) -> torch.Tensor:
+        logits = self.decoder(features, size)
+        return decoded_masks(logits, size, self.config, self.sharpener, upsample)
 
     def _pose_head(self, features: list[torch.Tensor], joint_angles: torch.Tensor | None):
         inputs = pooled(features[-1])

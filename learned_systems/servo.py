@@ -184,12 +184,27 @@ def pose_predictor(transition: torch.nn.Module, poses: torch.Tensor) -> Predicto
     return predict
 
 
+def at_masks(cloud: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
+    """The cloud (..., 3, H, W) at its masks' (..., K, h, w) resolution: itself, or, for
+    masks decoded at a stride s (`ModelConfig.mask_stride`; h = ceil(H / s)), every s-th
+    point. Not the masks upsampled: a 2×2 block's mask at an edge of the arm would weigh
+    the background points behind it, a metre away, into the arm's centroids (the cloud's
+    own subsampling, `systems.subsample`, keeps one real point per block)."""
+    (big_h, big_w), (h, w) = cloud.shape[-2:], masks.shape[-2:]
+    stride = -(-big_h // h)
+    if (h, w) != (-(-big_h // stride), -(-big_w // stride)):
+        raise ValueError(f"masks {(h, w)} are not the cloud {(big_h, big_w)} at a stride")
+    return cloud if stride == 1 else cloud[..., ::stride, ::stride]
+
+
 def mask_centroids(
     cloud: torch.Tensor, masks: torch.Tensor, valid: torch.Tensor | None = None
 ) -> torch.Tensor:
-    """(B, K, 3) m: the centroid of each mask's points of clouds (B, 3, h, w) m, camera
-    frame, weighted by the masks (B, K, h, w) and counting only `valid` points ((B, 1, h,
-    w) or broadcastable; default: those with depth z > 0)."""
+    """(B, K, 3) m: the centroid of each mask's points of clouds (B, 3, H, W) m, camera
+    frame, weighted by the masks (B, K, h, w), at their resolution (`at_masks`), and
+    counting only `valid` points ((B, 1, h, w) or broadcastable; default: those with depth
+    z > 0)."""
+    cloud = at_masks(cloud, masks)
     weights, total = _centroid_weights(cloud[:, 2:3] > 0 if valid is None else valid, masks)
     return torch.einsum("bkhw,bihw->bki", weights, cloud) / total[..., None]
 
@@ -204,8 +219,8 @@ def centroid_features(cloud: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
 
 def mask_weights(cloud: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
     """(K,) each mask's (K, h, w) weight over the valid points of one cloud (3, h, w): how
-    much of its part the cloud shows, in points."""
-    return _centroid_weights(cloud[2:3] > 0, masks)[1]
+    much of its part the cloud shows, in points (at the masks' resolution, `at_masks`)."""
+    return _centroid_weights(at_masks(cloud, masks)[2:3] > 0, masks)[1]
 
 
 def visibility_weighted(
@@ -242,12 +257,14 @@ def centroid_predictor(
 ) -> Predictor:
     """The centroid space's f(u): the `mask_centroids` of one cloud (3, h, w) after the
     transform layer has moved its points by the deltas h_trans(p, u) of poses p (K, 3, 4),
-    each point keeping its masks (K, h, w) and its validity, flattened to (N, 3K).
+    each point keeping its masks (K, h, w) and its validity, flattened to (N, 3K); masks
+    coarser than the cloud see it at their resolution (`at_masks`).
 
     Computed without moving the points: with w_kj = m_kj·valid_j, the moved centroid k is
     Σ_i (R_i A_ki + t_i B_ki) / Σ_j w_kj for A_ki = Σ_j w_kj m_ij x_j and B_ki = Σ_j w_kj m_ij,
     both summed once per frame (K·K numbers, not N blended clouds), as two matrix products
     (a three-operand einsum without opt_einsum took 5× as long at 120×160)."""
+    cloud = at_masks(cloud, masks)
     weights, total = _centroid_weights(cloud[2] > 0, masks)
     k = len(masks)
     weights, flat_masks = weights.reshape(k, -1), masks.reshape(k, -1)

@@ -59,9 +59,9 @@ MIN_VALID_FRACTION = 0.05
 @dc.dataclass
 class PoseEstimate:
     """What an encoder made of one frame. `poses` (K, 3, 4) and `cloud` (3, h, w, the
-    subsampled input, camera frame, m) are None when not `ok`; `masks` (K, h, w) only
-    come from an encoder system built `with_masks`; `joint_positions` (rad) only from the
-    oracle."""
+    subsampled input, camera frame, m) are None when not `ok`; `masks` (K, h, w, or the
+    decoder's coarser grid for a `ModelConfig.mask_stride` above 1) only come from an
+    encoder system built `with_masks`; `joint_positions` (rad) only from the oracle."""
 
     time: float = float("nan")
     ok: bool = False
@@ -215,7 +215,7 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         self._last_features = small, features
         if not self.with_masks:
             return PoseEstimate(t, True, "", poses, small)
-        masks = self._decode(features, small)
+        masks = self._decode(features, small, upsample=False)
         if not np.all(np.isfinite(masks)):
             return PoseEstimate(time=t, reason="encoder masks are not finite")
         return PoseEstimate(t, True, "", poses, small, masks)
@@ -229,8 +229,10 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         non-finite masks (warned)."""
         if not estimate.ok:
             return no_masks
-        if estimate.masks is not None:
-            return estimate.masks
+        if estimate.masks is not None:  # at the decoder's resolution: in blocks
+            stride = -(-no_masks.shape[1] // estimate.masks.shape[1])
+            blocks = estimate.masks.repeat(stride, axis=1).repeat(stride, axis=2)
+            return np.ascontiguousarray(blocks[:, : no_masks.shape[1], : no_masks.shape[2]])
         cached = self._last_features
         if cached is not None and np.array_equal(cached[0], estimate.cloud):
             features = cached[1]
@@ -243,8 +245,10 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         return masks
 
     @torch.no_grad()
-    def _decode(self, features: list[torch.Tensor], small: np.ndarray) -> np.ndarray:
-        return self.network.masks_of(features, small.shape[-2:])[0].cpu().numpy()
+    def _decode(
+        self, features: list[torch.Tensor], small: np.ndarray, upsample: bool = True
+    ) -> np.ndarray:
+        return self.network.masks_of(features, small.shape[-2:], upsample)[0].cpu().numpy()
 
     def _encode_input(self, context) -> PoseEstimate:
         # timed with the rendering that the cloud's evaluation triggers

@@ -21,6 +21,7 @@ from learned_systems.networks import ModelConfig, PoseTransition, make_model
 from learned_systems.se3 import blend_transforms, compose, se3_from_params
 from learned_systems.servo import (
     ServoConfig,
+    at_masks,
     centroid_features,
     centroid_predictor,
     cloud_predictor,
@@ -228,6 +229,29 @@ def test_centroid_features_are_the_centroids_then_the_masks_weights_over_valid_p
     torch.testing.assert_close(features, torch.tensor([2.0, 0, 2, 0, 1, 4, 2, 1]))
 
 
+def test_coarse_masks_see_every_other_point_of_the_cloud():
+    # masks of a decoder at stride 2 on a 5x6 cloud (3x3 of them): the centroid space
+    # takes the points (2i, 2j), one real point per block, as the network's own input is
+    # subsampled, not the block's points, which at an edge of the arm lie behind it
+    g = torch.Generator().manual_seed(2)
+    cloud = torch.randn(3, 5, 6, generator=g, dtype=torch.float64)
+    cloud[2] = cloud[2].abs() + 0.5
+    cloud[:, 2, 2] = 0.0  # no return at a kept point
+    masks = torch.softmax(torch.randn(3, 3, 3, generator=g, dtype=torch.float64), dim=0)
+    kept = cloud[:, ::2, ::2]
+    torch.testing.assert_close(at_masks(cloud, masks), kept)
+    assert at_masks(cloud, torch.ones(3, 5, 6)) is cloud
+    torch.testing.assert_close(centroid_features(cloud, masks), centroid_features(kept, masks))
+    transition, poses = random_transition()
+    controls = torch.randn(4, 7, generator=g, dtype=torch.float64)
+    torch.testing.assert_close(
+        centroid_predictor(transition, poses, cloud, masks)(controls),
+        centroid_predictor(transition, poses, kept, masks)(controls),
+    )
+    with pytest.raises(ValueError, match=r"masks \(2, 3\) are not the cloud \(5, 6\)"):
+        at_masks(cloud, torch.ones(3, 2, 3))
+
+
 def test_visibility_weighted_shrinks_the_error_of_a_part_seen_less_than_at_the_target():
     # part 0 in view as much as at the target keeps its residual; part 1, half as much in
     # view, halves it; both keep their Jacobians' directions, scaled alike
@@ -401,6 +425,26 @@ def test_pose_encoder_system_decodes_masks_only_when_asked():
     assert not encoder.GetOutputPort("estimate").Eval(lost).ok
     decoded = encoder.GetOutputPort("masks").Eval(lost)
     assert decoded.shape == (3, 8, 8) and not decoded.any()
+
+
+def test_pose_encoder_system_with_coarse_masks_gives_them_in_blocks():
+    """A decoder at stride 2: the estimate carries its masks on its own grid (for the
+    centroid space, `servo.at_masks`), the masks port the same masks in 2x2 blocks at the
+    network's input size (for the logger's per-point field)."""
+    config = ModelConfig(num_masks=3, width=4, fc_width=16, mask_stride=2)
+    network = make_model("se3posenet", config).encoder
+    encoder = PoseEncoderSystem(network, (20, 24), 2, with_masks=True)
+    context = encoder.CreateDefaultContext()
+    rng = np.random.default_rng(0)
+    xy = rng.normal(0, 0.2, (2, 20, 24))
+    cloud = np.concatenate([xy, rng.uniform(1, 2, (1, 20, 24))]).astype(np.float32)
+    context.get_mutable_abstract_state(0).set_value(encoder.encode(cloud))
+    estimate = encoder.GetOutputPort("estimate").Eval(context)
+    with torch.no_grad():
+        _, full = network.eval()(torch.from_numpy(cloud[:, ::2, ::2].copy())[None])
+    assert estimate.cloud.shape == (3, 10, 12) and estimate.masks.shape == (3, 5, 6)
+    np.testing.assert_allclose(estimate.masks, full[0, :, ::2, ::2].numpy(), atol=1e-6)
+    np.testing.assert_allclose(encoder.GetOutputPort("masks").Eval(context), full[0], atol=1e-6)
 
 
 def test_benchmark_tasks_lie_inside_the_box_the_data_covered():

@@ -42,9 +42,10 @@ class ModelConfig:
     arm is, if the pose's frame moves with the link."""
     mask_stride: int = 1
     """Masks decoded at 1/mask_stride of the input's height and width (a power of 2: the
-    mask decoder stops log2(mask_stride) stages short), then nearest-upsampled to it. At
-    2 the decoder's last, costliest stage goes: 2.9 against 7.3 ms at 120x160 (one
-    thread). 1: the thesis's full-resolution masks."""
+    mask decoder stops log2(mask_stride) stages short), then nearest-upsampled to it (the
+    centroid space keeps them coarse, `servo.at_masks`). At 2 the decoder's last, costliest
+    stage goes: 3.8 against 8.1 ms at 120x160 (one thread; README, "Visuomotor control":
+    such a model did not servo). 1: the thesis's full-resolution masks."""
     sharpening: bool = True
     gamma_every: int = 500  # iterations per +1 on the sharpening exponent γ
     gamma_max: float = 100.0

@@ -430,6 +430,13 @@ def train(
     start, rng_state = 0, None
     if resume and checkpoint_path.exists():
         _, checkpoint = load_checkpoint(checkpoint_path, config.model, device)
+        saved_trained = checkpoint["train_config"].get("trained", "all")
+        if checkpoint["optimizer_state"] and saved_trained != config.trained:
+            raise ValueError(
+                f"{checkpoint_path} trained {saved_trained!r} and its optimizer state holds "
+                f"those parameters alone: resume it with trained={saved_trained!r} (--trained), "
+                f"or start the {config.trained!r} fine-tune from an exported copy"
+            )
         model.load_state_dict(checkpoint["model_state"])
         if optimizer and checkpoint["optimizer_state"]:
             optimizer.load_state_dict(checkpoint["optimizer_state"])

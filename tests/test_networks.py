@@ -490,6 +490,9 @@ def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_tunes_its_
     schedule = {k for k in changed if k.endswith("sharpener.iteration")}  # one buffer, 2 names
     assert schedule and changed - schedule
     assert all(k.startswith("encoder.decoder.") for k in changed - schedule)
+    with pytest.raises(ValueError, match="resume it with trained='mask_decoder'"):
+        train(tiny_config(model="se3posenet", iterations=6, mask_stride=2), tiny_data,
+              tuned.parent.parent, resume=True, progress=False)  # fmt: skip
     with pytest.raises(ValueError, match="trained must be one of"):
         train(tiny_config(trained="decoder"), tiny_data, tmp_path / "bad", progress=False)
     with pytest.raises(ValueError, match="needs a model with masks"):

@@ -231,6 +231,8 @@ class PoseEncoderSystem(_CloudNetworkSystem):
             return no_masks
         if estimate.masks is not None:  # at the decoder's resolution: in blocks
             stride = -(-no_masks.shape[1] // estimate.masks.shape[1])
+            if stride == 1:
+                return estimate.masks
             blocks = estimate.masks.repeat(stride, axis=1).repeat(stride, axis=2)
             return np.ascontiguousarray(blocks[:, : no_masks.shape[1], : no_masks.shape[2]])
         cached = self._last_features

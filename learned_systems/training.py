@@ -426,6 +426,11 @@ def train(
         model.requires_grad_(False)
         mask_decoder(model).requires_grad_(True)
     trainable = [p for p in model.parameters() if p.requires_grad]
+    frozen_norms = [
+        m
+        for m in model.modules()
+        if isinstance(m, nn.BatchNorm2d) and not any(p.requires_grad for p in m.parameters())
+    ]
     optimizer = torch.optim.Adam(trainable, lr=config.learning_rate) if trainable else None
     start, rng_state = 0, None
     if resume and checkpoint_path.exists():
@@ -494,11 +499,8 @@ def train(
     try:
         for iteration in range(start, config.iterations):
             model.train()
-            for module in model.modules():  # frozen layers keep their statistics
-                if isinstance(module, nn.BatchNorm2d) and not any(
-                    p.requires_grad for p in module.parameters()
-                ):
-                    module.eval()
+            for norm in frozen_norms:  # frozen layers keep their statistics
+                norm.eval()
             batch = {k: v.to(device) for k, v in fetch(stream.indices(iteration)).items()}
             out_dict = model(batch)
             terms = training_loss(

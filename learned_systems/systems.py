@@ -230,7 +230,7 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         if not estimate.ok:
             return no_masks
         if estimate.masks is not None:  # at the decoder's resolution: in blocks
-            stride = -(-no_masks.shape[1] // estimate.masks.shape[1])
+            stride = self.network.config.mask_stride
             if stride == 1:
                 return estimate.masks
             blocks = estimate.masks.repeat(stride, axis=1).repeat(stride, axis=2)

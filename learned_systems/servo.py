@@ -168,6 +168,18 @@ def servo_command(
     return u, error
 
 
+def shifted(predict: Predictor, applied: torch.Tensor, seconds: float, horizon: float) -> Predictor:
+    """f acting on a frame `seconds` old, while the controls `applied` (U,) have moved the
+    arm since: f'(u) = f(u + applied · seconds / horizon), for a predictor of the change a
+    constant control makes over `horizon` s. (Moving at `applied` for `seconds`, then at u
+    for `horizon`, ends where the constant control u + applied · seconds / horizon would,
+    to first order.) With `applied` = 0 or `seconds` = 0, f itself."""
+    if seconds == 0 or not torch.any(applied):
+        return predict
+    offset = applied * (seconds / horizon)
+    return lambda controls: predict(controls + offset)
+
+
 def linear_predictor(J: torch.Tensor, offset: torch.Tensor) -> Predictor:
     """f(u) = offset + J u: J (D, U), offset (D,)."""
     return lambda controls: controls @ J.T + offset

@@ -15,7 +15,11 @@ stay exact, as in `learned_systems.datasets`).
   ObservationSpaceServo  point_cloud, target_points -> velocity_command (Algorithm 1)
 
 Controllers update SERVO_DELAY after the encoder's tick, so they act on the frame that was
-just encoded (Drake evaluates simultaneous updates from the state before them).
+just encoded (Drake evaluates simultaneous updates from the state before them). With
+`pipelined`, the encoder (and Algorithm 1's servo, whose network runs in its control law)
+runs its network on each frame in a worker thread while the simulator steps the physics and
+renders the next frame, and publishes each frame's result one period late (`OnePeriodLate`):
+on two cores, the network's time and the simulator's overlap instead of adding up.
 
 Safety: a lost camera frame (too few valid points, or non-finite values) or a non-finite
 network output gives a zero velocity command and a logged warning, never an exception; the
@@ -27,7 +31,9 @@ from __future__ import annotations
 import copy
 import dataclasses as dc
 import logging
+import math
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 import torch
@@ -45,6 +51,7 @@ from learned_systems.servo import (
     mask_weights,
     pose_predictor,
     servo_command,
+    shifted,
     visibility_weighted,
 )
 
@@ -96,6 +103,42 @@ class _Warner:
         self.count += 1
         if self.count == 1 or self.count % 30 == 0:
             log.warning("%s: %s (fault %d)", self.name, reason, self.count)
+
+
+class OnePeriodLate:
+    """`compute(job, in_force)` for each period's job in a worker thread, its result
+    returned one period later: `__call__(t, job)` at t returns the result of the job
+    submitted at t − `period` and submits `job`, with that result as `in_force` (the result
+    the caller acts on while the job runs); with no job from t − period (a run's first
+    step, or after `reset`) it computes `compute(job, None)` at once and returns it then and
+    at t + period. Deterministic: what comes back at t depends only on the jobs, never on
+    the threads' timing. The caller waits for a job only when it needs its result, so the
+    job runs while the caller does other work (the simulator's physics and rendering)."""
+
+    def __init__(self, compute, period: float):
+        self._compute, self._period = compute, period
+        self._worker = ThreadPoolExecutor(1, thread_name_prefix="one_period_late")
+        self._pending: tuple[float, Future] | None = None
+
+    def __call__(self, t: float, job):
+        pending, self._pending = self._pending, None
+        if pending is not None and math.isclose(pending[0], t - self._period, abs_tol=1e-9):
+            result = pending[1].result()
+            self._pending = (t, self._worker.submit(self._compute, job, result))
+            return result
+        if pending is not None:
+            pending[1].result()  # a stale job (an earlier run's): let it finish, unused
+        result = self._compute(job, None)
+        done = Future()
+        done.set_result(result)
+        self._pending = (t, done)
+        return result
+
+    def reset(self) -> None:
+        """Forgets the job in flight (a new run starts): the next call computes its own."""
+        if self._pending is not None:
+            self._pending[1].result()
+        self._pending = None
 
 
 class _Profiled(LeafSystem):
@@ -159,7 +202,9 @@ class PoseEncoderSystem(_CloudNetworkSystem):
     per estimate: a logger's rate, not the controller's), from the conv features the
     update kept if they are that frame's, else from the frame; zeros for a lost frame.
     `with_masks`: every estimate carries its masks (for the centroid space's controller;
-    a frame whose masks are not finite is then not ok)."""
+    a frame whose masks are not finite is then not ok). `pipelined`: each update renders
+    its frame, hands it to a worker thread and publishes the estimate of the frame one
+    period before (its `time` says which; `OnePeriodLate`); `reset` starts a new run."""
 
     def __init__(
         self,
@@ -170,9 +215,11 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         offset: float = 0.0,
         device: str | torch.device = "cpu",
         with_masks: bool = False,
+        pipelined: bool = False,
     ):
         super().__init__(encoder, camera_shape, stride, device)
         self.with_masks = with_masks
+        self._late = OnePeriodLate(lambda job, _: self.encode(*job), period) if pipelined else None
         h, w = camera_shape
         k = encoder.config.num_masks
         self._estimate = self._declare_periodic_result(
@@ -252,9 +299,15 @@ class PoseEncoderSystem(_CloudNetworkSystem):
     ) -> np.ndarray:
         return self.network.masks_of(features, small.shape[-2:], upsample)[0].cpu().numpy()
 
+    def reset(self) -> None:
+        """Starts a new run: a pipelined encoder forgets the frame in flight."""
+        if self._late is not None:
+            self._late.reset()
+
     def _encode_input(self, context) -> PoseEstimate:
         # timed with the rendering that the cloud's evaluation triggers
-        estimate = self.encode(self._cloud.Eval(context), context.get_time())
+        cloud, t = self._cloud.Eval(context), context.get_time()
+        estimate = self.encode(cloud, t) if self._late is None else self._late(t, (cloud, t))
         if not estimate.ok:
             self._warn(estimate.reason)
         return estimate
@@ -462,12 +515,28 @@ class _GradientServo(_Profiled):
     inputs, then u = servo_command(...). State: [u (U), ‖r‖, initial ‖r‖ (NaN until the
     first step)]. Outputs: velocity_command (U, rad/s), residual_norm (1).
     `association_seconds`: the part of `update_seconds` spent on data association (0 but
-    for Algorithm 1; the thesis's ~10 Hz for Algorithm 1 excludes it)."""
+    for Algorithm 1; the thesis's ~10 Hz for Algorithm 1 excludes it). `pipelined`: the
+    control law (`servo_command`) of each step's problem runs in a worker thread and its
+    command is applied one period later (`OnePeriodLate`). A problem posed on a frame
+    older than the step is shifted by the command in force since (`servo.shifted`), which
+    needs `horizon`, the s over which the model predicts a constant control's effect."""
 
-    def __init__(self, num_controls: int, config: ServoConfig, offset: float):
+    def __init__(
+        self,
+        num_controls: int,
+        config: ServoConfig,
+        offset: float,
+        pipelined: bool = False,
+        horizon: float | None = None,
+    ):
         super().__init__()
         config.validate()
-        self.config, self.num_controls = config, num_controls
+        if horizon is not None and not horizon > 0:
+            raise ValueError(f"horizon must be positive, not {horizon!r}")
+        if pipelined and horizon is None:
+            raise ValueError("a pipelined control law needs the model's prediction horizon")
+        self.config, self.num_controls, self.horizon = config, num_controls, horizon
+        self._late = OnePeriodLate(self._solve, config.period) if pipelined else None
         self.association_seconds = 0.0
         initial = np.concatenate([np.zeros(num_controls), [np.nan, np.nan]])
         self._state = self.DeclareDiscreteState(initial)
@@ -496,7 +565,10 @@ class _GradientServo(_Profiled):
         return self._warn.count
 
     def reset(self, context) -> None:
-        """Starts a new task: zero command, the decay reference forgotten."""
+        """Starts a new task: zero command, the decay reference (and a pipelined control
+        law's step in flight) forgotten."""
+        if self._late is not None:
+            self._late.reset()
         value = np.concatenate([np.zeros(self.num_controls), [np.nan, np.nan]])
         context.get_mutable_discrete_state(self._state).SetFromVector(value)
 
@@ -507,28 +579,43 @@ class _GradientServo(_Profiled):
     def _command(self, context) -> np.ndarray:
         n = self.num_controls
         value = self._values(context).copy()
-        problem = self._problem(context)
+        job = (self._problem(context), value[n + 1])
+        if self._late is None:
+            u, error, fault = self._solve(job)
+        else:
+            u, error, fault = self._late(context.get_time(), job)
+        if fault is not None:
+            self._warn(fault)
+        value[:n] = u
+        if error is not None:
+            value[n] = error
+            if np.isnan(value[n + 1]) and np.isfinite(error):
+                value[n + 1] = error
+        return value
+
+    def _solve(self, job, in_force=None) -> tuple[np.ndarray, float | None, str | None]:
+        """(u, ‖r‖ or None for no problem, the fault or None) of one step's (problem,
+        initial ‖r‖): u = 0 for a problem that is a string (why there is none), for a
+        failed solve (e.g. a singular system) and for non-finite numbers. `in_force`: a
+        pipelined step's result in force while this one is solved (its u moves the arm
+        for the period until this command applies)."""
+        problem, initial = job
+        n = self.num_controls
         if isinstance(problem, str):
-            self._warn(problem)
-            value[:n] = 0.0
-            return value
+            return np.zeros(n), None, problem
         predict, target = problem
-        initial = value[n + 1]
+        if in_force is not None:
+            applied = torch.as_tensor(in_force[0], dtype=target.dtype, device=target.device)
+            predict = shifted(predict, applied, self.config.period, self.horizon)
         try:
             u, error = servo_command(
                 predict, target, n, self.config, None if np.isnan(initial) else float(initial)
             )
-        except (RuntimeError, ValueError) as failure:  # e.g. a singular system
-            self._warn(f"no command: {failure}")
-            u, error = np.zeros(n), float("nan")
+        except (RuntimeError, ValueError) as failure:
+            return np.zeros(n), float("nan"), f"no command: {failure}"
         if not np.isfinite(error) or not np.all(np.isfinite(u)):
-            self._warn("network output is not finite")
-            u = np.zeros(n)
-        value[:n] = u
-        value[n] = error
-        if np.isnan(initial) and np.isfinite(error):
-            value[n + 1] = error
-        return value
+            return np.zeros(n), error, "network output is not finite"
+        return u, error, None
 
     def _update(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._state).SetFromVector(
@@ -543,7 +630,10 @@ class PoseSpaceServo(_GradientServo):
     centroid space the moved cloud's mask centroids to the target's, each error weighted
     by how much of its mask is in view (`LearnedPoseModel.problem`). `model` is a
     LearnedPoseModel (or the oracle's KinematicPoseModel), whose `target_size` is the
-    length of its flattened features (12K for poses, 4K for centroids and mask weights)."""
+    length of its flattened features (12K for poses, 4K for centroids and mask weights).
+    An estimate of a frame whole periods older than the step (a pipelined encoder's) is
+    acted on as the frame shifted by the command in force since (`servo.shifted`), over
+    the model's prediction `horizon` (s); without one such an estimate is a fault."""
 
     def __init__(
         self,
@@ -551,8 +641,9 @@ class PoseSpaceServo(_GradientServo):
         num_controls: int,
         config: ServoConfig | None = None,
         offset: float = SERVO_DELAY,
+        horizon: float | None = None,
     ):
-        super().__init__(num_controls, config or ServoConfig(), offset)
+        super().__init__(num_controls, config or ServoConfig(), offset, horizon=horizon)
         self.model = model
         self._estimate = self.DeclareAbstractInputPort(
             "estimate", AbstractValue.Make(PoseEstimate())
@@ -581,8 +672,17 @@ class PoseSpaceServo(_GradientServo):
         estimate = self._estimate.Eval(context)
         if not estimate.ok:
             return estimate.reason
+        age = context.get_time() - estimate.time  # NaN for a frame of no time
+        periods = round(age / self.config.period) if math.isfinite(age) else 0
+        if periods > 0 and self.horizon is None:
+            return f"an estimate {periods} period(s) old needs the model's prediction horizon"
         target = torch.as_tensor(target, dtype=self.model.dtype, device=self.model.device)
-        return self.model.problem(estimate, target)
+        predict, target = self.model.problem(estimate, target)
+        if periods > 0:
+            in_force = np.array(self._values(context)[: self.num_controls])  # a writable copy
+            applied = torch.as_tensor(in_force, dtype=target.dtype, device=target.device)
+            predict = shifted(predict, applied, periods * self.config.period, self.horizon)
+        return predict, target
 
 
 class ObservationSpaceServo(_GradientServo):
@@ -590,7 +690,9 @@ class ObservationSpaceServo(_GradientServo):
     the goal — the simulator's data association, see diagrams.ground_truth.GoalAssociation)
     -> velocity_command driving the SE3-Net's predicted next cloud to the target points.
     Evaluating target_points (the simulator's label render and rigid flow) is timed as
-    `association_seconds`."""
+    `association_seconds`. `pipelined`: the SE3-Net's decoding of each step's controls and
+    the Gauss-Newton step run in a worker thread, one period late (the conv encoding of
+    the cloud stays in the update)."""
 
     def __init__(
         self,
@@ -600,8 +702,12 @@ class ObservationSpaceServo(_GradientServo):
         config: ServoConfig | None = None,
         offset: float = 0.0,
         device: str | torch.device = "cpu",
+        pipelined: bool = False,
+        horizon: float | None = None,
     ):
-        super().__init__(se3net.config.control_dim, config or ServoConfig(), offset)
+        super().__init__(
+            se3net.config.control_dim, config or ServoConfig(), offset, pipelined, horizon
+        )
         self.device = torch.device(device)
         self.model = se3net.to(self.device).eval()
         self.stride = stride

@@ -364,6 +364,10 @@ class ServoLoop:
     /servo/command, /servo/residual, /servo/poses, /servo/masks) go to an MCAP file;
     images, clouds and masks every `log_image_period` s, the rest every control period.
     `arm_joints` are the plant's 7 driven joints, in the order of the tasks' positions.
+    `pipelined` (gn, bp, obs): the network works on each frame in a worker thread while
+    the simulator steps and renders the next, and the controller acts on it one control
+    period late (`systems.OnePeriodLate`): the encoder for gn and bp, Algorithm 1's
+    control law (its decoding of every control) for obs.
     """
 
     def __init__(
@@ -378,9 +382,13 @@ class ServoLoop:
         meshcat=None,
         log_path: str | Path | None = None,
         log_image_period: float = 1 / 30,
+        pipelined: bool = False,
     ):
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, not {controller!r}")
+        if pipelined and controller == "oracle":
+            raise ValueError("the oracle has no network to pipeline")
+        self.pipelined = pipelined
         if controller != "oracle" and checkpoint is None:
             raise ValueError(f"controller {controller!r} needs a checkpoint")
         self.controller = controller
@@ -468,12 +476,20 @@ class ServoLoop:
         station, period = self.station, self.config.period
         camera = self.scenario.cameras[CAMERA]
         shape = (camera.height, camera.width)
+        horizon = prediction_horizon(loaded.get("data_generator")) if loaded else 2 * period
         if self.controller in ("gn", "bp"):
             stride = self._stride(loaded, shape)
             space = self.config.space
             self.encoder = builder.AddSystem(
                 PoseEncoderSystem(
-                    model.encoder, shape, stride, period, 0.0, device, space == "centroids"
+                    model.encoder,
+                    shape,
+                    stride,
+                    period,
+                    0.0,
+                    device,
+                    space == "centroids",
+                    self.pipelined,
                 )
             )
             self.encoder.set_name("pose_encoder")
@@ -483,7 +499,7 @@ class ServoLoop:
         elif self.controller == "oracle":
             joints = list(self.scenario.driver.joints)
             bodies = label_bodies(self.plant, self.scenario.labelled_joints)
-            self.kinematics = dynamics = KinematicPoseModel(self.plant, joints, bodies, 2 * period)
+            self.kinematics = dynamics = KinematicPoseModel(self.plant, joints, bodies, horizon)
             self.encoder = builder.AddSystem(OraclePoseEncoder(self.kinematics, period))
             self.encoder.set_name("oracle_encoder")
             for port, source in [
@@ -496,7 +512,15 @@ class ServoLoop:
             stride = self._stride(loaded, shape)
             self.association = add_goal_association(builder, station, self.scenario, CAMERA)
             self.servo = builder.AddSystem(
-                ObservationSpaceServo(model, shape, stride, self.config, device=device)
+                ObservationSpaceServo(
+                    model,
+                    shape,
+                    stride,
+                    self.config,
+                    device=device,
+                    pipelined=self.pipelined,
+                    horizon=horizon,
+                )
             )
             builder.Connect(self._cloud, self.servo.GetInputPort("point_cloud"))
             builder.Connect(
@@ -504,7 +528,9 @@ class ServoLoop:
             )
             return
         self.pose_model = dynamics
-        self.servo = builder.AddSystem(PoseSpaceServo(dynamics, num_controls, self.config))
+        self.servo = builder.AddSystem(
+            PoseSpaceServo(dynamics, num_controls, self.config, horizon=horizon)
+        )
         builder.Connect(self.encoder.GetOutputPort("estimate"), self.servo.get_input_port())
 
     @staticmethod
@@ -662,6 +688,8 @@ class ServoLoop:
         driver.set_commanded_positions(driver.GetMyMutableContextFromRoot(context), start)
         self.joint_error.set_goal(self.joint_error.GetMyMutableContextFromRoot(context), goal)
         self.servo.reset(self.servo.GetMyMutableContextFromRoot(context))
+        if isinstance(self.encoder, PoseEncoderSystem):
+            self.encoder.reset()
         self.simulator.set_target_realtime_rate(realtime)
         error_port = self.joint_error.get_output_port()
         residual_port = self.servo.GetOutputPort("residual_norm")

@@ -123,7 +123,12 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
 
 
 def servo_rates(
-    steps: int, work: Path, threads: int, rounds: int, resolution: tuple[int, int] | None = None
+    steps: int,
+    work: Path,
+    threads: int,
+    rounds: int,
+    resolution: tuple[int, int] | None = None,
+    mask_stride: int | None = None,
 ) -> dict[str, list[dict]]:
     """Per controller, one summary per round: the closed loop's control steps per wall
     second (physics included) and the perception + control milliseconds per step (render,
@@ -132,10 +137,13 @@ def servo_rates(
     gn_centroids (the centroid space, which also decodes the masks every step) and bp use
     the shipped SE3-Pose-Net; obs an SE3-Net of the `cpu` size at the same input size with
     untrained weights (the time does not depend on the weights), whose perception + control
-    includes the simulator's data association (`association_ms` of it). With a network
+    includes the simulator's data association (`association_ms` of it); the `_pipelined`
+    loops run their networks beside the simulator (`ServoLoop(pipelined=True)`), and their
+    perception + control is the time the simulator waited for them. With a network
     `resolution` (h, w), the SE3-Pose-Net is untrained too, of the shipped size
-    (`cpu_servo`, with its mask stride), and both networks see the 320×240 cloud
-    subsampled to (h, w)."""
+    (`cpu_servo`, with its mask stride unless `mask_stride` says another; the SE3-Net's
+    masks stay at its input size), and both networks see the 320×240 cloud subsampled to
+    (h, w)."""
     import dataclasses as dc
 
     import torch
@@ -171,7 +179,9 @@ def servo_rates(
         SHIPPED_CHECKPOINT
         if resolution is None
         else untrained(
-            "se3posenet", "cpu_servo", mask_stride=shipped["model_config"].get("mask_stride", 1)
+            "se3posenet",
+            "cpu_servo",
+            mask_stride=mask_stride or shipped["model_config"].get("mask_stride", 1),
         )
     )
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
@@ -179,14 +189,16 @@ def servo_rates(
     torch.set_num_threads(threads)
     centroids = ServoConfig(space="centroids", speed="step")
     loops = {}
-    for key, controller, checkpoint, servo_config in [
-        ("oracle", "oracle", None, None),
-        ("gn", "gn", pose_net, None),
-        ("gn_centroids", "gn", pose_net, centroids),
-        ("bp", "bp", pose_net, None),
-        ("obs", "obs", se3net, None),
+    for key, controller, checkpoint, servo_config, pipelined in [
+        ("oracle", "oracle", None, None, False),
+        ("gn", "gn", pose_net, None, False),
+        ("gn_centroids", "gn", pose_net, centroids, False),
+        ("bp", "bp", pose_net, None, False),
+        ("obs", "obs", se3net, None, False),
+        ("gn_centroids_pipelined", "gn", pose_net, centroids, True),
+        ("obs_pipelined", "obs", se3net, None, True),
     ]:
-        loops[key] = ServoLoop(controller, checkpoint, config=servo_config)
+        loops[key] = ServoLoop(controller, checkpoint, config=servo_config, pipelined=pipelined)
         loops[key].run(task, 5)  # warm up the renderer and torch
     rates = {key: [] for key in loops}
     for _ in range(rounds):
@@ -390,6 +402,14 @@ def main() -> None:
         metavar="HxW",
         help="network input sizes timed with untrained networks, after the shipped model's own",
     )
+    parser.add_argument(
+        "--servo-mask-stride",
+        type=_mask_stride,
+        default=None,
+        metavar="S",
+        help="the untrained SE3-Pose-Nets' mask stride at --servo-resolutions (a power of 2; "
+        "default: the shipped model's)",
+    )
     parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
     parser.add_argument("--repeats", type=int, default=3, help="tabletop runs per setting")
     parser.add_argument("--mppi-repeats", type=int, default=9, help="MPPI rounds per setting")
@@ -458,11 +478,18 @@ def servo_section(args) -> None:
             servo_table(servo_rates(args.servo_steps, Path(work), threads, rounds))
         for resolution in args.servo_resolutions:
             h, w = resolution
+            stride = (
+                ""
+                if args.servo_mask_stride is None
+                else f", the SE3-Pose-Net's masks at 1/{args.servo_mask_stride} of it"
+            )
             print(
                 f"with 1 torch thread, untrained networks of the shipped sizes seeing the "
-                f"cloud at {h}x{w}:"
+                f"cloud at {h}x{w}{stride}:"
             )
-            servo_table(servo_rates(args.servo_steps, Path(work), 1, rounds, (h, w)))
+            servo_table(
+                servo_rates(args.servo_steps, Path(work), 1, rounds, (h, w), args.servo_mask_stride)
+            )
     print(
         "(targets: >= 30 Hz closed loop, >= 3x Algorithm 1's closed loop; the thesis's ~10 Hz "
         "for Algorithm 1 excludes the data association; its networks saw 240x320)"
@@ -480,18 +507,27 @@ def servo_table(rates: dict[str, list[dict]]) -> None:
         "bp": "SE3-Pose-Nets, backprop (Algorithm 2)",
         "obs": "SE3-Nets, Gauss-Newton (Algorithm 1)",
         "obs_alone": "  the same, less the simulator's data association",
+        "gn_centroids_pipelined": "SE3-Pose-Nets, Gauss-Newton, centroids, pipelined",
+        "obs_pipelined": "SE3-Nets, Gauss-Newton (Algorithm 1), pipelined",
+        "obs_pipelined_alone": "  the same, less the simulator's data association",
     }
     print(f"{'controller':<58}{'loop Hz':>22}{'perception+control ms':>24}")
-    rates["obs_alone"] = [_without_association(r) for r in rates["obs"]]
-    for key, runs in rates.items():
-        hz = _spread([r["loop_hz"] for r in runs])
-        ms = _spread([r["controller_ms"] for r in runs])
+    for key in ("obs", "obs_pipelined"):
+        rates[f"{key}_alone"] = [_without_association(r) for r in rates[key]]
+    for key in labels:
+        hz = _spread([r["loop_hz"] for r in rates[key]])
+        ms = _spread([r["controller_ms"] for r in rates[key]])
         print(f"{labels[key]:<58}{hz:>22}{ms:>24}")
-    for key, name in [("gn", "Algorithm 2 (GN)"), ("gn_centroids", "centroids (GN)")]:
-        for baseline, what in [("obs_alone", "without"), ("obs", "with")]:
-            compute, loop = _speedups(rates[key], rates[baseline])
+    for key, name, baseline in [
+        ("gn", "Algorithm 2 (GN)", "obs"),
+        ("gn_centroids", "centroids (GN)", "obs"),
+        ("gn_centroids_pipelined", "centroids (GN), pipelined,", "obs_pipelined"),
+    ]:
+        for suffix, what in [("_alone", "without"), ("", "with")]:
+            compute, loop = _speedups(rates[key], rates[baseline + suffix])
+            pipelined = ", pipelined," if "pipelined" in baseline else ""
             print(
-                f"  {name} vs Algorithm 1 {what} its association, per round: "
+                f"  {name} vs Algorithm 1{pipelined} {what} its association, per round: "
                 f"perception + control {compute}x faster, closed loop {loop}x faster"
             )
 
@@ -514,6 +550,17 @@ def _without_association(summary: dict) -> dict:
         "loop_hz": summary["loop_hz_without_association"],
         "controller_ms": summary["controller_ms"] - summary["association_ms"],
     }
+
+
+def _mask_stride(text: str) -> int:
+    """'S' -> S: a mask stride, a power of 2 (`ModelConfig.mask_stride`)."""
+    try:
+        stride = int(text)
+    except ValueError:
+        stride = 0
+    if stride < 1 or stride & (stride - 1):
+        raise argparse.ArgumentTypeError(f"a mask stride is a power of 2, not {text!r}")
+    return stride
 
 
 def _resolution(text: str) -> tuple[int, int]:

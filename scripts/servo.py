@@ -150,6 +150,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         "poses (by rendering; what a perfect transition would reach in pose space, whatever "
         "--space says; needs gn or bp): printed, kept in results.json and plotted",
     )
+    parser.add_argument(
+        "--pipelined",
+        action="store_true",
+        help="run each learned controller's network beside the simulator, on each frame while "
+        "the next is rendered, and act on it one control period late (the oracle, which has "
+        "no network, runs as it is)",
+    )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
     args = parser.parse_args(argv)
@@ -173,15 +180,18 @@ def mean_std(values) -> str:
     return f"{values.mean():.2f} ± {values.std():.2f}"
 
 
-def controller_label(controller: str, space: str, speed: str) -> str:
-    """The table's name of a controller, with the space (gn, bp) and the speed rule when
-    they are not the thesis's."""
+def controller_label(controller: str, space: str, speed: str, pipelined: bool = False) -> str:
+    """The table's name of a controller, with the space (gn, bp), the speed rule and the
+    pipelining when they are not the thesis's."""
     notes = [space] if controller in ("gn", "bp") and space != "poses" else []
     notes += [f"speed {speed}"] if controller != "bp" and speed != "decay" else []
+    notes += ["pipelined"] if pipelined and controller != "oracle" else []
     return LABELS[controller] + (f" ({', '.join(notes)})" if notes else "")
 
 
-def table(results: dict, space: str = "poses", speed: str = "decay") -> str:
+def table(
+    results: dict, space: str = "poses", speed: str = "decay", pipelined: bool = False
+) -> str:
     lines = [
         "| controller | perturbation | final joint error (deg, mean ± sd) | max joint error "
         f"(deg) | success (all < {SUCCESS_DEG}°) | diverged | error of the tasks not diverged "
@@ -193,7 +203,7 @@ def table(results: dict, space: str = "poses", speed: str = "decay") -> str:
         final = [r["mean_final_error_deg"] for r in runs]
         worst = [max(r["final_error_deg"]) for r in runs]
         kept = [f for f, r in zip(final, runs, strict=True) if not r["diverged"]]
-        label = controller_label(controller, space, speed)
+        label = controller_label(controller, space, speed, pipelined)
         lines.append(
             f"| {label} | {perturbation} | {mean_std(final)} | {max(worst):.2f} | "
             f"{sum(r['success'] for r in runs)}/{len(runs)} | "
@@ -323,6 +333,7 @@ def main(argv=None) -> int:
                 meshcat=meshcat,
                 log_path=log_path,
                 log_image_period=image_period,
+                pipelined=args.pipelined and controller != "oracle",
             )
         except (CheckpointError, ValueError) as error:
             print(f"error: {error}", file=sys.stderr)
@@ -357,7 +368,7 @@ def main(argv=None) -> int:
         results[(controller, perturbation)] = runs
         curves[(controller, perturbation)] = errors
     bar.close()
-    report = table(results, args.space, args.speed)
+    report = table(results, args.space, args.speed, args.pipelined)
     print(report)
     for (controller, perturbation), runs in results.items():
         for i, r in enumerate(runs):

@@ -6,6 +6,7 @@ import json
 import logging
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -31,11 +32,14 @@ from learned_systems.servo import (
     mask_centroids,
     pose_predictor,
     servo_command,
+    shifted,
     visibility_weighted,
 )
 from learned_systems.systems import (
     FlowPredictorSystem,
     LearnedPoseModel,
+    ObservationSpaceServo,
+    OnePeriodLate,
     PoseEncoderSystem,
     PoseEstimate,
     PoseSpaceServo,
@@ -447,6 +451,125 @@ def test_pose_encoder_system_with_coarse_masks_gives_them_in_blocks():
     np.testing.assert_allclose(encoder.GetOutputPort("masks").Eval(context), full[0], atol=1e-6)
 
 
+def test_one_period_late_returns_each_job_one_period_after_whatever_the_timing():
+    """The result at t is the job of t − P, computed with the result in force meanwhile;
+    a run's first call (or one after a gap or a reset) computes its own job at once."""
+    period, rng = 0.1, np.random.default_rng(0)
+
+    def compute(job, in_force):
+        time.sleep(rng.uniform(0, 0.01))
+        return job, in_force
+
+    late = OnePeriodLate(compute, period)
+    a = ("a", None)
+    assert late(0.0, "a") == a
+    assert late(period, "b") == a  # the first job's result, held a second period
+    assert late(2 * period, "c") == ("b", a)
+    assert late(3 * period, "d") == ("c", ("b", a))
+    assert late(5 * period, "e") == ("e", None)  # a gap: no job of t − P
+    late.reset()
+    assert late(6 * period, "f") == ("f", None)
+
+
+def tiny_encoder_and_clouds(count: int):
+    network = make_model("se3posenet", ModelConfig(num_masks=3, width=4, fc_width=16)).encoder
+    rng = np.random.default_rng(1)
+    clouds = [
+        np.concatenate([rng.normal(0, 0.2, (2, 16, 16)), rng.uniform(1, 2, (1, 16, 16))]).astype(
+            np.float32
+        )
+        for _ in range(count)
+    ]
+    return network, clouds
+
+
+def test_a_pipelined_encoder_publishes_each_frame_one_period_late():
+    network, clouds = tiny_encoder_and_clouds(4)
+    period = 0.1
+    encoder = PoseEncoderSystem(network, (16, 16), 2, period, pipelined=True)
+    expected = [encoder.encode(cloud).poses for cloud in clouds]
+    simulator = Simulator(encoder)
+    context = simulator.get_mutable_context()
+    published = []
+    for k, cloud in enumerate(clouds):
+        encoder.get_input_port().FixValue(context, cloud)
+        simulator.AdvanceTo((k + 0.5) * period)  # the update at k·P sees cloud k
+        published.append(encoder.GetOutputPort("estimate").Eval(context))
+    for k, estimate in enumerate(published):
+        frame = max(k - 1, 0)
+        assert estimate.time == pytest.approx(frame * period)
+        np.testing.assert_allclose(estimate.poses, expected[frame], atol=1e-6)
+
+
+class LinearPoseModel:
+    """A pose model whose features move by `horizon` · u under a constant control u."""
+
+    target_size, dtype, device = 2, torch.float64, torch.device("cpu")
+
+    def __init__(self, horizon: float):
+        self.horizon = horizon
+
+    def problem(self, estimate, target):
+        offset = torch.as_tensor(estimate.poses, dtype=self.dtype)
+        return linear_predictor(self.horizon * torch.eye(2, dtype=self.dtype), offset), target
+
+
+def servo_errors(lag: int, horizon: float | None, steps: int = 8) -> np.ndarray:
+    """|x_k − goal| of a point x moving at the servo's command, the servo seeing x `lag`
+    periods late (LinearPoseModel over a horizon of 2 periods)."""
+    period = 1 / 30
+    config = ServoConfig(speed="step", period=period, damping=1e-12)  # the exact GN step
+    servo = PoseSpaceServo(LinearPoseModel(2 * period), 2, config, offset=0.0, horizon=horizon)
+    simulator = Simulator(servo)
+    context = simulator.get_mutable_context()
+    servo.set_target(context, np.zeros(2))
+    states = [np.array([0.02, -0.01])]
+    for k in range(steps):
+        seen = max(k - lag, 0)
+        estimate = PoseEstimate(seen * period, True, "", states[seen])
+        servo.get_input_port().FixValue(context, estimate)
+        simulator.AdvanceTo((k + 0.5) * period)
+        states.append(states[-1] + period * servo.GetOutputPort("velocity_command").Eval(context))
+    return np.linalg.norm(states, axis=1)
+
+
+def test_a_late_estimate_is_shifted_by_the_command_in_force_and_converges_as_a_fresh_one():
+    """Gauss-Newton over a horizon of 2 periods halves the error every period; acting on
+    a frame one period old, shifted by the command in force since (servo.shifted), it
+    does too from the second step on; unshifted it overshoots and oscillates."""
+    fresh = servo_errors(0, None)
+    np.testing.assert_allclose(fresh[1:] / fresh[:-1], 0.5, rtol=1e-3)
+    late = servo_errors(1, 2 / 30)
+    np.testing.assert_allclose(late[3:] / late[2:-1], 0.5, rtol=1e-3)
+    unshifted = servo_errors(1, 1e9)  # a horizon so long that the shift is ~0
+    assert np.max(unshifted[3:] / unshifted[2:-1]) > 0.9
+
+
+def test_shifted_adds_the_controls_applied_since_the_frame():
+    J, offset = torch.tensor([[1.0, 2.0], [0.0, 3.0]]), torch.tensor([0.5, -1.0])
+    predict = linear_predictor(J, offset)
+    applied, controls = torch.tensor([0.2, -0.4]), torch.tensor([[1.0, 1.0], [0.0, -2.0]])
+    moved = shifted(predict, applied, seconds=0.05, horizon=0.1)(controls)
+    torch.testing.assert_close(moved, (controls + applied / 2) @ J.T + offset)
+    assert shifted(predict, torch.zeros(2), 0.05, 0.1) is predict
+
+
+def test_a_late_estimate_without_a_horizon_gives_zero_velocity(caplog):
+    period = 1 / 30
+    servo = PoseSpaceServo(LinearPoseModel(2 * period), 2, ServoConfig(period=period), 0.0)
+    context = servo.CreateDefaultContext()
+    servo.set_target(context, np.zeros(2))
+    servo.get_input_port().FixValue(context, PoseEstimate(0.0, True, "", np.ones(2)))
+    context.SetTime(period)
+    with caplog.at_level(logging.WARNING):
+        simulator = Simulator(servo, context)
+        simulator.AdvanceTo(1.5 * period)
+    np.testing.assert_array_equal(servo.GetOutputPort("velocity_command").Eval(context), 0.0)
+    assert any("prediction horizon" in record.getMessage() for record in caplog.records)
+    with pytest.raises(ValueError, match="prediction horizon"):
+        ObservationSpaceServo(make_model("se3net", ModelConfig()), (8, 8), 1, pipelined=True)
+
+
 def test_benchmark_tasks_lie_inside_the_box_the_data_covered():
     lower, upper = baxter_arm_limits()
     default = data_joint_box()  # the default generator: the limits less 0.5 rad
@@ -518,16 +641,29 @@ def tiny_checkpoint(path, model: str):
 
 
 @pytest.mark.parametrize(
-    "controller, space", [("gn", "poses"), ("bp", "poses"), ("obs", "poses"), ("gn", "centroids")]
+    "controller, space, pipelined",
+    [
+        ("gn", "poses", False),
+        ("bp", "poses", False),
+        ("obs", "poses", False),
+        ("gn", "centroids", False),
+        ("obs", "poses", True),
+        ("gn", "centroids", True),
+    ],
 )
-def test_learned_loops_run_and_log(controller, space, tmp_path):
+def test_learned_loops_run_and_log(controller, space, pipelined, tmp_path):
     model = "se3net" if controller == "obs" else "se3posenet"
     checkpoint = tiny_checkpoint(tmp_path / "model.pt", model)
     config = ServoConfig(space=space)
-    loop = ServoLoop(controller, checkpoint, config=config, log_path=tmp_path / "log.mcap")
+    loop = ServoLoop(
+        controller, checkpoint, config=config, log_path=tmp_path / "log.mcap", pipelined=pipelined
+    )
     (task,) = benchmark_tasks(1, seed=0)
     result = loop.run(task, steps=4)
     loop.close()
+    if pipelined:  # the same run in a loop of its own: the threads' timing changes nothing
+        again = ServoLoop(controller, checkpoint, config=config, pipelined=True).run(task, 4)
+        np.testing.assert_array_equal(again.errors_deg, result.errors_deg)
     assert result.errors_deg.shape == (5, 7) and np.all(np.isfinite(result.errors_deg))
     assert np.isfinite(result.residuals[1:]).all()
     assert result.faults == 0

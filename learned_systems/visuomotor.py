@@ -317,6 +317,9 @@ class ServoResult:
     faults: int
     association_seconds: float = 0.0
     """The part of controller_seconds spent on data association (Algorithm 1's)."""
+    pipelined: bool = False
+    """The networks ran beside the simulator (`ServoLoop(pipelined=True)`): the association
+    overlapped them, so the loop's rate without it cannot be had by subtracting it."""
 
     @property
     def steps(self) -> int:
@@ -348,8 +351,9 @@ class ServoResult:
             "loop_hz": self.steps / self.wall_seconds,
             "controller_ms": 1e3 * self.controller_seconds / max(self.steps, 1),
             "association_ms": 1e3 * self.association_seconds / max(self.steps, 1),
-            "loop_hz_without_association": self.steps
-            / (self.wall_seconds - self.association_seconds),
+            "loop_hz_without_association": None
+            if self.pipelined and self.association_seconds > 0
+            else self.steps / (self.wall_seconds - self.association_seconds),
         }
 
 
@@ -719,6 +723,7 @@ class ServoLoop:
             sum(s.update_seconds for s in systems) - compute_before,
             self.servo.faults - faults_before,
             self.servo.association_seconds - association_before,
+            self.pipelined,
         )
 
     def close(self) -> None:

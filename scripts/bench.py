@@ -509,27 +509,30 @@ def servo_table(rates: dict[str, list[dict]]) -> None:
         "obs_alone": "  the same, less the simulator's data association",
         "gn_centroids_pipelined": "SE3-Pose-Nets, Gauss-Newton, centroids, pipelined",
         "obs_pipelined": "SE3-Nets, Gauss-Newton (Algorithm 1), pipelined",
-        "obs_pipelined_alone": "  the same, less the simulator's data association",
     }
     print(f"{'controller':<58}{'loop Hz':>22}{'perception+control ms':>24}")
-    for key in ("obs", "obs_pipelined"):
-        rates[f"{key}_alone"] = [_without_association(r) for r in rates[key]]
+    rates["obs_alone"] = [_without_association(r) for r in rates["obs"]]
     for key in labels:
         hz = _spread([r["loop_hz"] for r in rates[key]])
         ms = _spread([r["controller_ms"] for r in rates[key]])
         print(f"{labels[key]:<58}{hz:>22}{ms:>24}")
-    for key, name, baseline in [
-        ("gn", "Algorithm 2 (GN)", "obs"),
-        ("gn_centroids", "centroids (GN)", "obs"),
-        ("gn_centroids_pipelined", "centroids (GN), pipelined,", "obs_pipelined"),
+    for key, name, baseline, what in [
+        ("gn", "Algorithm 2 (GN)", "obs_alone", "without its association"),
+        ("gn", "Algorithm 2 (GN)", "obs", "with its association"),
+        ("gn_centroids", "centroids (GN)", "obs_alone", "without its association"),
+        ("gn_centroids", "centroids (GN)", "obs", "with its association"),
+        (
+            "gn_centroids_pipelined",
+            "centroids (GN), pipelined,",
+            "obs_pipelined",
+            "pipelined, with its association (which overlaps its networks: not subtracted)",
+        ),
     ]:
-        for suffix, what in [("_alone", "without"), ("", "with")]:
-            compute, loop = _speedups(rates[key], rates[baseline + suffix])
-            pipelined = ", pipelined," if "pipelined" in baseline else ""
-            print(
-                f"  {name} vs Algorithm 1{pipelined} {what} its association, per round: "
-                f"perception + control {compute}x faster, closed loop {loop}x faster"
-            )
+        compute, loop = _speedups(rates[key], rates[baseline])
+        print(
+            f"  {name} vs Algorithm 1 {what}, per round: "
+            f"perception + control {compute}x faster, closed loop {loop}x faster"
+        )
 
 
 def _speedups(runs: list[dict], baseline: list[dict]) -> tuple[str, str]:

@@ -669,7 +669,9 @@ def test_learned_loops_run_and_log(controller, space, pipelined, tmp_path):
     assert result.faults == 0
     # Algorithm 1's data association is timed apart, within its perception + control
     summary = result.summary()
-    if controller == "obs":
+    if controller == "obs" and pipelined:  # the association overlapped the networks
+        assert summary["association_ms"] > 0 and summary["loop_hz_without_association"] is None
+    elif controller == "obs":
         assert 0 < summary["association_ms"] < summary["controller_ms"]
         assert summary["loop_hz_without_association"] > summary["loop_hz"]
     else:

@@ -632,10 +632,16 @@ def test_commands_never_leave_the_joint_limits(oracle_loop):
     assert result.commanded_positions[-1, 3] == pytest.approx(upper[3])
 
 
-def tiny_checkpoint(path, model: str):
+def tiny_checkpoint(path, model: str, moving: bool = False):
+    """An untrained model at 60×80; `moving`: an SE3-Pose-Net's transition predicts motion
+    (its zero-initialised last layer drawn at random), so that its servo moves the arm."""
     config = TrainConfig(model=model, resolution=(60, 80), width=4, fc_width=16, iterations=1)
     mcfg = ModelConfig(width=4, fc_width=16)
-    network = make_model(model, mcfg)
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        network = make_model(model, mcfg)
+        if moving and model == "se3posenet":
+            nn.init.normal_(network.transition.delta.out.weight, std=0.1)
     save_checkpoint(path, network, None, 0, config, mcfg)
     return path
 
@@ -653,7 +659,7 @@ def tiny_checkpoint(path, model: str):
 )
 def test_learned_loops_run_and_log(controller, space, pipelined, tmp_path):
     model = "se3net" if controller == "obs" else "se3posenet"
-    checkpoint = tiny_checkpoint(tmp_path / "model.pt", model)
+    checkpoint = tiny_checkpoint(tmp_path / "model.pt", model, moving=pipelined)
     config = ServoConfig(space=space)
     loop = ServoLoop(
         controller, checkpoint, config=config, log_path=tmp_path / "log.mcap", pipelined=pipelined
@@ -662,6 +668,7 @@ def test_learned_loops_run_and_log(controller, space, pipelined, tmp_path):
     result = loop.run(task, steps=4)
     loop.close()
     if pipelined:  # the same run in a loop of its own: the threads' timing changes nothing
+        assert np.abs(result.errors_deg[-1] - result.errors_deg[0]).max() > 0.1  # it moved
         again = ServoLoop(controller, checkpoint, config=config, pipelined=True).run(task, 4)
         np.testing.assert_array_equal(again.errors_deg, result.errors_deg)
     assert result.errors_deg.shape == (5, 7) and np.all(np.isfinite(result.errors_deg))

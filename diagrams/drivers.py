@@ -6,7 +6,9 @@ import logging
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Diagram, DiagramBuilder, DiscreteStateIndex, LeafSystem
+from pydrake.systems.primitives import MatrixGain
 
 log = logging.getLogger(__name__)
 
@@ -25,7 +27,8 @@ class JointVelocityDriver(LeafSystem):
       input  velocity_command (n_commanded) — unconnected means "hold".
       output desired_state_<model instance> ([q_d; v_d] for that instance's actuators),
              one per model instance with actuators, ready for the plant's
-             desired_state input; commanded_position, commanded_velocity (n_commanded).
+             desired_state input (state outputs: the plant reads them without a Python
+             call); commanded_position, commanded_velocity (n_commanded).
     """
 
     def __init__(
@@ -55,29 +58,30 @@ class JointVelocityDriver(LeafSystem):
         initial = np.clip(np.asarray(initial_positions, float), self._lower, self._upper)
         self._warned_non_finite = False
 
-        n, m = self._num_actuated, len(self._commanded)
+        m = len(self._commanded)
         self._command = self.DeclareVectorInputPort("velocity_command", m)
-        # State: [position targets (n); applied velocities (n)].
-        self._state = self.DeclareDiscreteState(np.concatenate([initial, np.zeros(n)]))
-        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._integrate)
+        # State: one group per model instance with actuators, [position targets; applied
+        # velocities] of its actuators (rows of the actuator list), which is the plant's
+        # desired state for that instance: its port is a state output, no Python per step.
+        self._groups: list[tuple[np.ndarray, DiscreteStateIndex]] = []
         for instance in sorted({a.model_instance() for a in actuators}, key=int):
-            rows = [k for k, a in enumerate(actuators) if a.model_instance() == instance]
-            self.DeclareVectorOutputPort(
-                f"desired_state_{plant.GetModelInstanceName(instance)}",
-                2 * len(rows),
-                lambda context, output, rows=rows: self._calc_desired_state(context, output, rows),
-                prerequisites_of_calc={self.xd_ticket()},
+            rows = np.array([k for k, a in enumerate(actuators) if a.model_instance() == instance])
+            group = self.DeclareDiscreteState(np.concatenate([initial[rows], np.zeros(len(rows))]))
+            self._groups.append((rows, group))
+            self.DeclareStateOutputPort(
+                f"desired_state_{plant.GetModelInstanceName(instance)}", group
             )
+        self.DeclarePeriodicDiscreteUpdateEvent(control_period, 0.0, self._integrate)
         self.DeclareVectorOutputPort(
             "commanded_position",
             m,
-            lambda c, o: o.SetFromVector(self._targets(c)[self._commanded]),
+            lambda c, o: o.SetFromVector(self._state(c)[0][self._commanded]),
             prerequisites_of_calc={self.xd_ticket()},
         )
         self.DeclareVectorOutputPort(
             "commanded_velocity",
             m,
-            lambda c, o: o.SetFromVector(self._velocities(c)[self._commanded]),
+            lambda c, o: o.SetFromVector(self._state(c)[1][self._commanded]),
             prerequisites_of_calc={self.xd_ticket()},
         )
 
@@ -89,24 +93,29 @@ class JointVelocityDriver(LeafSystem):
     def joint_upper_limits(self) -> np.ndarray:
         return self._upper[self._commanded].copy()
 
-    def _targets(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._state).value()[: self._num_actuated]
+    def _state(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """(position targets, applied velocities) of every actuator, in actuator order."""
+        targets, velocities = np.empty(self._num_actuated), np.empty(self._num_actuated)
+        for rows, group in self._groups:
+            value = context.get_discrete_state(group).value()
+            targets[rows], velocities[rows] = value[: len(rows)], value[len(rows) :]
+        return targets, velocities
 
-    def _velocities(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._state).value()[self._num_actuated :]
+    def _write(self, discrete_state, targets: np.ndarray, velocities: np.ndarray) -> None:
+        for rows, group in self._groups:
+            discrete_state.get_mutable_vector(group).SetFromVector(
+                np.concatenate([targets[rows], velocities[rows]])
+            )
 
     def set_commanded_positions(self, context, positions: np.ndarray) -> None:
         """Resets the targets of the commanded joints (clamped to their limits)."""
-        state = context.get_mutable_discrete_state(self._state)
-        value = state.value().copy()
+        targets = self._state(context)[0]
         rows = self._commanded
-        value[rows] = np.clip(positions, self._lower[rows], self._upper[rows])
-        value[self._num_actuated :] = 0.0
-        state.set_value(value)
+        targets[rows] = np.clip(positions, self._lower[rows], self._upper[rows])
+        self._write(context.get_mutable_discrete_state(), targets, np.zeros(self._num_actuated))
 
     def _integrate(self, context, discrete_state):
-        n = self._num_actuated
-        value = context.get_discrete_state(self._state).value().copy()
+        targets = self._state(context)[0]
         command = np.zeros(len(self._commanded))
         if self._command.HasValue(context):
             command = np.array(self._command.Eval(context), dtype=float)
@@ -117,45 +126,29 @@ class JointVelocityDriver(LeafSystem):
                 command = np.where(np.isfinite(command), command, 0.0)
         command = np.clip(command, -self._max_velocity, self._max_velocity)
         rows = self._commanded
-        previous = value[rows]
-        value[rows] = np.clip(
+        previous = targets[rows]
+        targets[rows] = np.clip(
             previous + self._period * command, self._lower[rows], self._upper[rows]
         )
-        value[n:] = 0.0
-        value[n + rows] = (value[rows] - previous) / self._period
-        discrete_state.get_mutable_vector(self._state).SetFromVector(value)
-
-    def _calc_desired_state(self, context, output: BasicVector, rows: list[int]):
-        output.SetFromVector(
-            np.concatenate([self._targets(context)[rows], self._velocities(context)[rows]])
-        )
+        velocities = np.zeros(self._num_actuated)
+        velocities[rows] = (targets[rows] - previous) / self._period
+        self._write(discrete_state, targets, velocities)
 
 
-class GravityCompensation(LeafSystem):
+def gravity_compensation(plant: MultibodyPlant) -> Diagram:
     """Feed-forward actuation that cancels gravity on every actuated joint, as the real
-    robots' controllers do: u = -Bᵀ τ_g(q) (N·m or N), from the plant's own model.
+    robots' controllers do: u = -Bᵀ τ_g(q) (N·m or N), from the plant's own model, in
+    Drake's own systems (InverseDynamics in gravity-compensation mode, then Bᵀ): no
+    Python runs at the plant's steps.
 
     Ports: input `state` (plant [q; v]); output `actuation` (num_actuators), for the
     plant's actuation input (added to the PD actuators' output before effort limits)."""
-
-    def __init__(self, plant: MultibodyPlant):
-        super().__init__()
-        self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
-        self._B_transpose = plant.MakeActuationMatrix().T
-        self._nq = plant.num_positions()
-        self._state = self.DeclareVectorInputPort(
-            "state", plant.num_positions() + plant.num_velocities()
-        )
-        self.DeclareVectorOutputPort(
-            "actuation",
-            plant.num_actuators(),
-            self._calc_actuation,
-            prerequisites_of_calc={self._state.ticket()},
-        )
-
-    def _calc_actuation(self, context, output: BasicVector):
-        q = self._state.Eval(context)[: self._nq]
-        self._plant.SetPositions(self._plant_context, q)
-        gravity = self._plant.CalcGravityGeneralizedForces(self._plant_context)
-        output.SetFromVector(-self._B_transpose @ gravity)
+    builder = DiagramBuilder()
+    inverse = builder.AddSystem(
+        InverseDynamics(plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation)
+    )
+    selection = builder.AddSystem(MatrixGain(plant.MakeActuationMatrix().T))
+    builder.Connect(inverse.get_output_port_generalized_force(), selection.get_input_port())
+    builder.ExportInput(inverse.get_input_port_estimated_state(), "state")
+    builder.ExportOutput(selection.get_output_port(), "actuation")
+    return builder.Build()

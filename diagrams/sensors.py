@@ -8,13 +8,14 @@ convention of Drake's CameraInfo, so its ray is ((u + 0.5 - cx) / fx, (v + 0.5 -
 
 from __future__ import annotations
 
+import copy
 import functools
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import RenderLabel
 from pydrake.systems.framework import LeafSystem
-from pydrake.systems.sensors import CameraInfo, ImageDepth32F, ImageLabel16I
+from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F, ImageLabel16I
 
 # Drake reserves the largest RenderLabel values (empty, do-not-render, don't-care,
 # unspecified); every label at or above the smallest of them is background.
@@ -45,6 +46,29 @@ def noisy_depth(depth: np.ndarray, kind: str, rng: np.random.Generator) -> np.nd
     return np.where(valid, np.maximum(np.where(valid, depth, 0.0) + noise, 1e-3), depth).astype(
         np.float32
     )
+
+
+def subsampled_center(center: float, stride: int) -> float:
+    """The principal point (pixels) of an image of every `stride`-th pixel of one with the
+    principal point `center`: its pixel j is pixel stride·j, centred at stride·j + 0.5."""
+    return (center - 0.5) / stride + 0.5
+
+
+def subsampled_camera(config: CameraConfig, stride: int) -> CameraConfig:
+    """The camera that renders every `stride`-th pixel of `config`'s image directly: 1/stride
+    of its width, height and focal lengths, the same pose and clipping. Each of its pixels
+    sees the ray of the pixel it replaces, so its cloud equals `config`'s subsampled (the
+    renderer's edge pixels aside) at a fraction of the rendering time."""
+    if stride < 1 or config.width % stride or config.height % stride:
+        raise ValueError(
+            f"stride {stride} does not divide the {config.width}x{config.height} camera evenly"
+        )
+    small = copy.copy(config)
+    small.width, small.height = config.width // stride, config.height // stride
+    small.focal = CameraConfig.FocalLength(x=config.focal_x() / stride, y=config.focal_y() / stride)
+    cx, cy = config.principal_point()
+    small.center_x, small.center_y = subsampled_center(cx, stride), subsampled_center(cy, stride)
+    return small
 
 
 def pixel_rays(info: CameraInfo) -> np.ndarray:

@@ -57,7 +57,7 @@ from pydrake.systems.primitives import MatrixGain
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pydrake.systems.sensors import CameraConfig, CameraInfo, PixelType, RgbdSensor
 
-from diagrams.drivers import GravityCompensation, JointVelocityDriver
+from diagrams.drivers import JointVelocityDriver, gravity_compensation
 from diagrams.model_assets import make_parser, to_realistic
 from diagrams.scenarios import Scenario, ScenarioError
 from diagrams.sensors import LinkLabelImage, OrganizedPointCloud
@@ -197,7 +197,7 @@ def add_joint_velocity_driver(
             plant.get_desired_state_input_port(instance_i),
         )
     if scenario.gravity_compensation:
-        compensation = builder.AddSystem(GravityCompensation(plant))
+        compensation = builder.AddSystem(gravity_compensation(plant))
         compensation.set_name("gravity_compensation")
         builder.Connect(plant.get_state_output_port(), compensation.get_input_port())
         builder.Connect(compensation.get_output_port(), plant.get_actuation_input_port())

@@ -29,7 +29,7 @@ from pydrake.systems.sensors import CameraInfo
 
 from diagrams.data_format import DatasetError, depth_from_storage, read_meta, read_shard
 from diagrams.ground_truth import rigid_flow, visibility
-from diagrams.sensors import DEPTH_NOISE, depth_to_organized_cloud, noisy_depth
+from diagrams.sensors import DEPTH_NOISE, depth_to_organized_cloud, noisy_depth, subsampled_center
 
 ASSOCIATION_NOISE = {"9x9": (9, 0.10), "15x15": (15, 0.20)}
 """Thesis Table 2.3: re-associate within an m x m window if depths differ by <= gate (m)."""
@@ -80,10 +80,8 @@ class FlowPairs(torch.utils.data.Dataset):
         """The intrinsics of the served (subsampled) images, Drake's pixel convention."""
         s, i = self.stride, self.meta.intrinsics
         h, w = self.resolution
-        # the served pixel j is stored pixel s·j, centred at s·j + 0.5
-        return CameraInfo(
-            w, h, i["fx"] / s, i["fy"] / s, (i["cx"] - 0.5) / s + 0.5, (i["cy"] - 0.5) / s + 0.5
-        )
+        center_x, center_y = subsampled_center(i["cx"], s), subsampled_center(i["cy"], s)
+        return CameraInfo(w, h, i["fx"] / s, i["fy"] / s, center_x, center_y)
 
     def __len__(self) -> int:
         return len(self.index)

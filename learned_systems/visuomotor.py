@@ -39,7 +39,7 @@ from diagrams.ground_truth import add_goal_association, label_bodies
 from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud, json_stream
 from diagrams.model_assets import MODELS_DIR
 from diagrams.scenarios import Scenario, load_scenario, with_model
-from diagrams.sensors import DepthNoise, OrganizedPointCloud
+from diagrams.sensors import DepthNoise, OrganizedPointCloud, subsampled_camera
 from diagrams.station import make_station, moved_camera_pose
 from diagrams.tasks import JointGoalError
 from learned_systems.servo import ServoConfig, linear_predictor, servo_command
@@ -372,6 +372,10 @@ class ServoLoop:
     the simulator steps and renders the next, and the controller acts on it one control
     period late (`systems.OnePeriodLate`): the encoder for gn and bp, Algorithm 1's
     control law (its decoding of every control) for obs.
+    `render_at_model_size` (gn, bp, obs): the camera renders at the network's input size
+    (`subsampled_camera`), not at its own to be subsampled: the same rays, one pixel in
+    stride² rendered. False renders the scenario's camera as it is (the README's servo
+    tables measured before 2026-12-22 11:00).
     """
 
     def __init__(
@@ -387,6 +391,7 @@ class ServoLoop:
         log_path: str | Path | None = None,
         log_image_period: float = 1 / 30,
         pipelined: bool = False,
+        render_at_model_size: bool = True,
     ):
         if controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, not {controller!r}")
@@ -405,6 +410,10 @@ class ServoLoop:
         if isinstance(scenario, str) and loaded is not None:
             base.visual_variant = data_visual_variant(loaded.get("data_generator"))
         self.scenario = perturbed_scenario(base, self.perturbation)
+        if render_at_model_size and loaded is not None:
+            camera = self.scenario.cameras[CAMERA]
+            stride = self._stride(loaded, (camera.height, camera.width))
+            self.scenario.cameras[CAMERA] = subsampled_camera(camera, stride)
         config = config or ServoConfig()
         self.config = dc.replace(
             config,

@@ -142,8 +142,8 @@ def servo_rates(
     perception + control is the time the simulator waited for them. With a network
     `resolution` (h, w), the SE3-Pose-Net is untrained too, of the shipped size
     (`cpu_servo`, with its mask stride unless `mask_stride` says another; the SE3-Net's
-    masks stay at its input size), and both networks see the 320×240 cloud subsampled to
-    (h, w)."""
+    masks stay at its input size). The loops' camera renders at the networks' input size
+    (`ServoLoop(render_at_model_size=True)`: the 320×240 camera's rays at (h, w))."""
     import dataclasses as dc
 
     import torch
@@ -468,7 +468,8 @@ def ivg_section(args) -> None:
 def servo_section(args) -> None:
     rounds = args.servo_rounds
     print(
-        f"visuomotor loop, Baxter, 320x240 camera, {args.servo_steps} control steps of 1/30 s, "
+        f"visuomotor loop, Baxter, the 320x240 camera rendered at the networks' input size, "
+        f"{args.servo_steps} control steps of 1/30 s, "
         f"median (min-max) of {rounds} interleaved rounds"
     )
     with tempfile.TemporaryDirectory() as work:

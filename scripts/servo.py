@@ -157,6 +157,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         "the next is rendered, and act on it one control period late (the oracle, which has "
         "no network, runs as it is)",
     )
+    parser.add_argument(
+        "--render-full-size",
+        action="store_true",
+        help="render the camera at its own 320x240 and subsample the cloud to the network's "
+        "input, as the README's servo tables measured before 2026-12-22 11:00 did (default: "
+        "render at the network's input size, the same rays)",
+    )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
     args = parser.parse_args(argv)
@@ -334,6 +341,7 @@ def main(argv=None) -> int:
                 log_path=log_path,
                 log_image_period=image_period,
                 pipelined=args.pipelined and controller != "oracle",
+                render_at_model_size=not args.render_full_size,
             )
         except (CheckpointError, ValueError) as error:
             print(f"error: {error}", file=sys.stderr)

@@ -9,7 +9,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.drivers import GravityCompensation
+from diagrams.drivers import gravity_compensation
 from diagrams.meshcat_tools import save_recording, start_meshcat
 from diagrams.motions import SinusoidalJointVelocity
 from diagrams.scenarios import load_scenario
@@ -61,7 +61,7 @@ def test_sinusoid_integrates_to_the_position_sinusoid():
 def test_gravity_compensation_cancels_gravity_on_actuated_joints():
     builder = DiagramBuilder()
     plant, _ = add_plant(builder, load_scenario("baxter"))
-    compensation = GravityCompensation(plant)
+    compensation = gravity_compensation(plant)
     plant_context = plant.CreateDefaultContext()
     comp_context = compensation.CreateDefaultContext()
     compensation.get_input_port().FixValue(

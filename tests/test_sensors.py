@@ -13,8 +13,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F
 
 from diagrams.scenarios import load_scenario
-from diagrams.sensors import DepthNoise, depth_to_organized_cloud, pixel_rays
-from diagrams.station import add_rgbd_camera, camera_info, link_label_table
+from diagrams.sensors import DepthNoise, depth_to_organized_cloud, pixel_rays, subsampled_camera
+from diagrams.station import add_rgbd_camera, camera_info, link_label_table, make_station
 
 
 @pytest.fixture(scope="module")
@@ -142,6 +142,29 @@ def test_pixel_centres_follow_the_renderer():
     rendered = np.isfinite(depth)
     assert expected.sum() > 600
     assert (expected != rendered).sum() <= 0.02 * expected.sum()
+
+
+def test_a_subsampled_camera_renders_the_subsampled_cloud(baxter_images):
+    """Every pixel of the camera at stride 2 sees the ray of the full camera's pixel it
+    replaces (exactly), so its rendered cloud is the full one subsampled, edge pixels aside."""
+    scenario = load_scenario("baxter")
+    full = scenario.cameras["camera0"]
+    small = subsampled_camera(full, 2)
+    assert (small.width, small.height) == (full.width // 2, full.height // 2)
+    np.testing.assert_allclose(
+        pixel_rays(camera_info(small)), pixel_rays(camera_info(full))[:, ::2, ::2], atol=1e-12
+    )
+    scenario.cameras["camera0"] = small
+    station = make_station(scenario)
+    cloud = station.GetOutputPort("camera0.point_cloud").Eval(station.CreateDefaultContext())
+    expected = baxter_images["cloud"][:, ::2, ::2]
+    assert cloud.shape == expected.shape
+    differs = np.abs(cloud - expected).max(axis=0) > 1e-3  # m
+    assert (expected[2] > 0).mean() > 0.5
+    assert differs.mean() < 0.005
+    for stride in (0, 3):
+        with pytest.raises(ValueError, match="does not divide"):
+            subsampled_camera(full, stride)
 
 
 def test_depth_noise_has_the_thesis_statistics_and_keeps_invalid_pixels():

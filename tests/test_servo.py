@@ -693,6 +693,23 @@ def test_learned_loops_run_and_log(controller, space, pipelined, tmp_path):
         assert last["space"] == space and len(last["current"]) == len(last["target"]) == size
 
 
+def test_the_loop_renders_at_its_models_input_size(tmp_path):
+    """The camera renders the 60×80 cloud the model sees, not 240×320 to subsample: the
+    same rays, so the same cloud (edge pixels aside) and nearly the same poses."""
+    checkpoint = tiny_checkpoint(tmp_path / "model.pt", "se3posenet")
+    (task,) = benchmark_tasks(1, seed=0)
+    estimates = []
+    for at_model_size, shape, stride in [(True, (3, 60, 80), 1), (False, (3, 240, 320), 4)]:
+        loop = ServoLoop("gn", checkpoint, render_at_model_size=at_model_size)
+        context = loop._cloud_system.GetMyContextFromRoot(loop.simulator.get_context())
+        assert loop._cloud.Eval(context).shape == shape and loop.encoder.stride == stride
+        estimates.append(loop.encode_at(task.goal))
+    small, subsampled = (e.cloud for e in estimates)
+    assert small.shape == subsampled.shape == (3, 60, 80)
+    assert (np.abs(small - subsampled).max(axis=0) > 1e-3).mean() < 0.01
+    np.testing.assert_allclose(estimates[0].poses, estimates[1].poses, atol=2e-3)
+
+
 def test_the_loop_renders_the_world_its_model_was_trained_on(tmp_path):
     network = make_model("se3posenet", ModelConfig(width=4, fc_width=16))
     config = TrainConfig(model="se3posenet", resolution=(60, 80), width=4, fc_width=16)

@@ -323,7 +323,9 @@ def json_stream(topic: str, source: OutputPort, title: str, encode, period: floa
 
 class McapLogger(LeafSystem):
     """Writes its streams into an McapFile at their periods (periodic publish events), and
-    flushes the file every `flush_period` seconds of simulation time.
+    flushes the file every `flush_period` seconds of simulation time. Messages are stamped
+    with the simulation time plus `time_offset` (s, 0 by default), which a runner that
+    restarts the clock for each run sets so that the log's times keep increasing.
 
     One input port per source, named `<topic>` (or `<topic>[k]` for multi-source streams).
     """
@@ -333,6 +335,7 @@ class McapLogger(LeafSystem):
         self._log = log
         self._flush_period = flush_period
         self._last_flush = 0.0
+        self.time_offset = 0.0
         self.set_name("mcap_logger")
         self.streams = streams
         self._ports: list[list] = []
@@ -363,7 +366,7 @@ class McapLogger(LeafSystem):
         return self._log
 
     def _publish(self, context, indices: list[int]):
-        t = context.get_time()
+        t = context.get_time() + self.time_offset
         t_ns = round(t * 1e9)
         for i in indices:
             values = [port.Eval(context) for port in self._ports[i]]

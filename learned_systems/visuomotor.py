@@ -2,7 +2,8 @@
 
 `ServoLoop` builds one diagram — station → camera → point cloud → encoder → controller →
 velocity command, with the MCAP logger and Meshcat optional — and runs servo tasks in it,
-one after another (simulated time runs on; each task resets the arm and the target):
+one after another (each task starts at t = 0 with the arm and the target reset, so that
+its result does not depend on the tasks before it; the MCAP log's times run on):
 
   gn, bp   Algorithm 2 with a trained SE3-Pose-Net (Gauss-Newton or backprop direction),
            in its pose space or, with `ServoConfig.space = "centroids"`, in the space of
@@ -455,11 +456,12 @@ class ServoLoop:
         self.diagram.set_name(f"servo_{controller}")
         if self.logger is not None:
             self.logger.record_diagram(self.diagram)
-        self.simulator = Simulator(self.diagram)
-        self.simulator.Initialize()
+        self.simulator = Simulator(self.diagram)  # initialized by each run
         self._target_context = self.diagram.CreateDefaultContext()
         self._hold = self.plant.GetDefaultPositions()
         self.arm_joints = [self.plant.GetJointByName(name) for name in joints]
+        self._log_time = 0.0
+        """s: where the next run's log times start (the last run's end, plus a period)."""
         self._camera_moved = self.perturbation.camera_before_targets
         if self._camera_moved:
             for context in (self.simulator.get_mutable_context(), self._target_context):
@@ -690,6 +692,12 @@ class ServoLoop:
         if start.shape != (len(self.arm_joints),) or goal.shape != start.shape:
             raise ValueError(f"start and goal must hold {len(self.arm_joints)} joint positions")
         context = self.simulator.get_mutable_context()
+        # Every run starts at t = 0, so that its result does not depend on the runs
+        # before it (the control and physics events' phases, the depth noise's seeds);
+        # the log's times go on from the last run's.
+        context.SetTime(0.0)
+        if self.logger is not None:
+            self.logger.time_offset = self._log_time
         self._set_target(context, goal)
         if not self._camera_moved:  # once, after the first targets were seen
             self._move_camera(context)
@@ -704,6 +712,7 @@ class ServoLoop:
         if isinstance(self.encoder, PoseEncoderSystem):
             self.encoder.reset()
         self.simulator.set_target_realtime_rate(realtime)
+        self.simulator.Initialize()
         error_port = self.joint_error.get_output_port()
         residual_port = self.servo.GetOutputPort("residual_norm")
         commanded_port = self.station.GetOutputPort(f"{self.station.robot_name}.commanded_position")
@@ -712,17 +721,18 @@ class ServoLoop:
         compute_before = sum(s.update_seconds for s in systems)
         faults_before = self.servo.faults
         association_before = self.servo.association_seconds
-        t0, period = context.get_time(), self.config.period
+        period = self.config.period
         wall = time.perf_counter()
         for i in range(steps + 1):
             if i:
-                self.simulator.AdvanceTo(t0 + i * period)
+                self.simulator.AdvanceTo(i * period)
             errors.append(np.array(error_port.Eval(self.joint_error.GetMyContextFromRoot(context))))
             residuals.append(float(residual_port.Eval(self.servo.GetMyContextFromRoot(context))[0]))
             commanded.append(
                 np.array(commanded_port.Eval(self.station.GetMyContextFromRoot(context)))
             )
         wall = time.perf_counter() - wall
+        self._log_time += (steps + 1) * period
         return ServoResult(
             task,
             np.array(errors),

@@ -693,6 +693,26 @@ def test_learned_loops_run_and_log(controller, space, pipelined, tmp_path):
         assert last["space"] == space and len(last["current"]) == len(last["target"]) == size
 
 
+@pytest.mark.parametrize("controller", ["oracle", "gn"])
+def test_a_task_runs_as_in_a_fresh_loop_whatever_ran_before(controller, tmp_path):
+    """Each run starts at t = 0: the second task of a loop ends exactly where a fresh
+    loop's run of it ends, and the loop's log times keep increasing from run to run."""
+    checkpoint = None
+    if controller == "gn":
+        checkpoint = tiny_checkpoint(tmp_path / "model.pt", "se3posenet", moving=True)
+    config = ServoConfig(space="centroids")
+    first, second = benchmark_tasks(2, seed=0)
+    loop = ServoLoop(controller, checkpoint, config=config, log_path=tmp_path / "log.mcap")
+    loop.run(first, 4)
+    after = loop.run(second, 4)
+    loop.close()
+    fresh = ServoLoop(controller, checkpoint, config=config).run(second, 4)
+    assert np.abs(fresh.errors_deg[-1] - fresh.errors_deg[0]).max() > 0.1  # it moved
+    np.testing.assert_array_equal(after.errors_deg, fresh.errors_deg)
+    times = [t for t, _ in LogReader(tmp_path / "log.mcap").messages("/servo/joint_error")]
+    assert len(times) == 10 and np.all(np.diff(times) > 0)
+
+
 def test_the_loop_renders_at_its_models_input_size(tmp_path):
     """The camera renders the 60×80 cloud the model sees, not 240×320 to subsample: the
     same rays, so the same cloud (edge pixels aside) and nearly the same poses."""

@@ -117,13 +117,22 @@ def training_loss(
     consistency_weight: float = 10.0,
     mask_weight: float = 0.0,
     flow_balance: str = "points",
+    grid_stride: int = 1,
 ) -> dict:
     """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only) + mask_weight · `mask_label_loss`
     (models with masks; batch["labels"] needed when mask_weight > 0); L_x is
     `normalized_3d_loss` ("points", the thesis's) or `pair_balanced_3d_loss` ("pairs").
-    Returns the terms and the total."""
-    valid = batch["cloud"][:, 2] > 0
-    terms = {"flow_loss": FLOW_BALANCES[flow_balance](out["flow"], batch["flow"], valid)}
+    `grid_stride` s: L_x and the mask loss on every s-th pixel only (a folded model's,
+    `ModelConfig.input_fold`: the points its masks' grid keeps, which the centroid space
+    reads, `servo.at_masks`). Returns the terms and the total."""
+
+    def pick(image: torch.Tensor) -> torch.Tensor:
+        return image if grid_stride == 1 else image[..., ::grid_stride, ::grid_stride]
+
+    valid = pick(batch["cloud"][:, 2] > 0)
+    terms = {
+        "flow_loss": FLOW_BALANCES[flow_balance](pick(out["flow"]), pick(batch["flow"]), valid)
+    }
     total = terms["flow_loss"]
     if "encoded_next_poses" in out:
         terms["pose_loss"] = pose_consistency_loss(
@@ -131,7 +140,9 @@ def training_loss(
         )
         total = total + consistency_weight * terms["pose_loss"]
     if mask_weight > 0:
-        terms["mask_loss"] = mask_label_loss(out["masks"], batch["labels"].long(), valid)
+        terms["mask_loss"] = mask_label_loss(
+            pick(out["masks"]), pick(batch["labels"]).long(), valid
+        )
         total = total + mask_weight * terms["mask_loss"]
     terms["loss"] = total
     return terms

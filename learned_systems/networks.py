@@ -46,12 +46,24 @@ class ModelConfig:
     centroid space keeps them coarse, `servo.at_masks`). At 2 the decoder's last, costliest
     stage goes: 3.8 against 8.1 ms at 120x160 (one thread; README, "Visuomotor control":
     such a model did not servo). 1: the thesis's full-resolution masks."""
+    input_fold: int = 1
+    """The encoder first folds each input_fold × input_fold block of the cloud's pixels into
+    channels (`ConvEncoder`), so that its conv stages, and the masks, run at 1/input_fold
+    of the input's height and width while every pixel still reaches the network: with 4,
+    a 240x320 cloud costs about what a 60x80 one costs unfolded (10.4 against 7.4 ms for
+    width 12, one thread, 20.6 at 120x160). Masks are decoded on that grid, further
+    coarsened by `mask_stride` (`mask_grid_stride`)."""
     sharpening: bool = True
     gamma_every: int = 500  # iterations per +1 on the sharpening exponent γ
     gamma_max: float = 100.0
     sigma_every: int = 1000  # iterations per +0.01 on the mask noise σ
     sigma_step: float = 0.01
     sigma_max: float = 0.1
+
+    @property
+    def mask_grid_stride(self) -> int:
+        """Input pixels per mask pixel along each axis: input_fold · mask_stride."""
+        return self.input_fold * self.mask_stride
 
 
 class WeightSharpener(nn.Module):
@@ -117,17 +129,34 @@ def max_pool_2x2(x: torch.Tensor) -> torch.Tensor:
 
 
 class ConvEncoder(nn.Module):
-    """5 conv + max-pool stages; returns every stage's features (for skip-adds)."""
+    """5 conv + max-pool stages; returns every stage's features (for skip-adds). With
+    `fold` f > 1 the input (B, cin, H, W) is first folded into (B, cin·f², H/f, W/f)
+    (`F.pixel_unshuffle`: channel c·f² + i·f + j holds pixel (f·y + i, f·x + j) of channel
+    c), so the stages run on the coarser `grid`."""
 
-    def __init__(self, cin: int, width: int):
+    def __init__(self, cin: int, width: int, fold: int = 1):
         super().__init__()
+        if fold < 1:
+            raise ValueError(f"fold must be 1 or more, not {fold}")
+        self.fold = fold
         self.channels = [width * m for m in (1, 2, 4, 8, 8)]
-        sizes = [cin] + self.channels
+        sizes = [cin * fold * fold] + self.channels
         self.stages = nn.ModuleList(
             conv_block(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True)
         )
 
+    def grid(self, size) -> tuple[int, int]:
+        """The (h, w) the stages start at for an (H, W) input; ValueError unless the fold
+        divides both."""
+        h, w = size
+        if h % self.fold or w % self.fold:
+            raise ValueError(f"a {h}x{w} input does not fold by {self.fold}: both must divide")
+        return h // self.fold, w // self.fold
+
     def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
+        if self.fold > 1:
+            self.grid(x.shape[-2:])
+            x = F.pixel_unshuffle(x, self.fold)
         features = []
         for stage in self.stages:
             x = max_pool_2x2(stage(x))
@@ -179,8 +208,8 @@ def decoded_masks(
     upsample: bool = True,
 ) -> torch.Tensor:
     """Masks (B, K, H, W) at `size` (H, W) from a mask decoder's logits (B, K, h, w):
-    sharpened (or, without sharpening, a softmax), then, when the decoder stopped short
-    (`ModelConfig.mask_stride`) and `upsample`, nearest-upsampled to `size`."""
+    sharpened (or, without sharpening, a softmax), then, when they are coarser
+    (`ModelConfig.mask_grid_stride`) and `upsample`, nearest-upsampled to `size`."""
     masks = sharpener.masks(logits) if config.sharpening else logits.softmax(1)
     if upsample and masks.shape[-2:] != tuple(size):
         masks = F.interpolate(masks, size=tuple(size), mode="nearest")
@@ -265,7 +294,7 @@ class SE3Net(nn.Module):
     def __init__(self, config: ModelConfig, use_joints: bool = False):
         super().__init__()
         self.config, self.use_joints = config, use_joints
-        self.encoder = ConvEncoder(3, config.width)
+        self.encoder = ConvEncoder(3, config.width, config.input_fold)
         self.control = control_encoder(config, use_joints)
         bottleneck = self.encoder.channels[-1]
         self.decoder = SkipDecoder(
@@ -292,7 +321,7 @@ class SE3Net(nn.Module):
         u = self.control(control)
         features = [f.expand(len(u), *f.shape[1:]) for f in features]
         cloud = cloud.expand(len(u), *cloud.shape[1:])
-        logits = self.decoder(features, cloud.shape[-2:], u)
+        logits = self.decoder(features, self.encoder.grid(cloud.shape[-2:]), u)
         masks = decoded_masks(logits, cloud.shape[-2:], self.config, self.sharpener)
         transforms = self.se3(torch.cat([pooled(features[-1]), u], dim=1))
         next_cloud = blend_transforms(cloud, masks, transforms)
@@ -306,7 +335,7 @@ class PoseEncoder(nn.Module):
     def __init__(self, config: ModelConfig, use_joints: bool = False, num_poses: int | None = None):
         super().__init__()
         self.config, self.use_joints = config, use_joints
-        self.encoder = ConvEncoder(3, config.width)
+        self.encoder = ConvEncoder(3, config.width, config.input_fold)
         self.decoder = SkipDecoder(
             self.encoder.channels, config.num_masks, stride=config.mask_stride
         )
@@ -343,11 +372,11 @@ class PoseEncoder(nn.Module):
     ) -> torch.Tensor:
         """The masks (B, K, H, W) of `forward` from `poses_alone`'s features of an (H, W)
         cloud; without `upsample`, at the decoder's own resolution (H, W divided by
-        `ModelConfig.mask_stride`, rounded up)."""
+        `ModelConfig.mask_grid_stride`, rounded up)."""
         return self._masks(features, size, upsample)
 
     def _masks(self, features: list[torch.Tensor], size, upsample: bool = True) -> torch.Tensor:
-        logits = self.decoder(features, size)
+        logits = self.decoder(features, self.encoder.grid(size))
         return decoded_masks(logits, size, self.config, self.sharpener, upsample)
 
     def _pose_head(self, features: list[torch.Tensor], joint_angles: torch.Tensor | None):
@@ -415,6 +444,11 @@ class FlowNet(nn.Module):
     def __init__(self, config: ModelConfig, use_joints: bool = False):
         super().__init__()
         self.config, self.use_joints = config, use_joints
+        if config.input_fold != 1:
+            raise ValueError(
+                f"the flow baseline predicts every pixel: input_fold must be 1, "
+                f"not {config.input_fold}"
+            )
         self.encoder = ConvEncoder(3, config.width)
         self.control = control_encoder(config, use_joints)
         self.decoder = SkipDecoder(self.encoder.channels, 3, config.fc_width // 2)

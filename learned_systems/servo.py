@@ -198,7 +198,7 @@ def pose_predictor(transition: torch.nn.Module, poses: torch.Tensor) -> Predicto
 
 def at_masks(cloud: torch.Tensor, masks: torch.Tensor) -> torch.Tensor:
     """The cloud (..., 3, H, W) at its masks' (..., K, h, w) resolution: itself, or, for
-    masks decoded at a stride s (`ModelConfig.mask_stride`; h = ceil(H / s)), every s-th
+    masks decoded at a stride s (`ModelConfig.mask_grid_stride`; h = ceil(H / s)), every s-th
     point. Not the masks upsampled: a 2×2 block's mask at an edge of the arm would weigh
     the background points behind it, a metre away, into the arm's centroids (the cloud's
     own subsampling, `systems.subsample`, keeps one real point per block)."""

@@ -67,7 +67,7 @@ MIN_VALID_FRACTION = 0.05
 class PoseEstimate:
     """What an encoder made of one frame. `poses` (K, 3, 4) and `cloud` (3, h, w, the
     subsampled input, camera frame, m) are None when not `ok`; `masks` (K, h, w, or the
-    decoder's coarser grid for a `ModelConfig.mask_stride` above 1) only come from an
+    decoder's coarser grid for a `ModelConfig.mask_grid_stride` above 1) only come from an
     encoder system built `with_masks`; `joint_positions` (rad) only from the oracle."""
 
     time: float = float("nan")
@@ -277,7 +277,7 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         if not estimate.ok:
             return no_masks
         if estimate.masks is not None:  # at the decoder's resolution: in blocks
-            stride = self.network.config.mask_stride
+            stride = self.network.config.mask_grid_stride
             if stride == 1:
                 return estimate.masks
             blocks = estimate.masks.repeat(stride, axis=1).repeat(stride, axis=2)

@@ -80,6 +80,9 @@ class TrainConfig:
     """SE3-Pose-Nets: the transition's deltas in each pose's frame (`ModelConfig`)."""
     mask_stride: int = 1
     """Masks decoded at 1/mask_stride of the input resolution (`ModelConfig`)."""
+    input_fold: int = 1
+    """The encoder folds input_fold × input_fold pixel blocks into channels first
+    (`ModelConfig.input_fold`)."""
     trained: str = "all"
     """The parameters trained (`TRAINED_PARTS`): "all", or "mask_decoder", the masks'
     decoder alone (SE3-Nets, SE3-Pose-Nets), everything else frozen with its BatchNorm
@@ -166,6 +169,7 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
         se3_kind=config.se3_kind,
         local_deltas=config.local_deltas,
         mask_stride=config.mask_stride,
+        input_fold=config.input_fold,
         gamma_every=max(1, round(500 * scale)),
         sigma_every=max(1, round(1000 * scale)),
     )
@@ -257,33 +261,44 @@ def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu
 
 
 def export_checkpoint(
-    source: str | Path, target: str | Path, mask_stride: int | None = None
+    source: str | Path,
+    target: str | Path,
+    mask_stride: int | None = None,
+    input_fold: int | None = None,
 ) -> Path:
     """Writes `source` without its optimizer state: a deployable, smaller checkpoint that
     loads as the original; a run resumed from it (a fine-tune) starts Adam afresh.
     `mask_stride`: the model rebuilt with that `ModelConfig.mask_stride`, keeping every
     weight it still has (a stride 2 drops the mask decoder's last stage; the 1x1 head
     keeps its weights when the channels match, as for the cpu presets' width): the start
-    of a fine-tune at that stride."""
+    of a fine-tune at that stride. `input_fold` f (from an unfolded source): the model
+    rebuilt to take clouds at f times its training resolution, folded
+    (`ModelConfig.input_fold`), its first conv reading only the pixel of each f × f
+    block that subsampling by f keeps (`fold_first_conv`): it computes on such a cloud
+    exactly what the source computed on the cloud subsampled, the start of a fine-tune
+    at full resolution that teaches it the other pixels."""
     model, checkpoint = load_checkpoint(source)
+    resolution = tuple(checkpoint["train_config"]["resolution"])
     changes = {} if mask_stride is None else {"mask_stride": mask_stride}
-    config = TrainConfig(
-        **{
-            **checkpoint["train_config"],
-            "resolution": tuple(checkpoint["train_config"]["resolution"]),
-            **changes,
-        }
-    )
+    if input_fold is not None:
+        if checkpoint["model_config"].get("input_fold", 1) != 1:
+            raise ValueError(f"{str(source)!r} is folded already; export an unfolded model")
+        changes["input_fold"] = input_fold
+        resolution = (resolution[0] * input_fold, resolution[1] * input_fold)
+    config = TrainConfig(**{**checkpoint["train_config"], "resolution": resolution, **changes})
     mcfg = ModelConfig(**{**checkpoint["model_config"], **changes})
     if changes:
         weights = model.state_dict()
         model = make_model(checkpoint["model_name"], mcfg)
         wanted = model.state_dict()
-        kept = {
-            name: value
-            for name, value in weights.items()
-            if name in wanted and wanted[name].shape == value.shape
-        }
+        kept = {}
+        for name, value in weights.items():
+            if name not in wanted:
+                continue
+            if wanted[name].shape == value.shape:
+                kept[name] = value
+            elif input_fold and name.endswith("stages.0.0.weight"):
+                kept[name] = fold_first_conv(value, input_fold)
         model.load_state_dict(kept, strict=False)
     save_checkpoint(
         Path(target),
@@ -295,6 +310,32 @@ def export_checkpoint(
         checkpoint.get("data_generator"),
     )
     return Path(target)
+
+
+def fold_first_conv(weight: torch.Tensor, fold: int) -> torch.Tensor:
+    """The weights (out, c·f², kh, kw) of a first conv on input folded by f
+    (`networks.ConvEncoder`) that compute from the pixel (0, 0) of each block, channel
+    c·f², what `weight` (out, c, kh, kw) computed from the input subsampled by f."""
+    out, channels = weight.shape[:2]
+    folded = weight.new_zeros(out, channels * fold * fold, *weight.shape[2:])
+    folded[:, :: fold * fold] = weight
+    return folded
+
+
+def check_architecture(checkpoint_path: Path, mcfg: ModelConfig) -> None:
+    """ValueError, naming the option to pass, when the checkpoint a run resumes from was
+    built with another input fold or mask stride than the run's `mcfg`."""
+    saved = read_tagged(
+        checkpoint_path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "flow-model checkpoint"
+    )["model_config"]
+    for field in ("input_fold", "mask_stride"):
+        if saved.get(field, 1) != getattr(mcfg, field):
+            raise ValueError(
+                f"{checkpoint_path} has {field} {saved.get(field, 1)}, this run "
+                f"{getattr(mcfg, field)}: resume it with --{field.replace('_', '-')} "
+                f"{saved.get(field, 1)}, or export it at the new value first "
+                "(training.export_checkpoint)"
+            )
 
 
 def batch_keys(config: TrainConfig) -> tuple[str, ...]:
@@ -406,6 +447,8 @@ def train(
     torch.manual_seed(config.seed)
     meta = read_meta(data_dir)
     mcfg = model_config(config, meta)
+    if resume and checkpoint_path.exists():
+        check_architecture(checkpoint_path, mcfg)
     (out / "config.json").write_text(
         json.dumps(
             {"train": dc.asdict(config), "model": dc.asdict(mcfg), "data": str(data_dir)}, indent=1
@@ -509,6 +552,7 @@ def train(
                 config.consistency_weight,
                 config.mask_supervision,
                 config.flow_balance,
+                mcfg.input_fold,
             )
             lr = learning_rate_at(config, iteration)
             if optimizer:

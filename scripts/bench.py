@@ -129,6 +129,7 @@ def servo_rates(
     rounds: int,
     resolution: tuple[int, int] | None = None,
     mask_stride: int | None = None,
+    input_fold: int = 1,
 ) -> dict[str, list[dict]]:
     """Per controller, one summary per round: the closed loop's control steps per wall
     second (physics included) and the perception + control milliseconds per step (render,
@@ -136,13 +137,15 @@ def servo_rates(
     each of `rounds` rounds, so a slow spell of the machine falls on all of them alike. gn,
     gn_centroids (the centroid space, which also decodes the masks every step) and bp use
     the shipped SE3-Pose-Net; obs an SE3-Net of the `cpu` size at the same input size with
-    untrained weights (the time does not depend on the weights), whose perception + control
+    untrained weights (the time does not depend on the weights), folding its input as the
+    SE3-Pose-Net does (`ModelConfig.input_fold`), whose perception + control
     includes the simulator's data association (`association_ms` of it); the `_pipelined`
     loops run their networks beside the simulator (`ServoLoop(pipelined=True)`), and their
     perception + control is the time the simulator waited for them. With a network
     `resolution` (h, w), the SE3-Pose-Net is untrained too, of the shipped size
-    (`cpu_servo`, with its mask stride unless `mask_stride` says another; the SE3-Net's
-    masks stay at its input size). The loops' camera renders at the networks' input size
+    (`cpu_servo`, with its mask stride unless `mask_stride` says another, and both
+    networks folding their input by `input_fold`; the SE3-Net's masks stay at its grid).
+    The loops' camera renders at the networks' input size
     (`ServoLoop(render_at_model_size=True)`: the 320×240 camera's rays at (h, w))."""
     import dataclasses as dc
 
@@ -170,11 +173,13 @@ def servo_rates(
         config = dc.replace(PRESETS[preset], model=model, resolution=size, **changes)
         network = model_config(config, meta)
         torch.manual_seed(0)
-        path = work / f"{model}_{preset}_untrained.pt"
+        path = work / f"{model}_{preset}_{size[0]}x{size[1]}_untrained.pt"
         save_checkpoint(path, make_model(model, network), None, 0, config, network)
         return path
 
-    se3net = untrained("se3net", "cpu")
+    if resolution is None:
+        input_fold = shipped["model_config"].get("input_fold", 1)
+    se3net = untrained("se3net", "cpu", input_fold=input_fold)
     pose_net = (
         SHIPPED_CHECKPOINT
         if resolution is None
@@ -182,6 +187,7 @@ def servo_rates(
             "se3posenet",
             "cpu_servo",
             mask_stride=mask_stride or shipped["model_config"].get("mask_stride", 1),
+            input_fold=input_fold,
         )
     )
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
@@ -403,6 +409,14 @@ def main() -> None:
         help="network input sizes timed with untrained networks, after the shipped model's own",
     )
     parser.add_argument(
+        "--servo-input-fold",
+        type=int,
+        default=1,
+        metavar="F",
+        help="the untrained networks' input fold at --servo-resolutions (ModelConfig.input_fold; "
+        "default 1: the thesis's networks, their first conv at the input size)",
+    )
+    parser.add_argument(
         "--servo-mask-stride",
         type=_mask_stride,
         default=None,
@@ -472,10 +486,17 @@ def servo_section(args) -> None:
         f"{args.servo_steps} control steps of 1/30 s, "
         f"median (min-max) of {rounds} interleaved rounds"
     )
+    from learned_systems.training import load_checkpoint
+    from learned_systems.visuomotor import SHIPPED_CHECKPOINT
+
+    shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
+    h, w = shipped["train_config"]["resolution"]
+    fold = shipped["model_config"].get("input_fold", 1)
+    size = f"{h}x{w}" + (f", folded by {fold}" if fold > 1 else "")
     with tempfile.TemporaryDirectory() as work:
         for threads in (1, 2):
             default = " (scripts/servo.py's default)" if threads == 1 else ""
-            print(f"with {threads} torch thread(s){default}, the shipped model's input size:")
+            print(f"with {threads} torch thread(s){default}, the shipped model's input ({size}):")
             servo_table(servo_rates(args.servo_steps, Path(work), threads, rounds))
         for resolution in args.servo_resolutions:
             h, w = resolution
@@ -484,12 +505,22 @@ def servo_section(args) -> None:
                 if args.servo_mask_stride is None
                 else f", the SE3-Pose-Net's masks at 1/{args.servo_mask_stride} of it"
             )
+            if args.servo_input_fold > 1:
+                stride += f", folded by {args.servo_input_fold}"
             print(
                 f"with 1 torch thread, untrained networks of the shipped sizes seeing the "
                 f"cloud at {h}x{w}{stride}:"
             )
             servo_table(
-                servo_rates(args.servo_steps, Path(work), 1, rounds, (h, w), args.servo_mask_stride)
+                servo_rates(
+                    args.servo_steps,
+                    Path(work),
+                    1,
+                    rounds,
+                    (h, w),
+                    args.servo_mask_stride,
+                    args.servo_input_fold,
+                )
             )
     print(
         "(targets: >= 30 Hz closed loop, >= 3x Algorithm 1's closed loop; the thesis's ~10 Hz "

@@ -78,6 +78,12 @@ def main(argv=None) -> int:
         "(a power of 2; default 1; see ModelConfig)",
     )
     parser.add_argument(
+        "--input-fold",
+        type=int,
+        help="fold N x N pixel blocks into channels before the first conv, so that the "
+        "network runs at 1/N of --resolution and sees every pixel (default 1; see ModelConfig)",
+    )
+    parser.add_argument(
         "--trained",
         choices=TRAINED_PARTS,
         help="the parameters trained: all (default), or the mask decoder alone, the rest "
@@ -106,6 +112,7 @@ def main(argv=None) -> int:
         "mask_supervision",
         "flow_balance",
         "mask_stride",
+        "input_fold",
         "trained",
     ):
         if getattr(args, name) is not None:

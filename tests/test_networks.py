@@ -133,6 +133,22 @@ def test_masks_at_a_stride_are_the_input_size_in_blocks_and_train_every_decoder_
             make_model(name, dc.replace(SMALL, mask_stride=stride))
 
 
+def test_a_fold_runs_the_network_on_the_coarser_grid_and_must_divide_the_input():
+    model = make_model("se3posenet", dc.replace(SMALL, input_fold=2, mask_stride=2))
+    assert model.config.mask_grid_stride == 4
+    batch = rigid_boxes()
+    features = model.encoder.encoder(batch["cloud"])
+    assert features[0].shape[-2:] == (4, 4)  # 16 / 2 folded, then pooled
+    masks = model(batch)["masks"]
+    assert masks.shape == (8, 3, 16, 16)
+    blocks = masks[..., ::4, ::4].repeat_interleave(4, -2).repeat_interleave(4, -1)
+    torch.testing.assert_close(masks, blocks)
+    with pytest.raises(ValueError, match="does not fold by 3"):
+        make_model("se3net", dc.replace(SMALL, input_fold=3))(batch)
+    with pytest.raises(ValueError, match="input_fold must be 1"):
+        make_model("flow", dc.replace(SMALL, input_fold=2))
+
+
 @pytest.fixture
 def one_torch_thread():
     """Runs a test on one torch thread: the tiny networks train faster on it (500 steps of
@@ -454,6 +470,59 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     assert rows[0].startswith("iteration,") and [r.split(",")[0] for r in rows[1:]] == ["16", "18"]
     with pytest.raises(FileExistsError, match="resume"):
         train(tiny_config(), tiny_data, straight, progress=False)
+
+
+@pytest.mark.parametrize("name", ["se3posenet", "se3net"])
+def test_a_folded_export_computes_on_the_full_cloud_what_its_source_did_subsampled(
+    name, tiny_data, tmp_path
+):
+    """`export_checkpoint(input_fold=2)` of a 60x80 model: at 120x160 its first conv reads
+    the pixel of each 2x2 block that subsampling keeps, so its outputs are the source's on
+    the subsampled cloud (masks in 2x2 blocks); a fine-tune at 120x160 then trains the
+    weights of the other pixels, which start at zero."""
+    run = tmp_path / "run"
+    train(tiny_config(model=name, iterations=2), tiny_data, run, progress=False)
+    source, _ = load_checkpoint(run / "checkpoints" / "last.pt")
+    tuned = tmp_path / "tuned" / "checkpoints" / "last.pt"
+    folded, checkpoint = load_checkpoint(
+        export_checkpoint(run / "checkpoints" / "last.pt", tuned, input_fold=2)
+    )
+    assert tuple(checkpoint["train_config"]["resolution"]) == (120, 160)
+    assert checkpoint["model_config"]["input_fold"] == 2
+    pairs = FlowPairs(tiny_data, "val", resolution=(120, 160))
+    keys = ("cloud", "control", "flow", "labels")
+    batch = {k: torch.stack([pairs[i][k] for i in range(3)]) for k in keys}
+    subsampled = {k: v[..., ::2, ::2] if v.ndim > 2 else v for k, v in batch.items()}
+    with torch.no_grad():
+        full = folded(batch)
+        small = source(subsampled)
+        # trained on its masks' grid, it starts where its source's training left off
+        torch.testing.assert_close(
+            training_loss(full, batch, mask_weight=0.1, grid_stride=2),
+            training_loss(small, subsampled, mask_weight=0.1),
+        )
+    assert full["masks"].shape == (3, 8, 120, 160)
+    torch.testing.assert_close(full["masks"][..., ::2, ::2], small["masks"], atol=1e-5, rtol=0)
+    torch.testing.assert_close(full["transforms"], small["transforms"], atol=1e-5, rtol=0)
+    torch.testing.assert_close(full["flow"][..., ::2, ::2], small["flow"], atol=1e-5, rtol=0)
+    with pytest.raises(ValueError, match="folded already"):
+        export_checkpoint(tuned, tmp_path / "twice.pt", input_fold=2)
+    with pytest.raises(ValueError, match="resume it with --input-fold 2"):
+        train(tiny_config(model=name, iterations=4, resolution=(120, 160)), tiny_data,
+              tuned.parent.parent, resume=True, progress=False)  # fmt: skip
+    with pytest.warns(UserWarning, match="no optimizer state"):
+        train(
+            tiny_config(model=name, iterations=4, resolution=(120, 160), input_fold=2),
+            tiny_data,
+            tuned.parent.parent,
+            resume=True,
+            progress=False,
+        )
+    first = [k for k in checkpoint["model_state"] if k.endswith("stages.0.0.weight")][0]
+    before = checkpoint["model_state"][first]
+    after = torch.load(tuned, weights_only=False)["model_state"][first]
+    others = [c for c in range(before.shape[1]) if c % 4]  # the pixels subsampling drops
+    assert not before[:, others].any() and after[:, others].abs().sum() > 0
 
 
 def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_tunes_its_masks(

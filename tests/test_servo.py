@@ -431,11 +431,12 @@ def test_pose_encoder_system_decodes_masks_only_when_asked():
     assert decoded.shape == (3, 8, 8) and not decoded.any()
 
 
-def test_pose_encoder_system_with_coarse_masks_gives_them_in_blocks():
-    """A decoder at stride 2: the estimate carries its masks on its own grid (for the
-    centroid space, `servo.at_masks`), the masks port the same masks in 2x2 blocks at the
-    network's input size (for the logger's per-point field)."""
-    config = ModelConfig(num_masks=3, width=4, fc_width=16, mask_stride=2)
+@pytest.mark.parametrize("coarse", [{"mask_stride": 2}, {"input_fold": 2}])
+def test_pose_encoder_system_with_coarse_masks_gives_them_in_blocks(coarse):
+    """A decoder at stride 2, or an input folded by 2: the estimate carries its masks on
+    their own grid (for the centroid space, `servo.at_masks`), the masks port the same
+    masks in 2x2 blocks at the network's input size (for the logger's per-point field)."""
+    config = ModelConfig(num_masks=3, width=4, fc_width=16, **coarse)
     network = make_model("se3posenet", config).encoder
     encoder = PoseEncoderSystem(network, (20, 24), 2, with_masks=True)
     context = encoder.CreateDefaultContext()
@@ -602,14 +603,20 @@ def test_oracle_servo_converges_from_25_degrees(oracle_loop):
     assert result.final_error_deg.max() < 0.1
 
 
-def test_shipped_se3posenet_brings_the_demo_task_home_in_the_centroid_space():
+@pytest.mark.parametrize(
+    "checkpoint",
+    [SHIPPED_CHECKPOINT, SHIPPED_CHECKPOINT.with_name("se3posenet_240x320_fold4_cpu.pt")],
+    ids=["shipped", "240x320_fold4"],
+)
+def test_shipped_se3posenet_brings_the_demo_task_home_in_the_centroid_space(checkpoint):
     """`make demo`'s task (benchmark task 0 in its data's joint box, 25° off on six joints):
-    the shipped checkpoint, from the depth image alone, ends every joint within the
-    benchmark's 2.5° (0.16° at most when shipped) without diverging."""
-    data = load_checkpoint(SHIPPED_CHECKPOINT)[1].get("data_generator")
+    the shipped checkpoint (and the 240×320 one, whose camera then renders at 240×320),
+    from the depth image alone, ends every joint within the benchmark's 2.5° (0.16° and
+    0.51° at most when shipped) without diverging."""
+    data = load_checkpoint(checkpoint)[1].get("data_generator")
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(data))
     config = ServoConfig(space="centroids", speed="step", controlled_joints=6)
-    result = ServoLoop("gn", SHIPPED_CHECKPOINT, config=config).run(task, steps=200)
+    result = ServoLoop("gn", checkpoint, config=config).run(task, steps=200)
     assert np.abs(result.errors_deg[0][:6]).max() == pytest.approx(25.0)
     assert result.success and not result.diverged  # success: every joint within SUCCESS_DEG
 

@@ -297,7 +297,7 @@ def export_checkpoint(
                 continue
             if wanted[name].shape == value.shape:
                 kept[name] = value
-            elif input_fold and name.endswith("stages.0.0.weight"):
+            elif input_fold and name.endswith("encoder.stages.0.0.weight"):  # first conv
                 kept[name] = fold_first_conv(value, input_fold)
         model.load_state_dict(kept, strict=False)
     save_checkpoint(

@@ -86,6 +86,19 @@ def _float32_rays(width: int, height: int, fx: float, fy: float, cx: float, cy: 
     return rays
 
 
+def float32_rays(info: CameraInfo) -> np.ndarray:
+    """`pixel_rays` of a camera as float32, cached per camera and read-only: the factors
+    by which `depth_to_organized_cloud` turns depth into the cloud's x and y."""
+    return _float32_rays(
+        info.width(),
+        info.height(),
+        info.focal_x(),
+        info.focal_y(),
+        info.center_x(),
+        info.center_y(),
+    )
+
+
 def depth_to_organized_cloud(depth: np.ndarray, info: CameraInfo) -> np.ndarray:
     """Back-projects a depth image (H, W) or (H, W, 1), metres, into a (3, H, W) float32
     cloud in the camera frame; non-finite and non-positive depths give the point 0.
@@ -94,7 +107,7 @@ def depth_to_organized_cloud(depth: np.ndarray, info: CameraInfo) -> np.ndarray:
     h, w = info.height(), info.width()
     z = np.asarray(depth, dtype=np.float32).reshape(h, w)
     z = np.where(np.isfinite(z) & (z > 0), z, np.float32(0.0))
-    rays = _float32_rays(w, h, info.focal_x(), info.focal_y(), info.center_x(), info.center_y())
+    rays = float32_rays(info)
     cloud = np.empty((3, h, w), np.float32)
     np.multiply(rays, z, out=cloud[:2])
     cloud[2] = z

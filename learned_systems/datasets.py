@@ -29,7 +29,13 @@ from pydrake.systems.sensors import CameraInfo
 
 from diagrams.data_format import DatasetError, depth_from_storage, read_meta, read_shard
 from diagrams.ground_truth import rigid_flow, visibility
-from diagrams.sensors import DEPTH_NOISE, depth_to_organized_cloud, noisy_depth, subsampled_center
+from diagrams.sensors import (
+    DEPTH_NOISE,
+    depth_to_organized_cloud,
+    float32_rays,
+    noisy_depth,
+    subsampled_center,
+)
 
 ASSOCIATION_NOISE = {"9x9": (9, 0.10), "15x15": (15, 0.20)}
 """Thesis Table 2.3: re-associate within an m x m window if depths differ by <= gate (m)."""
@@ -82,6 +88,12 @@ class FlowPairs(torch.utils.data.Dataset):
         h, w = self.resolution
         center_x, center_y = subsampled_center(i["cx"], s), subsampled_center(i["cy"], s)
         return CameraInfo(w, h, i["fx"] / s, i["fy"] / s, center_x, center_y)
+
+    @property
+    def cloud_rays(self) -> np.ndarray:
+        """(2, h, w) float32, read-only: the (x/z, y/z) of each served pixel, the factors
+        by which `depth_to_organized_cloud` turns its depth into the cloud's x and y."""
+        return float32_rays(self.full_info)[:, :: self.stride, :: self.stride]
 
     def __len__(self) -> int:
         return len(self.index)

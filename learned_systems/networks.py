@@ -497,6 +497,16 @@ def mask_decoder(model: nn.Module) -> SkipDecoder:
     raise ValueError(f"a {type(model).__name__} has no mask decoder")
 
 
+def input_conv(model: nn.Module) -> nn.Conv2d:
+    """The first conv of an SE3-Net's or SE3-Pose-Net's encoder, the layer that reads the
+    cloud (a folded model's reads each block's f² pixels); ValueError for other models."""
+    if isinstance(model, SE3Net):
+        return model.encoder.stages[0][0]
+    if isinstance(model, SE3PoseNet):
+        return model.encoder.encoder.stages[0][0]
+    raise ValueError(f"a {type(model).__name__} has no conv encoder of masks")
+
+
 def make_model(name: str, config: ModelConfig) -> nn.Module:
     if name not in MODELS:
         raise ValueError(f"unknown model {name!r}; choose from {sorted(MODELS)}")

@@ -28,22 +28,26 @@ from learned_systems.networks import (
     ModelConfig,
     SE3Net,
     SE3PoseNet,
+    input_conv,
     make_model,
     mask_decoder,
 )
 
 CHECKPOINT_FORMAT = "structdyn.flow-model"
 CHECKPOINT_VERSION = 1
-TRAINED_PARTS = ("all", "mask_decoder")
-BATCH_KEYS = (
+TRAINED_PARTS = {"all": None, "mask_decoder": mask_decoder, "input_conv": input_conv}
+"""`TrainConfig.trained`: the part of the model trained, everything else frozen."""
+TRAINING_KEYS = (
     "cloud",
     "next_cloud",
     "control",
     "flow",
-    "true_flow",
     "joint_angles",
     "next_joint_angles",
 )
+"""The pair fields a training step reads (`batch_keys` adds the labels it may need)."""
+BATCH_KEYS = TRAINING_KEYS + ("true_flow",)
+"""The pair fields an evaluation reads: the training fields and the exact flow."""
 
 
 class CsvLog:
@@ -84,10 +88,13 @@ class TrainConfig:
     """The encoder folds input_fold × input_fold pixel blocks into channels first
     (`ModelConfig.input_fold`)."""
     trained: str = "all"
-    """The parameters trained (`TRAINED_PARTS`): "all", or "mask_decoder", the masks'
-    decoder alone (SE3-Nets, SE3-Pose-Nets), everything else frozen with its BatchNorm
-    statistics: a fine-tune that adapts the masks (to a new `mask_stride`, say) and
-    keeps the poses and their transition as they were."""
+    """The parameters trained (`TRAINED_PARTS`): "all"; or one part of an SE3-Net or
+    SE3-Pose-Net, everything else frozen with its BatchNorm statistics: "mask_decoder",
+    the masks' decoder, a fine-tune that adapts the masks (to a new `mask_stride`, say)
+    and keeps the poses and their transition as they were; "input_conv", the encoder's
+    first conv (`networks.input_conv`), a fine-tune that teaches a folded export
+    (`export_checkpoint(input_fold=...)`) the pixels its fold added and changes nothing
+    downstream of them."""
     consistency_weight: float = 10.0
     mask_supervision: float = 0.0
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
@@ -322,12 +329,9 @@ def fold_first_conv(weight: torch.Tensor, fold: int) -> torch.Tensor:
     return folded
 
 
-def check_architecture(checkpoint_path: Path, mcfg: ModelConfig) -> None:
-    """ValueError, naming the option to pass, when the checkpoint a run resumes from was
-    built with another input fold or mask stride than the run's `mcfg`."""
-    saved = read_tagged(
-        checkpoint_path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "flow-model checkpoint"
-    )["model_config"]
+def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) -> None:
+    """ValueError, naming the option to pass, when the model config `saved` of the
+    checkpoint a run resumes from has another input fold or mask stride than the run's."""
     for field in ("input_fold", "mask_stride"):
         if saved.get(field, 1) != getattr(mcfg, field):
             raise ValueError(
@@ -340,7 +344,7 @@ def check_architecture(checkpoint_path: Path, mcfg: ModelConfig) -> None:
 
 def batch_keys(config: TrainConfig) -> tuple[str, ...]:
     """The pair fields a training step of `config` reads."""
-    return BATCH_KEYS + (("labels",) if config.mask_supervision > 0 else ())
+    return TRAINING_KEYS + (("labels",) if config.mask_supervision > 0 else ())
 
 
 def preload_pairs(
@@ -350,10 +354,12 @@ def preload_pairs(
     desc: str = "loading",
     progress: bool = True,
     keys: tuple[str, ...] = BATCH_KEYS,
+    pack=None,
 ) -> dict:
     """Every pair (or the first `limit`) as stacked tensors of `keys` (labels as uint8),
     filled in place: the peak memory is the result's (at 120x160 the Baxter set's 16k
-    training pairs take 15 GB), not twice it."""
+    training pairs take 15 GB), not twice it. `pack(key, batch)`, when given, is what is
+    stored of each loaded batch of a field (`PreloadedPairs`)."""
     size = min(limit, len(data)) if limit else len(data)
     if size == 0:
         raise ValueError(f"{desc}: the data set's split holds no pairs")
@@ -365,11 +371,64 @@ def preload_pairs(
         count = len(batch[keys[0]])
         for key in keys:
             value = batch[key].to(torch.uint8) if key == "labels" else batch[key]
+            value = pack(key, value) if pack else value
             if key not in stacked:
                 stacked[key] = torch.empty((size, *value.shape[1:]), dtype=value.dtype)
             stacked[key][start : start + count] = value
         start += count
     return stacked
+
+
+class PreloadedPairs:
+    """A split's training pairs in memory, stored compactly, each batch expanded exactly:
+    a cloud as its depth z alone, x and y restored as the served pixel's ray times z
+    (`FlowPairs.cloud_rays`, the float32 product `depth_to_organized_cloud` makes); with
+    `grid_stride` s > 1 the flow and the labels on every s-th pixel alone, all that
+    `losses.training_loss(grid_stride=s)` reads, and zero elsewhere in a batch. At 240x320
+    with s = 4 a pair of the Baxter set takes 0.68 MB against 3.7 MB stacked in full, so
+    every one of its 16,500 training pairs fits in 11 GB."""
+
+    CLOUDS = ("cloud", "next_cloud")
+    ON_GRID = ("flow", "labels")
+
+    def __init__(
+        self,
+        data: FlowPairs,
+        keys: tuple[str, ...],
+        limit: int = 0,
+        grid_stride: int = 1,
+        workers: int = 2,
+        progress: bool = True,
+    ):
+        self.grid_stride, self.shape = grid_stride, data.resolution
+        self.rays = torch.from_numpy(np.array(data.cloud_rays))
+        self.stored = preload_pairs(
+            data, limit, workers, "loading train", progress, keys, self._pack
+        )
+
+    def _pack(self, key: str, value: torch.Tensor) -> torch.Tensor:
+        if key in self.CLOUDS:
+            return value[:, 2].clone()
+        if key in self.ON_GRID and self.grid_stride > 1:
+            return value[..., :: self.grid_stride, :: self.grid_stride].clone()
+        return value
+
+    def __len__(self) -> int:
+        return len(next(iter(self.stored.values())))
+
+    def batch(self, idx: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The pairs `idx` as `FlowPairs` serves them (stacked; labels as uint8)."""
+        out = {}
+        for key, stored in self.stored.items():
+            value = stored[idx]
+            if key in self.CLOUDS:
+                value = torch.cat([self.rays * value[:, None], value[:, None]], dim=1)
+            elif key in self.ON_GRID and self.grid_stride > 1:
+                full = value.new_zeros((*value.shape[:-2], *self.shape))
+                full[..., :: self.grid_stride, :: self.grid_stride] = value
+                value = full
+            out[key] = value
+        return out
 
 
 class BatchStream:
@@ -427,9 +486,11 @@ def train(
     if config.mask_supervision > 0 and not with_masks:
         raise ValueError(f"mask supervision needs a model with masks, not {config.model!r}")
     if config.trained not in TRAINED_PARTS:
-        raise ValueError(f"trained must be one of {TRAINED_PARTS}, not {config.trained!r}")
-    if config.trained == "mask_decoder" and not with_masks:
-        raise ValueError(f"trained='mask_decoder' needs a model with masks, not {config.model!r}")
+        raise ValueError(f"trained must be one of {tuple(TRAINED_PARTS)}, not {config.trained!r}")
+    if config.trained != "all" and not with_masks:
+        raise ValueError(
+            f"trained={config.trained!r} needs a model with masks, not {config.model!r}"
+        )
     if config.local_deltas and MODELS[config.model][0] is not SE3PoseNet:
         raise ValueError(f"local deltas need an SE3-Pose-Net, not {config.model!r}")
     if not 0 <= config.anneal_iterations <= config.iterations:
@@ -447,8 +508,18 @@ def train(
     torch.manual_seed(config.seed)
     meta = read_meta(data_dir)
     mcfg = model_config(config, meta)
-    if resume and checkpoint_path.exists():
-        check_architecture(checkpoint_path, mcfg)
+    device = resolve_device(config.device)
+    checkpoint = None
+    if resume and checkpoint_path.exists():  # checked before anything is written
+        _, checkpoint = load_checkpoint(checkpoint_path, config.model, device)
+        check_architecture(checkpoint_path, checkpoint["model_config"], mcfg)
+        saved_trained = checkpoint["train_config"].get("trained", "all")
+        if checkpoint["optimizer_state"] and saved_trained != config.trained:
+            raise ValueError(
+                f"{checkpoint_path} trained {saved_trained!r} and its optimizer state holds "
+                f"those parameters alone: resume it with trained={saved_trained!r} (--trained), "
+                f"or start the {config.trained!r} fine-tune from an exported copy"
+            )
     (out / "config.json").write_text(
         json.dumps(
             {"train": dc.asdict(config), "model": dc.asdict(mcfg), "data": str(data_dir)}, indent=1
@@ -463,11 +534,10 @@ def train(
     train_data = FlowPairs(data_dir, "train", **options)
     val_data = FlowPairs(data_dir, "val", resolution=config.resolution)
     val = preload_pairs(val_data, config.val_pairs, config.loader_workers, "loading val", progress)
-    device = resolve_device(config.device)
     model = make_model(config.model, mcfg).to(device)
-    if config.trained == "mask_decoder":
+    if TRAINED_PARTS[config.trained] is not None:
         model.requires_grad_(False)
-        mask_decoder(model).requires_grad_(True)
+        TRAINED_PARTS[config.trained](model).requires_grad_(True)
     trainable = [p for p in model.parameters() if p.requires_grad]
     frozen_norms = [
         m
@@ -476,15 +546,7 @@ def train(
     ]
     optimizer = torch.optim.Adam(trainable, lr=config.learning_rate) if trainable else None
     start, rng_state = 0, None
-    if resume and checkpoint_path.exists():
-        _, checkpoint = load_checkpoint(checkpoint_path, config.model, device)
-        saved_trained = checkpoint["train_config"].get("trained", "all")
-        if checkpoint["optimizer_state"] and saved_trained != config.trained:
-            raise ValueError(
-                f"{checkpoint_path} trained {saved_trained!r} and its optimizer state holds "
-                f"those parameters alone: resume it with trained={saved_trained!r} (--trained), "
-                f"or start the {config.trained!r} fine-tune from an exported copy"
-            )
+    if checkpoint is not None:
         model.load_state_dict(checkpoint["model_state"])
         if optimizer and checkpoint["optimizer_state"]:
             optimizer.load_state_dict(checkpoint["optimizer_state"])
@@ -498,11 +560,10 @@ def train(
         warn_schedule_change(checkpoint["model_config"], mcfg, start)
     keys = batch_keys(config)
     if config.preload:
-        pairs = preload_pairs(
-            train_data, config.train_pairs, config.loader_workers, "loading train", progress, keys
+        store = PreloadedPairs(
+            train_data, keys, config.train_pairs, mcfg.input_fold, config.loader_workers, progress
         )
-        size = len(pairs["cloud"])
-        fetch = lambda idx: {k: v[idx] for k, v in pairs.items()}  # noqa: E731
+        size, fetch = len(store), store.batch
     else:
         size = min(config.train_pairs, len(train_data)) if config.train_pairs else len(train_data)
 

@@ -85,9 +85,10 @@ def main(argv=None) -> int:
     )
     parser.add_argument(
         "--trained",
-        choices=TRAINED_PARTS,
-        help="the parameters trained: all (default), or the mask decoder alone, the rest "
-        "frozen (a fine-tune of the masks, say to a new --mask-stride; see TrainConfig)",
+        choices=list(TRAINED_PARTS),
+        help="the parameters trained: all (default); or the mask decoder alone, the rest "
+        "frozen (a fine-tune of the masks, say to a new --mask-stride); or the encoder's "
+        "first conv alone (a folded export learning its new pixels; see TrainConfig)",
     )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])

@@ -25,6 +25,7 @@ from learned_systems.networks import (
     ModelConfig,
     PoseTransition,
     WeightSharpener,
+    input_conv,
     make_model,
     max_pool_2x2,
 )
@@ -32,6 +33,7 @@ from learned_systems.se3 import blend_transforms, compose, se3_from_params, tran
 from learned_systems.training import (
     PRESETS,
     CheckpointError,
+    PreloadedPairs,
     export_checkpoint,
     load_checkpoint,
     preload_pairs,
@@ -525,6 +527,33 @@ def test_a_folded_export_computes_on_the_full_cloud_what_its_source_did_subsampl
     assert not before[:, others].any() and after[:, others].abs().sum() > 0
 
 
+@pytest.mark.parametrize("name", ["se3posenet", "se3net"])
+def test_a_fine_tune_of_the_input_conv_changes_that_conv_alone(name, tiny_data, tmp_path):
+    # a folded export's first conv learns its new pixels; every other weight and every
+    # BatchNorm statistic stays as it was
+    run = tmp_path / "run"
+    train(tiny_config(model=name, iterations=2), tiny_data, run, progress=False)
+    tuned = tmp_path / "tuned" / "checkpoints" / "last.pt"
+    folded, before = load_checkpoint(
+        export_checkpoint(run / "checkpoints" / "last.pt", tuned, input_fold=2)
+    )
+    conv = input_conv(folded)
+    assert isinstance(conv, torch.nn.Conv2d) and conv.in_channels == 3 * 2 * 2
+    with pytest.warns(UserWarning, match="no optimizer state"):
+        train(
+            tiny_config(model=name, iterations=4, resolution=(120, 160), input_fold=2,
+                        trained="input_conv"),
+            tiny_data, tuned.parent.parent, resume=True, progress=False,
+        )  # fmt: skip
+    after = torch.load(tuned, weights_only=False)["model_state"]
+    changed = {k for k, v in before["model_state"].items() if not torch.equal(after[k], v)}
+    prefix = "encoder.encoder." if name == "se3posenet" else "encoder."
+    schedule = {k for k in changed if k.endswith("sharpener.iteration")}
+    assert changed - schedule == {prefix + "stages.0.0.weight", prefix + "stages.0.0.bias"}
+    with pytest.raises(ValueError, match="needs a model with masks"):
+        train(tiny_config(model="flow", trained="input_conv"), tiny_data, tmp_path / "bad")
+
+
 def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_tunes_its_masks(
     tiny_data, tmp_path
 ):
@@ -642,6 +671,39 @@ def test_preloaded_pairs_are_the_data_sets_pairs(tiny_data):
     assert torch.equal(stacked["labels"], (torch.arange(130) % 7).to(torch.uint8))
     with pytest.raises(ValueError, match="holds no pairs"):
         preload_pairs([], workers=0, progress=False, keys=keys)
+
+
+@pytest.mark.parametrize("grid_stride", [1, 4])
+def test_compactly_preloaded_pairs_give_the_data_sets_batches_and_loss(tiny_data, grid_stride):
+    # clouds kept as depth, flow and labels on the loss's grid: the batch of each pair
+    # is the data set's (noisy depth too), with zeros off the grid, and so is its loss
+    data = FlowPairs(tiny_data, "train", resolution=(60, 80), depth_noise="scaled")
+    keys = ("cloud", "next_cloud", "control", "flow", "joint_angles", "labels")
+    store = PreloadedPairs(data, keys, limit=9, grid_stride=grid_stride, workers=0, progress=False)
+    assert len(store) == 9 and "true_flow" not in store.stored
+    assert store.stored["cloud"].shape == (9, 60, 80)
+    assert store.stored["flow"].shape == (9, 3, 60 // grid_stride, 80 // grid_stride)
+    idx = torch.tensor([7, 0, 3])
+    batch = store.batch(idx)
+    items = [data[int(i)] for i in idx]
+    expected = {k: torch.stack([it[k] for it in items]) for k in keys}
+    expected["labels"] = expected["labels"].to(torch.uint8)
+    on_grid = torch.zeros(60, 80, dtype=torch.bool)
+    on_grid[::grid_stride, ::grid_stride] = True
+    for key in keys:
+        want = expected[key]
+        if key in ("flow", "labels"):
+            want = torch.where(on_grid, want, torch.zeros((), dtype=want.dtype))
+        assert batch[key].dtype == want.dtype and torch.equal(batch[key], want), key
+    sizes = dict(control_dim=len(data.meta.control_names), joint_dim=len(data.meta.joint_names))
+    model = make_model(
+        "se3posenet", dc.replace(SMALL, num_masks=8, input_fold=grid_stride, **sizes)
+    )
+    with torch.no_grad():
+        out = model(batch)
+    full = training_loss(out, expected, mask_weight=0.1, grid_stride=grid_stride)
+    compact = training_loss(out, batch, mask_weight=0.1, grid_stride=grid_stride)
+    assert torch.equal(full["loss"], compact["loss"])
 
 
 def test_train_script_sets_the_resolution_width_local_deltas_and_mask_stride(tiny_data, tmp_path):

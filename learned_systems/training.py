@@ -357,9 +357,9 @@ def preload_pairs(
     pack=None,
 ) -> dict:
     """Every pair (or the first `limit`) as stacked tensors of `keys` (labels as uint8),
-    filled in place: the peak memory is the result's (at 120x160 the Baxter set's 16k
-    training pairs take 15 GB), not twice it. `pack(key, batch)`, when given, is what is
-    stored of each loaded batch of a field (`PreloadedPairs`)."""
+    filled in place: the peak memory is the result's (at 120x160 the Baxter set's 15,400
+    training pairs take 14.5 GB stacked in full), not twice it. `pack(key, batch)`, when
+    given, is what is stored of each loaded batch of a field (`PreloadedPairs`)."""
     size = min(limit, len(data)) if limit else len(data)
     if size == 0:
         raise ValueError(f"{desc}: the data set's split holds no pairs")
@@ -385,8 +385,9 @@ class PreloadedPairs:
     (`FlowPairs.cloud_rays`, the float32 product `depth_to_organized_cloud` makes); with
     `grid_stride` s > 1 the flow and the labels on every s-th pixel alone, all that
     `losses.training_loss(grid_stride=s)` reads, and zero elsewhere in a batch. At 240x320
-    with s = 4 a pair of the Baxter set takes 0.68 MB against 3.7 MB stacked in full, so
-    every one of its 16,500 training pairs fits in 11 GB."""
+    with s = 4 a pair of the Baxter set takes 0.68 MB against 3.8 MB stacked in full, so
+    all 15,400 of its training pairs fit in 10.4 GB (README, "Models, training and
+    evaluation")."""
 
     CLOUDS = ("cloud", "next_cloud")
     ON_GRID = ("flow", "labels")
@@ -510,7 +511,7 @@ def train(
     mcfg = model_config(config, meta)
     device = resolve_device(config.device)
     checkpoint = None
-    if resume and checkpoint_path.exists():  # checked before anything is written
+    if resume and checkpoint_path.exists():  # checked before config.json is written
         _, checkpoint = load_checkpoint(checkpoint_path, config.model, device)
         check_architecture(checkpoint_path, checkpoint["model_config"], mcfg)
         saved_trained = checkpoint["train_config"].get("trained", "all")

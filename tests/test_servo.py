@@ -605,14 +605,18 @@ def test_oracle_servo_converges_from_25_degrees(oracle_loop):
 
 @pytest.mark.parametrize(
     "checkpoint",
-    [SHIPPED_CHECKPOINT, SHIPPED_CHECKPOINT.with_name("se3posenet_240x320_fold4_cpu.pt")],
-    ids=["shipped", "240x320_fold4"],
+    [
+        SHIPPED_CHECKPOINT,
+        SHIPPED_CHECKPOINT.with_name("se3posenet_120x160_cpu.pt"),
+        SHIPPED_CHECKPOINT.with_name("se3posenet_240x320_fold4_cpu.pt"),
+    ],
+    ids=["shipped", "120x160", "240x320_fold4"],
 )
 def test_shipped_se3posenet_brings_the_demo_task_home_in_the_centroid_space(checkpoint):
     """`make demo`'s task (benchmark task 0 in its data's joint box, 25° off on six joints):
-    the shipped checkpoint (and the 240×320 one, whose camera then renders at 240×320),
-    from the depth image alone, ends every joint within the benchmark's 2.5° (0.16° and
-    0.51° at most when shipped) without diverging."""
+    the shipped checkpoint (240×320, folded by 2) and the two others, each with the camera
+    rendering at its input size, from the depth image alone, end every joint within the
+    benchmark's 2.5° without diverging."""
     data = load_checkpoint(checkpoint)[1].get("data_generator")
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(data))
     config = ServoConfig(space="centroids", speed="step", controlled_joints=6)

@@ -10,11 +10,13 @@ sharpening on, PReLU and BatchNorm).
 
 from __future__ import annotations
 
+import copy
 import dataclasses as dc
 
 import torch
 import torch.nn.functional as F
 from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from learned_systems.se3 import (
     PARAMETER_SIZES,
@@ -505,6 +507,26 @@ def input_conv(model: nn.Module) -> nn.Conv2d:
     if isinstance(model, SE3PoseNet):
         return model.encoder.encoder.stages[0][0]
     raise ValueError(f"a {type(model).__name__} has no conv encoder of masks")
+
+
+def for_inference(network: nn.Module, device: str | torch.device = "cpu") -> nn.Module:
+    """A copy of `network` to run without gradients, on `device`: in eval mode, with each
+    `conv_block`'s BatchNorm folded into its conv (the same outputs to float rounding) and
+    its conv weights in channels_last memory format, which the CPU's conv kernels run
+    faster (and with them the layers after, which keep the format). `network` itself is
+    not changed. The systems that run networks in a diagram (`learned_systems.systems`)
+    hold such copies; README, "Visuomotor control", has the times."""
+    fused = copy.deepcopy(network).eval()
+    for block in fused.modules():
+        if (
+            isinstance(block, nn.Sequential)
+            and len(block) > 1
+            and isinstance(block[0], nn.Conv2d)
+            and isinstance(block[1], nn.BatchNorm2d)
+        ):
+            block[0] = fuse_conv_bn_eval(block[0], block[1])
+            block[1] = nn.Identity()
+    return fused.to(device=torch.device(device), memory_format=torch.channels_last)
 
 
 def make_model(name: str, config: ModelConfig) -> nn.Module:

@@ -1,6 +1,7 @@
 """Learned models and controllers as Drake LeafSystems (thesis 3.4, Algorithms 1 and 2).
 
-Each system owns one torch module (in eval mode, on its `device`), runs it in a periodic
+Each system owns an inference copy of one torch module (`networks.for_inference`: eval
+mode, BatchNorm folded into the convs, channels_last, on its `device`), runs it in a periodic
 update at a fixed rate, and keeps the result in its state; output ports only read state.
 Clouds arrive at the camera's resolution (3, H, W) and are subsampled by an integer
 `stride` to the resolution the network was trained at (pixels are dropped, so the points
@@ -42,6 +43,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
+from learned_systems.networks import for_inference
 from learned_systems.servo import (
     SPACES,
     ServoConfig,
@@ -175,8 +177,8 @@ class _Profiled(LeafSystem):
 
 
 class _CloudNetworkSystem(_Profiled):
-    """A system running `network` (in eval mode, on `device`) on its `point_cloud` input
-    (3, H, W), subsampled by `stride`."""
+    """A system running an inference copy of `network` (`networks.for_inference`, on
+    `device`) on its `point_cloud` input (3, H, W), subsampled by `stride`."""
 
     def __init__(
         self,
@@ -187,7 +189,7 @@ class _CloudNetworkSystem(_Profiled):
     ):
         super().__init__()
         self.device = torch.device(device)
-        self.network = network.to(self.device).eval()
+        self.network = for_inference(network, self.device)
         self.stride = stride
         h, w = camera_shape
         self._cloud = self.DeclareAbstractInputPort(
@@ -297,7 +299,8 @@ class PoseEncoderSystem(_CloudNetworkSystem):
     def _decode(
         self, features: list[torch.Tensor], small: np.ndarray, upsample: bool = True
     ) -> np.ndarray:
-        return self.network.masks_of(features, small.shape[-2:], upsample)[0].cpu().numpy()
+        masks = self.network.masks_of(features, small.shape[-2:], upsample)[0]
+        return masks.contiguous().cpu().numpy()
 
     def reset(self) -> None:
         """Starts a new run: a pipelined encoder forgets the frame in flight."""
@@ -503,7 +506,7 @@ class FlowPredictorSystem(_CloudNetworkSystem):
             )[None],
         }
         with torch.no_grad():
-            flow = self.network(batch)["flow"][0].cpu().numpy()
+            flow = self.network(batch)["flow"][0].contiguous().cpu().numpy()
         if not np.all(np.isfinite(flow)):
             self._warn("flow model output is not finite")
             return self._zero
@@ -709,7 +712,7 @@ class ObservationSpaceServo(_GradientServo):
             se3net.config.control_dim, config or ServoConfig(), offset, pipelined, horizon
         )
         self.device = torch.device(device)
-        self.model = se3net.to(self.device).eval()
+        self.model = for_inference(se3net, self.device)
         self.stride = stride
         h, w = camera_shape
         empty = AbstractValue.Make(np.zeros((3, h, w), np.float32))

@@ -25,6 +25,7 @@ from learned_systems.networks import (
     ModelConfig,
     PoseTransition,
     WeightSharpener,
+    for_inference,
     input_conv,
     make_model,
     max_pool_2x2,
@@ -149,6 +150,35 @@ def test_a_fold_runs_the_network_on_the_coarser_grid_and_must_divide_the_input()
         make_model("se3net", dc.replace(SMALL, input_fold=3))(batch)
     with pytest.raises(ValueError, match="input_fold must be 1"):
         make_model("flow", dc.replace(SMALL, input_fold=2))
+
+
+@pytest.mark.parametrize(
+    "name, fold", [("se3posenet", 1), ("se3posenet", 2), ("se3net", 1), ("se3net", 2)]
+)
+def test_an_inference_copy_folds_batchnorm_and_computes_what_the_network_does(name, fold):
+    torch.manual_seed(0)
+    model = make_model(name, dc.replace(SMALL, input_fold=fold))
+    with torch.no_grad():  # BatchNorm statistics and pose heads away from their defaults
+        for module in model.modules():
+            if isinstance(module, torch.nn.BatchNorm2d):
+                module.running_mean.normal_(0.0, 0.5)
+                module.running_var.uniform_(0.5, 2.0)
+                module.weight.normal_(1.0, 0.2)
+                module.bias.normal_(0.0, 0.2)
+            if isinstance(module, torch.nn.Linear):
+                module.weight.normal_(0.0, 0.1)
+    model.train()
+    copy = for_inference(model)
+    assert model.training and any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
+    assert not copy.training
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in copy.modules())
+    assert input_conv(copy).weight.is_contiguous(memory_format=torch.channels_last)
+    batch = rigid_boxes()
+    with torch.no_grad():
+        expected, got = model.eval()(batch), copy(batch)
+    for key in ("flow", "masks", "transforms"):
+        torch.testing.assert_close(got[key], expected[key], atol=1e-5, rtol=1e-4)
+    assert expected["flow"].abs().max() > 1e-3  # the networks move the boxes
 
 
 @pytest.fixture

@@ -411,7 +411,7 @@ def test_pose_encoder_system_decodes_masks_only_when_asked():
     with torch.no_grad():
         poses, masks = network.eval()(torch.from_numpy(cloud[:, ::2, ::2].copy())[None])
     decodes = []
-    network.decoder.register_forward_hook(lambda *_: decodes.append(1))
+    encoder.network.decoder.register_forward_hook(lambda *_: decodes.append(1))
     for encoded_since in (None, other):
         context.get_mutable_abstract_state(0).set_value(encoder.encode(cloud))
         if encoded_since is not None:
@@ -855,6 +855,8 @@ def test_pose_transition_system_outputs_the_networks_prediction():
 def test_flow_predictor_system_outputs_the_networks_flow_at_its_resolution():
     torch.manual_seed(0)
     model = make_model("se3net", ModelConfig(num_masks=3, width=4, fc_width=16)).eval()
+    with torch.no_grad():  # transforms away from the identity, so that the flow is not 0
+        model.se3.out.weight.normal_(0.0, 0.1)
     system = FlowPredictorSystem(model, (32, 48), stride=2, period=0.1)
     context = system.CreateDefaultContext()
     z = np.full((32, 48), 1.5, np.float32)
@@ -871,8 +873,9 @@ def test_flow_predictor_system_outputs_the_networks_flow_at_its_resolution():
     }
     with torch.no_grad():
         expected = model(batch)["flow"][0].numpy()
-    assert flow.shape == (3, 16, 24)
-    np.testing.assert_allclose(flow, expected, rtol=1e-5, atol=1e-7)
+    assert flow.shape == (3, 16, 24) and np.abs(expected).max() > 1e-3
+    # the system's copy folds BatchNorm into the convs: the same flow to float rounding
+    np.testing.assert_allclose(flow, expected, rtol=1e-5, atol=1e-6)
 
 
 SERVO_SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "servo.py"

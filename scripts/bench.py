@@ -1,18 +1,19 @@
 #!/usr/bin/env python3
 """Benchmarks, measured side by side in one run (`make bench`).
 
-Prints: depth+label render time per 320x240 frame for each visual variant (and the ratio
-to the primitive one), the realistic meshes' silhouette agreement with the undecimated
-meshes, and the Baxter station's real-time factor plain, with the 30 Hz camera, and with
-MCAP logging (and the log's MB per simulated second), data-generation throughput
-with one and two worker processes, the visuomotor control loop's rate for pose-space
-control (SE3-Pose-Nets, Algorithm 2) against observation-space control (SE3-Nets,
-Algorithm 1), the Sawyer tabletop's environment steps per second (and x real time)
-without cameras, with both 64x64 cameras, and with two environment processes, the
-cart-pole MPPI's command rate with the simulator and its exact batched step against
-Dynamics-Nets' transitions, and
-the IVG learner's updates per second (paper and cpu configurations, and what each
-reduction buys) and its actors' environment steps per second.
+Prints: the visuomotor networks' time per call in eval mode and as the systems run them
+(`networks.for_inference`), depth+label render time per 320x240 frame for each visual
+variant (and the ratio to the primitive one), the realistic meshes' silhouette agreement
+with the undecimated meshes, and the Baxter station's real-time factor plain, with the
+30 Hz camera, and with MCAP logging (and the log's MB per simulated second),
+data-generation throughput with one and two worker processes, the visuomotor control
+loop's rate for pose-space control (SE3-Pose-Nets, Algorithm 2) against
+observation-space control (SE3-Nets, Algorithm 1), the Sawyer tabletop's environment
+steps per second (and x real time) without cameras, with both 64x64 cameras, and with
+two environment processes, the cart-pole MPPI's command rate with the simulator and its
+exact batched step against Dynamics-Nets' transitions, and the IVG learner's updates per
+second (paper and cpu configurations, and what each reduction buys) and its actors'
+environment steps per second.
 `--sections` picks some of them.
 """
 
@@ -120,6 +121,57 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
         start = time.perf_counter()
         meta = generate_dataset(config, out, frames, workers=workers, progress=False)
         return meta.num_frames / (time.perf_counter() - start)
+
+
+def inference_times(rounds: int, calls: int) -> dict[str, list[float]]:
+    """ms per call, the median of `calls` calls in each of `rounds` rounds, with one torch
+    thread, of the visuomotor loop's two network steps at the shipped SE3-Pose-Net's input
+    size: its encoder (poses and masks of one cloud) and Algorithm 1's SE3-Net (the `cpu`
+    size folded as the shipped model is, untrained; its encoder and its decoder on a batch
+    of 8 controls, `servo.cloud_predictor`), each run as the network in eval mode and as
+    the systems' copy (`networks.for_inference`); the four take turns within each round."""
+    import dataclasses as dc
+
+    import torch
+
+    from learned_systems.networks import for_inference, make_model
+    from learned_systems.training import PRESETS, load_checkpoint, model_config
+    from learned_systems.visuomotor import SHIPPED_CHECKPOINT
+
+    model, shipped = load_checkpoint(SHIPPED_CHECKPOINT, "se3posenet")
+    size = tuple(shipped["train_config"]["resolution"])
+    names = [f"joint{i}" for i in range(7)]
+    meta = SimpleNamespace(control_names=names, joint_names=names)
+    fold = shipped["model_config"].get("input_fold", 1)
+    config = dc.replace(PRESETS["cpu"], model="se3net", resolution=size, input_fold=fold)
+    torch.manual_seed(0)
+    se3net = make_model("se3net", model_config(config, meta)).eval()
+    cloud = torch.rand(1, 3, *size) + torch.tensor([-0.5, -0.5, 1.0])[:, None, None]
+    controls = torch.randn(8, 7)
+
+    def encode(encoder):
+        poses, features = encoder.poses_alone(cloud)
+        return poses, encoder.masks_of(features, size, upsample=False)
+
+    def algorithm_1(net):
+        return net.motion(cloud, net.encoder(cloud), controls)["flow"]
+
+    fast_encoder, fast_se3net = for_inference(model.encoder), for_inference(se3net)
+    steps = {
+        "SE3-Pose-Net encoder, eval mode": lambda: encode(model.encoder),
+        "SE3-Pose-Net encoder, for_inference": lambda: encode(fast_encoder),
+        "SE3-Net, batch of 8 (Algorithm 1), eval mode": lambda: algorithm_1(se3net),
+        "SE3-Net, batch of 8 (Algorithm 1), for_inference": lambda: algorithm_1(fast_se3net),
+    }
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    times = {key: [] for key in steps}
+    with torch.inference_mode():
+        for _ in range(rounds):
+            for key, step in steps.items():
+                times[key].append(1000.0 / calls_per_second(step, calls))
+    torch.set_num_threads(previous)
+    return times
 
 
 def servo_rates(
@@ -390,7 +442,7 @@ def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, flo
     return updates, actors
 
 
-SECTIONS = ("servo", "render", "rtf", "generation", "tabletop", "mppi", "ivg")
+SECTIONS = ("inference", "servo", "render", "rtf", "generation", "tabletop", "mppi", "ivg")
 
 
 def main() -> None:
@@ -424,6 +476,9 @@ def main() -> None:
         help="the untrained SE3-Pose-Nets' mask stride at --servo-resolutions (a power of 2; "
         "default: the shipped model's)",
     )
+    parser.add_argument(
+        "--inference-calls", type=int, default=50, help="network calls per inference round"
+    )
     parser.add_argument("--tabletop-steps", type=int, default=300, help="env steps per run")
     parser.add_argument("--repeats", type=int, default=3, help="tabletop runs per setting")
     parser.add_argument("--mppi-repeats", type=int, default=9, help="MPPI rounds per setting")
@@ -454,6 +509,8 @@ def main() -> None:
         print()
     if "ivg" in args.sections:
         ivg_section(args)
+    if "inference" in args.sections:
+        inference_section(args)
     if "servo" in args.sections:
         servo_section(args)
     if "render" in args.sections:
@@ -476,6 +533,22 @@ def ivg_section(args) -> None:
     print("IVG actor, environment steps per second (Lift-R)")
     for label, rate in actors.items():
         print(f"{label:<56}{rate:>10.1f}")
+    print()
+
+
+def inference_section(args) -> None:
+    rounds = args.servo_rounds
+    times = inference_times(rounds, args.inference_calls)
+    print(
+        f"visuomotor networks at the shipped model's input, 1 torch thread, ms per call, "
+        f"median (min-max) of {rounds} interleaved rounds of {args.inference_calls} calls"
+    )
+    print(f"{'network step':<52}{'ms':>22}{'x faster':>20}")
+    keys = list(times)
+    for eager, fast in (keys[0:2], keys[2:4]):
+        speedup = _spread([a / b for a, b in zip(times[eager], times[fast], strict=True)], 2)
+        print(f"{eager:<52}{_spread(times[eager]):>22}")
+        print(f"{fast:<52}{_spread(times[fast]):>22}{speedup:>20}")
     print()
 
 

@@ -557,12 +557,18 @@ class ServoLoop:
         return shape[0] // trained[0]
 
     def _mask_stream(self, period: float) -> Stream:
+        """/servo/masks: the points of the encoder's cloud on its masks' grid (every
+        `ModelConfig.mask_grid_stride`-th, the points the centroid space weighs,
+        `servo.at_masks`), each labelled with its arg-max mask."""
+        stride = self.encoder.network.config.mask_grid_stride
+
         def encode(values, t_ns):
             estimate, masks = values
             if not estimate.ok:
                 cloud, labels = np.zeros((3, 1, 1), np.float32), np.zeros((1, 1))
             else:
-                cloud, labels = estimate.cloud, np.argmax(masks, axis=0)
+                cloud = estimate.cloud[:, ::stride, ::stride]
+                labels = np.argmax(masks[:, ::stride, ::stride], axis=0)
             return encode_point_cloud(cloud, labels, CAMERA, t_ns)
 
         from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud

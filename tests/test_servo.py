@@ -643,11 +643,11 @@ def test_commands_never_leave_the_joint_limits(oracle_loop):
     assert result.commanded_positions[-1, 3] == pytest.approx(upper[3])
 
 
-def tiny_checkpoint(path, model: str, moving: bool = False):
+def tiny_checkpoint(path, model: str, moving: bool = False, mask_stride: int = 1):
     """An untrained model at 60×80; `moving`: an SE3-Pose-Net's transition predicts motion
     (its zero-initialised last layer drawn at random), so that its servo moves the arm."""
     config = TrainConfig(model=model, resolution=(60, 80), width=4, fc_width=16, iterations=1)
-    mcfg = ModelConfig(width=4, fc_width=16)
+    mcfg = ModelConfig(width=4, fc_width=16, mask_stride=mask_stride)
     with torch.random.fork_rng():
         torch.manual_seed(0)
         network = make_model(model, mcfg)
@@ -702,6 +702,25 @@ def test_learned_loops_run_and_log(controller, space, pipelined, tmp_path):
         _, last = list(LogReader(tmp_path / "log.mcap").messages("/servo/poses"))[-1]
         size = 8 * (12 if space == "poses" else 4)
         assert last["space"] == space and len(last["current"]) == len(last["target"]) == size
+
+
+def test_the_mask_log_holds_the_cloud_on_the_masks_grid_labelled_by_mask(tmp_path):
+    checkpoint = tiny_checkpoint(tmp_path / "model.pt", "se3posenet", mask_stride=2)
+    loop = ServoLoop(
+        "gn", checkpoint, config=ServoConfig(space="centroids"), log_path=tmp_path / "log.mcap"
+    )
+    loop.run(benchmark_tasks(1, seed=0)[0], 2)
+    loop.close()
+    estimate = loop.encoder.GetOutputPort("estimate").Eval(
+        loop.encoder.GetMyContextFromRoot(loop.simulator.get_context())
+    )
+    _, message = list(LogReader(tmp_path / "log.mcap").messages("/servo/masks"))[-1]
+    points = np.frombuffer(message.data, np.float32).reshape(-1, message.point_stride // 4)
+    assert len(points) == 30 * 40  # the 60x80 cloud at the masks' stride 2
+    grid = estimate.cloud[:, ::2, ::2]
+    np.testing.assert_array_equal(points[:, :3], grid.reshape(3, -1).T)
+    labels = points.view(np.uint16)[:, 6]
+    np.testing.assert_array_equal(labels, np.argmax(estimate.masks, axis=0).reshape(-1))
 
 
 @pytest.mark.parametrize("controller", ["oracle", "gn"])

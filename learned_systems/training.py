@@ -50,20 +50,55 @@ BATCH_KEYS = TRAINING_KEYS + ("true_flow",)
 """The pair fields an evaluation reads: the training fields and the exact flow."""
 
 
+METRIC_COLUMNS = [
+    "iteration",
+    "loss",
+    "flow_loss",
+    "pose_loss",
+    "gamma",
+    "sigma",
+    "samples_per_s",
+    "mask_loss",
+    "learning_rate",
+]
+"""The columns of a training run's metrics.csv, one row per logged step."""
+
+
 class CsvLog:
     """Rows appended to a CSV file as they come (flushed each row, so a run cut short
-    keeps its metrics); the header once, for a new file; keys outside `fields` dropped."""
+    keeps its metrics); keys outside `fields` dropped, missing ones left empty. A new file,
+    or any with `restart`, starts with the header; an existing file whose header is not
+    `fields` (a run resumed by a newer version) is first rewritten under `fields` followed
+    by the columns only it has, its rows' values kept, so every row matches the header (a
+    row longer than the old header, appended by a version that logged more columns without
+    rewriting it, has its extra values put under the new columns, in order)."""
 
-    def __init__(self, path: Path, fields: list[str]):
-        new = not path.exists()
+    def __init__(self, path: Path, fields: list[str], restart: bool = False):
+        fields = list(fields)
+        if path.exists() and not restart:
+            with open(path, newline="") as f:
+                reader = csv.DictReader(f)
+                rows, old = list(reader), reader.fieldnames or []
+            if old != fields:
+                added = [name for name in fields if name not in old]
+                for row in rows:
+                    row.update(zip(added, row.pop(None, None) or [], strict=False))
+                fields += [name for name in old if name not in fields]
+                with open(path, "w", newline="") as f:
+                    rewriter = csv.DictWriter(f, fields)
+                    rewriter.writeheader()
+                    rewriter.writerows(rows)
+        else:
+            path.write_text(",".join(fields) + "\n")
         self.file = open(path, "a", newline="")  # noqa: SIM115
         self.writer = csv.DictWriter(self.file, fields, extrasaction="ignore")
-        if new:
-            self.writer.writeheader()
 
     def write(self, row: dict) -> None:
         self.writer.writerow(row)
         self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()
 
 
 @dc.dataclass
@@ -575,24 +610,7 @@ def train(
     stream = BatchStream(size, config.batch_size, config.seed)
     if rng_state is not None:  # restored last: loading data draws from the torch RNG
         torch.set_rng_state(rng_state.cpu())
-    metrics_file = out / "metrics.csv"
-    new_file = not metrics_file.exists() or start == 0
-    metrics = open(metrics_file, "w" if start == 0 else "a", newline="")  # noqa: SIM115
-    writer = csv.writer(metrics)
-    if new_file:
-        writer.writerow(
-            [
-                "iteration",
-                "loss",
-                "flow_loss",
-                "pose_loss",
-                "gamma",
-                "sigma",
-                "samples_per_s",
-                "mask_loss",
-                "learning_rate",
-            ]
-        )
+    metrics = CsvLog(out / "metrics.csv", METRIC_COLUMNS, restart=start == 0)
     val_file = out / "val.csv"
     if start == 0 or not val_file.exists():  # a resumed run may have lost its val.csv
         val_file.write_text("iteration,flow_mse_cm2,flow_rmse_cm\n")
@@ -631,20 +649,20 @@ def train(
             if done % config.log_every == 0 or done == config.iterations:
                 rate = samples / (time.perf_counter() - clock)
                 clock, samples = time.perf_counter(), 0
-                writer.writerow(
-                    [
-                        done,
-                        f"{terms['loss'].item():.6g}",
-                        f"{terms['flow_loss'].item():.6g}",
-                        f"{terms.get('pose_loss', torch.zeros(())).item():.6g}",
-                        sharpener.gamma if sharpener else "",
-                        sharpener.sigma if sharpener else "",
-                        f"{rate:.1f}",
-                        f"{terms.get('mask_loss', torch.zeros(())).item():.6g}",
-                        f"{lr:.6g}",
-                    ]
+                zero = torch.zeros(())
+                metrics.write(
+                    {
+                        "iteration": done,
+                        "loss": f"{terms['loss'].item():.6g}",
+                        "flow_loss": f"{terms['flow_loss'].item():.6g}",
+                        "pose_loss": f"{terms.get('pose_loss', zero).item():.6g}",
+                        "gamma": sharpener.gamma if sharpener else "",
+                        "sigma": sharpener.sigma if sharpener else "",
+                        "samples_per_s": f"{rate:.1f}",
+                        "mask_loss": f"{terms.get('mask_loss', zero).item():.6g}",
+                        "learning_rate": f"{lr:.6g}",
+                    }
                 )
-                metrics.flush()
                 bar.set_postfix(loss=f"{terms['loss'].item():.4g}")
             if done % config.eval_every == 0 or done == config.iterations:
                 result = evaluate_pairs(model, val)

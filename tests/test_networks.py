@@ -34,6 +34,7 @@ from learned_systems.se3 import blend_transforms, compose, se3_from_params, tran
 from learned_systems.training import (
     PRESETS,
     CheckpointError,
+    CsvLog,
     PreloadedPairs,
     export_checkpoint,
     load_checkpoint,
@@ -440,6 +441,24 @@ def tiny_config(**changes):
         loader_workers=0,
     )
     return dc.replace(base, **changes)
+
+
+def test_a_csv_log_resumed_under_new_columns_keeps_every_value_under_its_header(tmp_path):
+    path = tmp_path / "metrics.csv"
+    # an older version's file: no learning_rate column, and a row that a version logging
+    # it appended without rewriting the header
+    path.write_text("iteration,loss,gamma\n4,0.5,1\n8,0.4,2,0.001\n")
+    log = CsvLog(path, ["iteration", "loss", "learning_rate"])
+    log.write({"iteration": 12, "loss": 0.3, "learning_rate": 0.0005, "ignored": 1})
+    log.close()
+    assert list(csv.reader(open(path))) == [
+        ["iteration", "loss", "learning_rate", "gamma"],
+        ["4", "0.5", "", "1"],
+        ["8", "0.4", "0.001", "2"],
+        ["12", "0.3", "0.0005", ""],
+    ]
+    CsvLog(path, ["iteration", "loss"], restart=True).close()  # a run started afresh
+    assert path.read_text() == "iteration,loss\n"
 
 
 def test_resuming_with_a_restretched_schedule_warns(tiny_data, tmp_path):

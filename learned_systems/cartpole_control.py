@@ -24,6 +24,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from diagrams.cartpole import DT, MAX_FORCE, angle_from_upright, make_cartpole_station
 from diagrams.mcap_logging import McapFile, McapLogger, git_commit, json_stream
 from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
+from learned_systems.networks import for_inference
 
 BALANCE_DEG = 12.0
 BALANCE_SECONDS = 2.0
@@ -163,6 +164,8 @@ class PoseStateEstimator(LeafSystem):
     a controller updating at the same time acts on this frame, as the ground-truth one
     acts on the true state); every DT it is kept as the previous state for the next.
 
+    It runs a copy of the model made for inference (`networks.for_inference`).
+
     Ports: inputs point_cloud (3, H, W), force (1, the control applied since the last
     frame); output state (the transition's state)."""
 
@@ -170,7 +173,7 @@ class PoseStateEstimator(LeafSystem):
         super().__init__()
         if not 0 < rate_gain <= 1:
             raise ValueError(f"rate_gain must be in (0, 1], not {rate_gain}")
-        self.model = model
+        self.model = for_inference(model)
         self.rate_gain = rate_gain
         self._scale = model.config.control_scale
         self._cloud = self.DeclareAbstractInputPort(

@@ -28,17 +28,18 @@ from pydrake.systems.framework import LeafSystem
 from tqdm import tqdm
 
 from learned_systems.ivg import ACTION_SIZE, PROPRIO_SIZE, IVGModel
+from learned_systems.networks import for_inference
 
 
 class IVGPolicySystem(LeafSystem):
-    """The greedy (mean) action of an IVG policy (see module doc); `task` picks the
-    channel of a multi-task agent."""
+    """The greedy (mean) action of an IVG policy (see module doc), run as a copy made for
+    inference (`networks.for_inference`); `task` picks the channel of a multi-task agent."""
 
     def __init__(self, model: IVGModel, period: float = 0.05, task: int = 0, device="cpu"):
         super().__init__()
         c = model.config
         self.device = torch.device(device)
-        self.model = model.to(self.device).eval()
+        self.model = for_inference(model, self.device)
         self.history = c.history
         self.task = model.task_onehot(torch.tensor([task], device=self.device))
         self._proprio = self.DeclareVectorInputPort("proprio", PROPRIO_SIZE)

@@ -377,7 +377,7 @@ class LearnedPoseModel:
         if space not in SPACES:
             raise ValueError(f"space must be one of {SPACES}, not {space!r}")
         self.device, self.dtype = torch.device(device), torch.float32
-        self.transition = transition.to(self.device).eval()
+        self.transition = for_inference(transition, self.device)
         self.space = space
         self.target_size = (12 if space == "poses" else 4) * transition.config.num_masks
         """Numbers in `target`: K 3×4 poses, or K centroids and K mask weights."""

@@ -74,24 +74,21 @@ class CsvLog:
     rewriting it, has its extra values put under the new columns, in order)."""
 
     def __init__(self, path: Path, fields: list[str], restart: bool = False):
-        fields = list(fields)
+        fields, rows, append = list(fields), [], False
         if path.exists() and not restart:
             with open(path, newline="") as f:
                 reader = csv.DictReader(f)
                 rows, old = list(reader), reader.fieldnames or []
-            if old != fields:
-                added = [name for name in fields if name not in old]
-                for row in rows:
-                    row.update(zip(added, row.pop(None, None) or [], strict=False))
-                fields += [name for name in old if name not in fields]
-                with open(path, "w", newline="") as f:
-                    rewriter = csv.DictWriter(f, fields)
-                    rewriter.writeheader()
-                    rewriter.writerows(rows)
-        else:
-            path.write_text(",".join(fields) + "\n")
-        self.file = open(path, "a", newline="")  # noqa: SIM115
+            append = old == fields
+            added = [name for name in fields if name not in old]
+            for row in rows:
+                row.update(zip(added, row.pop(None, None) or [], strict=False))
+            fields += [name for name in old if name not in fields]
+        self.file = open(path, "a" if append else "w", newline="")  # noqa: SIM115
         self.writer = csv.DictWriter(self.file, fields, extrasaction="ignore")
+        if not append:  # a new file, or one rewritten under the new header
+            self.writer.writeheader()
+            self.writer.writerows(rows)
 
     def write(self, row: dict) -> None:
         self.writer.writerow(row)

@@ -123,6 +123,26 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
         return meta.num_frames / (time.perf_counter() - start)
 
 
+def untrained_network(model: str, preset: str, size: tuple[int, int], **changes):
+    """(network, train config, model config): `model` of the `preset`'s size at input
+    `size` (h, w), with `changes` to the preset, its initial weights drawn from seed 0 (a
+    step's time does not depend on them, but their commands drive the arm, and so every
+    run times the same motions)."""
+    import dataclasses as dc
+
+    import torch
+
+    from learned_systems.networks import make_model
+    from learned_systems.training import PRESETS, model_config
+
+    names = [f"joint{i}" for i in range(7)]
+    meta = SimpleNamespace(control_names=names, joint_names=names)
+    config = dc.replace(PRESETS[preset], model=model, resolution=size, **changes)
+    network_config = model_config(config, meta)
+    torch.manual_seed(0)
+    return make_model(model, network_config), config, network_config
+
+
 def inference_times(rounds: int, calls: int) -> dict[str, list[float]]:
     """ms per call, the median of `calls` calls in each of `rounds` rounds, with one torch
     thread, of the visuomotor loop's two network steps at the shipped SE3-Pose-Net's input
@@ -130,22 +150,16 @@ def inference_times(rounds: int, calls: int) -> dict[str, list[float]]:
     size folded as the shipped model is, untrained; its encoder and its decoder on a batch
     of 8 controls, `servo.cloud_predictor`), each run as the network in eval mode and as
     the systems' copy (`networks.for_inference`); the four take turns within each round."""
-    import dataclasses as dc
-
     import torch
 
-    from learned_systems.networks import for_inference, make_model
-    from learned_systems.training import PRESETS, load_checkpoint, model_config
+    from learned_systems.networks import for_inference
+    from learned_systems.training import load_checkpoint
     from learned_systems.visuomotor import SHIPPED_CHECKPOINT
 
     model, shipped = load_checkpoint(SHIPPED_CHECKPOINT, "se3posenet")
     size = tuple(shipped["train_config"]["resolution"])
-    names = [f"joint{i}" for i in range(7)]
-    meta = SimpleNamespace(control_names=names, joint_names=names)
     fold = shipped["model_config"].get("input_fold", 1)
-    config = dc.replace(PRESETS["cpu"], model="se3net", resolution=size, input_fold=fold)
-    torch.manual_seed(0)
-    se3net = make_model("se3net", model_config(config, meta)).eval()
+    se3net = untrained_network("se3net", "cpu", size, input_fold=fold)[0].eval()
     cloud = torch.rand(1, 3, *size) + torch.tensor([-0.5, -0.5, 1.0])[:, None, None]
     controls = torch.randn(8, 7)
 
@@ -199,13 +213,11 @@ def servo_rates(
     networks folding their input by `input_fold`; the SE3-Net's masks stay at its grid).
     The loops' camera renders at the networks' input size
     (`ServoLoop(render_at_model_size=True)`: the 320×240 camera's rays at (h, w))."""
-    import dataclasses as dc
 
     import torch
 
-    from learned_systems.networks import make_model
     from learned_systems.servo import ServoConfig
-    from learned_systems.training import PRESETS, load_checkpoint, model_config, save_checkpoint
+    from learned_systems.training import load_checkpoint, save_checkpoint
     from learned_systems.visuomotor import (
         SHIPPED_CHECKPOINT,
         ServoLoop,
@@ -213,20 +225,14 @@ def servo_rates(
         data_joint_box,
     )
 
-    names = [f"joint{i}" for i in range(7)]
-    meta = SimpleNamespace(control_names=names, joint_names=names)
-
     shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
     size = resolution or tuple(shipped["train_config"]["resolution"])
 
     def untrained(model: str, preset: str, **changes) -> Path:
-        """A checkpoint of initial weights from one seed: a step's time does not depend
-        on them, but their commands drive the arm, and so every run times the same motions."""
-        config = dc.replace(PRESETS[preset], model=model, resolution=size, **changes)
-        network = model_config(config, meta)
-        torch.manual_seed(0)
+        """A checkpoint of `untrained_network`'s weights."""
+        network, config, network_config = untrained_network(model, preset, size, **changes)
         path = work / f"{model}_{preset}_{size[0]}x{size[1]}_untrained.pt"
-        save_checkpoint(path, make_model(model, network), None, 0, config, network)
+        save_checkpoint(path, network, None, 0, config, network_config)
         return path
 
     if resolution is None:

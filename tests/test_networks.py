@@ -458,7 +458,11 @@ def test_a_csv_log_resumed_under_new_columns_keeps_every_value_under_its_header(
         ["12", "0.3", "0.0005", ""],
     ]
     CsvLog(path, ["iteration", "loss"], restart=True).close()  # a run started afresh
-    assert path.read_text() == "iteration,loss\n"
+    assert list(csv.reader(open(path))) == [["iteration", "loss"]]
+    log = CsvLog(path, ["iteration", "loss"])  # resumed with the same columns: appended
+    log.write({"iteration": 4, "loss": 0.2})
+    log.close()
+    assert list(csv.reader(open(path))) == [["iteration", "loss"], ["4", "0.2"]]
 
 
 def test_resuming_with_a_restretched_schedule_warns(tiny_data, tmp_path):

@@ -212,21 +212,10 @@ def blend_transforms(points: torch.Tensor, masks: torch.Tensor, T: torch.Tensor)
     """The transform layer y_j = Σ_i m_ij (R_i x_j + t_i) on organized clouds.
 
     points (B, 3, H, W), masks (B, K, H, W), T (B, K, 3, 4) -> (B, 3, H, W). The masks are
-    first folded into the transforms (a per-point blended [R | t], 12 numbers a point, one
-    batched matrix product), so memory grows with 12·H·W rather than 3·K·H·W. Without
-    autograd, the blended rotation is applied by three fused multiply-adds instead of a
-    product and a sum over a (B, 3, 3, N) temporary, whose backward is slower, so training
-    keeps the product. Against the einsum this replaced (2026-12-24, one thread, 15
-    interleaved calls): without autograd 1.28-1.43× faster (8.4 against 11.3 ms for
-    Algorithm 1's 8 × 240×320 with one cloud broadcast), forward and backward 1.00-1.09×."""
-    b, k, h, w = masks.shape
-    blended = torch.bmm(T.reshape(b, k, 12).transpose(1, 2), masks.reshape(b, k, h * w))
-    blended = blended.view(b, 3, 4, h * w)
-    x = points.reshape(points.shape[0], 3, h * w)
-    if torch.is_grad_enabled() and any(t.requires_grad for t in (points, masks, T)):
-        y = (blended[:, :, :3] * x[:, None]).sum(2) + blended[:, :, 3]
-    else:
-        y = blended[:, :, 3]
-        for axis in range(3):
-            y = torch.addcmul(y, blended[:, :, axis], x[:, None, axis])
+    first folded into the transforms (a per-point blended [R | t], 12 numbers a point),
+    so memory grows with 12·H·W rather than 3·K·H·W."""
+    b, _, h, w = points.shape
+    blended = torch.einsum("bkn,bkij->bijn", masks.flatten(2), T)  # (B, 3, 4, N)
+    x = points.flatten(2)
+    y = (blended[:, :, :3] * x[:, None]).sum(2) + blended[:, :, 3]
     return y.reshape(b, 3, h, w)

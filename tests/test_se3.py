@@ -118,26 +118,6 @@ def test_one_hot_masks_recover_each_rigid_motion_exactly():
         torch.testing.assert_close(y[:, :, :, columns], expected)
 
 
-def test_the_transform_layer_blends_alike_with_and_without_autograd():
-    points = torch.from_numpy(RNG.normal(size=(2, 3, 6, 8)))
-    masks = torch.softmax(torch.from_numpy(RNG.normal(size=(2, 3, 6, 8))), dim=1)
-    T = se3.se3_from_params(torch.from_numpy(RNG.normal(size=(2, 3, 6))))
-    with torch.no_grad():
-        fused = se3.blend_transforms(points, masks, T)
-    tracked = se3.blend_transforms(points, masks.requires_grad_(), T)
-    assert tracked.requires_grad and not fused.requires_grad
-    torch.testing.assert_close(fused, tracked.detach())
-    # by hand: the mask-weighted sum of each transform's motion of each point
-    moved = torch.stack([se3.transform_points(T[:, i], points.flatten(2)) for i in range(3)], 1)
-    by_hand = (masks.detach().flatten(2)[:, :, None] * moved).sum(1).reshape(2, 3, 6, 8)
-    torch.testing.assert_close(fused, by_hand)
-    # a batch-1 cloud broadcast over a batch of masks and transforms, as Algorithm 1's is
-    torch.testing.assert_close(
-        se3.blend_transforms(points[:1].expand(2, -1, -1, -1), masks.detach(), T),
-        se3.blend_transforms(points[:1].repeat(2, 1, 1, 1), masks.detach(), T),
-    )
-
-
 def test_transform_layer_gradients():
     points = torch.randn(1, 3, 3, 4, dtype=F64)
     masks = torch.softmax(torch.randn(1, 2, 3, 4, dtype=F64), dim=1).requires_grad_()

@@ -78,8 +78,9 @@ class CsvLog:
         if path.exists() and not restart:
             with open(path, newline="") as f:
                 reader = csv.DictReader(f)
-                rows, old = list(reader), reader.fieldnames or []
-            append = old == fields
+                old = reader.fieldnames or []
+                append = old == fields
+                rows = [] if append else list(reader)  # read only to be rewritten
             added = [name for name in fields if name not in old]
             for row in rows:
                 row.update(zip(added, row.pop(None, None) or [], strict=False))

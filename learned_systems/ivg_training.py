@@ -22,7 +22,6 @@ eval.csv, summary.json, MCAP logs, video.png, predictions.png for pixel agents).
 from __future__ import annotations
 
 import collections
-import csv
 import dataclasses as dc
 import json
 import queue
@@ -35,7 +34,7 @@ import torch.multiprocessing as mp
 from tqdm import tqdm
 
 from learned_systems.ivg import IVGConfig, IVGModel, losses
-from learned_systems.training import CsvLog
+from learned_systems.training import CsvLog, read_csv
 
 CHECKPOINT_FORMAT = "structdyn-ivg"
 TRANSFERRED = ("encoder.", "transition.", "decoder.")
@@ -562,7 +561,7 @@ def plot_learning_curves(runs: list[Path], path: Path, smooth: int = 20) -> Path
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
     for k, run in enumerate(runs):
-        rows = list(csv.DictReader(open(run / "episodes.csv")))
+        rows = read_csv(run / "episodes.csv")
         if not rows:
             continue
         returns = np.array([float(r["return"]) for r in rows])

@@ -22,7 +22,13 @@ from tqdm import tqdm
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.networks import JointReadout
-from learned_systems.training import BatchStream, preload_pairs, read_tagged, resolve_device
+from learned_systems.training import (
+    BatchStream,
+    preload_pairs,
+    read_csv,
+    read_tagged,
+    resolve_device,
+)
 
 KEYS = ("cloud", "joint_angles")
 READOUT_FORMAT = "structdyn.joint-readout"
@@ -188,7 +194,7 @@ def plot_readout(run: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = list(csv.DictReader(open(run / "val.csv")))
+    rows = read_csv(run / "val.csv")
     spread = json.loads((run / "result.json").read_text())["spread_deg"]
     fig, ax = plt.subplots(figsize=(7, 4))
     steps = [int(r["iteration"]) for r in rows]

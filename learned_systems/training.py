@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import dataclasses as dc
 import json
+import math
 import time
 import warnings
 from pathlib import Path
@@ -62,6 +63,12 @@ METRIC_COLUMNS = [
     "learning_rate",
 ]
 """The columns of a training run's metrics.csv, one row per logged step."""
+
+
+def read_csv(path: Path) -> list[dict]:
+    """The rows of a CSV file with a header (a `CsvLog`'s), as dicts of strings."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
 
 
 class CsvLog:
@@ -502,6 +509,11 @@ def evaluate_pairs(model, pairs: dict, batch_size: int = 32) -> dict:
     return {"flow_mse_cm2": mse, "flow_rmse_cm": float(np.sqrt(mse)), "moving_points": count}
 
 
+def lowest_validation_error(val_file: Path) -> float:
+    """The lowest flow MSE (cm²) in a run's val.csv; infinity when it holds none."""
+    return min((float(row["flow_mse_cm2"]) for row in read_csv(val_file)), default=math.inf)
+
+
 def train(
     config: TrainConfig,
     data_dir: str | Path,
@@ -509,7 +521,12 @@ def train(
     resume: bool = False,
     progress: bool = True,
 ) -> dict:
-    """Trains `config.model` on the data set; returns the final metrics."""
+    """Trains `config.model` on the data set; returns the final metrics and the lowest
+    validation flow error (`best_flow_mse_cm2`, best.pt's). The run folder
+    `out` gets config.json, metrics.csv, val.csv (the validation flow error every
+    `eval_every` iterations), loss.png and checkpoints/: last.pt every `checkpoint_every`
+    iterations, and best.pt whenever a validation error is the lowest so far (a run whose
+    loss spikes late keeps its best model)."""
     if config.model not in MODELS:
         raise ValueError(f"unknown model {config.model!r}; choose from {sorted(MODELS)}")
     if config.flow_balance not in FLOW_BALANCES:
@@ -612,6 +629,8 @@ def train(
     val_file = out / "val.csv"
     if start == 0 or not val_file.exists():  # a resumed run may have lost its val.csv
         val_file.write_text("iteration,flow_mse_cm2,flow_rmse_cm\n")
+    best_path = checkpoint_path.with_name("best.pt")
+    best_mse = lowest_validation_error(val_file) if best_path.exists() else math.inf
     sharpener = getattr(model, "sharpener", None)
     bar = tqdm(
         total=config.iterations, initial=start, disable=not progress, desc=config.model, unit="it"
@@ -666,6 +685,9 @@ def train(
                 result = evaluate_pairs(model, val)
                 with open(val_file, "a") as f:
                     f.write(f"{done},{result['flow_mse_cm2']:.6g},{result['flow_rmse_cm']:.6g}\n")
+                if result["flow_mse_cm2"] < best_mse:
+                    best_mse = result["flow_mse_cm2"]
+                    save_checkpoint(best_path, model, optimizer, done, config, mcfg, meta.generator)
             if done % config.checkpoint_every == 0 or done == config.iterations:
                 save_checkpoint(
                     checkpoint_path, model, optimizer, done, config, mcfg, meta.generator
@@ -675,7 +697,7 @@ def train(
         bar.close()
         metrics.close()
     plot_losses(out)
-    return evaluate_pairs(model, val)
+    return {**evaluate_pairs(model, val), "best_flow_mse_cm2": best_mse}
 
 
 def plot_losses(run: Path) -> Path:
@@ -685,8 +707,8 @@ def plot_losses(run: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = list(csv.DictReader(open(run / "metrics.csv")))
-    val = list(csv.DictReader(open(run / "val.csv"))) if (run / "val.csv").exists() else []
+    rows = read_csv(run / "metrics.csv")
+    val = read_csv(run / "val.csv") if (run / "val.csv").exists() else []
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
     axes[0].semilogy([int(r["iteration"]) for r in rows], [float(r["loss"]) for r in rows])
     axes[0].set(xlabel="iteration", ylabel="training loss", title="loss")

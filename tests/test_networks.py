@@ -533,20 +533,21 @@ def test_best_checkpoint_holds_the_lowest_validation_error_across_a_resume(
     import learned_systems.training as training
 
     evaluate = training.evaluate_pairs
-    errors = iter([3.0, 1.0, 2.0, 5.0, 4.0, 0.5])  # scripted validation errors, cm²
+    errors = iter([3.0, 1.0, 2.0, 0.5])  # scripted validation errors, cm²
 
     def scripted(model, pairs, batch_size=32):
         return {**evaluate(model, pairs, batch_size), "flow_mse_cm2": next(errors)}
 
     monkeypatch.setattr(training, "evaluate_pairs", scripted)
-    config = tiny_config(eval_every=4)  # evaluated at 4, 8, 12, then the final metrics
+    config = tiny_config(eval_every=4)  # evaluated at 4, 8 and 12, then the final metrics
     first = train(config, tiny_data, tmp_path, progress=False)
     best = torch.load(tmp_path / "checkpoints" / "best.pt", weights_only=False)
+    # the final metrics' 0.5 is no checkpoint's evaluation
     assert best["iteration"] == 8 and first["best_flow_mse_cm2"] == 1.0
-    # resumed: 20 and 24 are worse than the best so far (read back from val.csv), so best.pt
-    # stays at 8; the final metrics' 0.5 is not a checkpoint evaluation
+    # resumed: 18 and 24 are worse than the best so far (read back from val.csv), so best.pt
+    # stays at 8
     errors = iter([5.0, 4.0, 0.5])
-    longer = dc.replace(config, iterations=24, eval_every=12)
+    longer = dc.replace(config, iterations=24, eval_every=6)
     second = train(longer, tiny_data, tmp_path, resume=True, progress=False)
     best = torch.load(tmp_path / "checkpoints" / "best.pt", weights_only=False)
     assert best["iteration"] == 8 and second["best_flow_mse_cm2"] == 1.0

@@ -63,6 +63,8 @@ METRIC_COLUMNS = [
     "learning_rate",
 ]
 """The columns of a training run's metrics.csv, one row per logged step."""
+VALIDATION_COLUMNS = ["iteration", "flow_mse_cm2", "flow_rmse_cm"]
+"""The columns of a training run's val.csv, one row per evaluation (`evaluate_pairs`)."""
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -626,9 +628,8 @@ def train(
     if rng_state is not None:  # restored last: loading data draws from the torch RNG
         torch.set_rng_state(rng_state.cpu())
     metrics = CsvLog(out / "metrics.csv", METRIC_COLUMNS, restart=start == 0)
-    val_file = out / "val.csv"
-    if start == 0 or not val_file.exists():  # a resumed run may have lost its val.csv
-        val_file.write_text("iteration,flow_mse_cm2,flow_rmse_cm\n")
+    val_file = out / "val.csv"  # a resumed run that lost its val.csv starts a new one
+    validation = CsvLog(val_file, VALIDATION_COLUMNS, restart=start == 0)
     best_path = checkpoint_path.with_name("best.pt")
     best_mse = lowest_validation_error(val_file) if best_path.exists() else math.inf
     sharpener = getattr(model, "sharpener", None)
@@ -683,8 +684,9 @@ def train(
                 bar.set_postfix(loss=f"{terms['loss'].item():.4g}")
             if done % config.eval_every == 0 or done == config.iterations:
                 result = evaluate_pairs(model, val)
-                with open(val_file, "a") as f:
-                    f.write(f"{done},{result['flow_mse_cm2']:.6g},{result['flow_rmse_cm']:.6g}\n")
+                validation.write(
+                    {"iteration": done, **{k: f"{result[k]:.6g}" for k in VALIDATION_COLUMNS[1:]}}
+                )
                 if result["flow_mse_cm2"] < best_mse:
                     best_mse = result["flow_mse_cm2"]
                     save_checkpoint(best_path, model, optimizer, done, config, mcfg, meta.generator)
@@ -696,6 +698,7 @@ def train(
     finally:
         bar.close()
         metrics.close()
+        validation.close()
     plot_losses(out)
     return {**evaluate_pairs(model, val), "best_flow_mse_cm2": best_mse}
 

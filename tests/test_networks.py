@@ -39,6 +39,7 @@ from learned_systems.training import (
     export_checkpoint,
     load_checkpoint,
     preload_pairs,
+    read_csv,
     save_checkpoint,
     train,
 )
@@ -451,18 +452,18 @@ def test_a_csv_log_resumed_under_new_columns_keeps_every_value_under_its_header(
     log = CsvLog(path, ["iteration", "loss", "learning_rate"])
     log.write({"iteration": 12, "loss": 0.3, "learning_rate": 0.0005, "ignored": 1})
     log.close()
-    assert list(csv.reader(open(path))) == [
+    assert list(csv.reader(path.read_text().splitlines())) == [
         ["iteration", "loss", "learning_rate", "gamma"],
         ["4", "0.5", "", "1"],
         ["8", "0.4", "0.001", "2"],
         ["12", "0.3", "0.0005", ""],
     ]
     CsvLog(path, ["iteration", "loss"], restart=True).close()  # a run started afresh
-    assert list(csv.reader(open(path))) == [["iteration", "loss"]]
+    assert list(csv.reader(path.read_text().splitlines())) == [["iteration", "loss"]]
     log = CsvLog(path, ["iteration", "loss"])  # resumed with the same columns: appended
     log.write({"iteration": 4, "loss": 0.2})
     log.close()
-    assert list(csv.reader(open(path))) == [["iteration", "loss"], ["4", "0.2"]]
+    assert list(csv.reader(path.read_text().splitlines())) == [["iteration", "loss"], ["4", "0.2"]]
 
 
 def test_resuming_with_a_restretched_schedule_warns(tiny_data, tmp_path):
@@ -695,7 +696,7 @@ def test_a_resumed_run_follows_its_configs_learning_rate(tiny_data, tmp_path):
     train(tiny_config(learning_rate=1e-3), tiny_data, tmp_path, progress=False)  # to 12
     longer = tiny_config(learning_rate=5e-4, iterations=24, anneal_iterations=8)
     train(longer, tiny_data, tmp_path, resume=True, progress=False)
-    rows = list(csv.DictReader(open(tmp_path / "metrics.csv")))
+    rows = read_csv(tmp_path / "metrics.csv")
     rates = {int(r["iteration"]): float(r["learning_rate"]) for r in rows if r["learning_rate"]}
     # logged after step i + 1 = 16, 20, 24: the lr of step i (remaining 9, 5, 1 of 8 → const)
     assert rates[16] == pytest.approx(5e-4)

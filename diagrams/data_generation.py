@@ -85,6 +85,10 @@ class ArmMotionConfig:
     """Sample the sequences' starting configurations and the whole-arm motions' targets
     where the camera sees the arm's last two links whole (thesis 3.5.1: "configurations
     sampled to be within the viewpoint of the camera"; `BaxterGenerator.arm_in_view`)."""
+    joint_weights: tuple[float, ...] | None = None
+    """How often each arm joint is the one a single-joint segment moves (relative weights,
+    one per joint; the thesis's real data had more of the lower joints); None: all
+    alike."""
     target_speed: float = 1.0  # rad/s, the fastest joint of a whole-arm motion
     target_gain: float = 3.0  # 1/s, proportional approach to the IK solution
     max_target_time: float = 3.0  # s before a whole-arm motion gives up
@@ -148,6 +152,17 @@ class DatasetConfig:
             )
         if self.motion.joint_range is not None and not self.motion.joint_range > 0:
             raise DatasetError(f"joint_range must be positive, not {self.motion.joint_range}")
+        weights = self.motion.joint_weights
+        if weights is not None and self.motion.kind != "thesis":
+            raise DatasetError("joint_weights apply to the thesis's motions (single joints)")
+        if weights is not None and (
+            len(weights) != 7
+            or not all(np.isfinite(w) and w >= 0 for w in weights)
+            or sum(weights) <= 0
+        ):
+            raise DatasetError(
+                f"joint_weights must be 7 finite weights >= 0, not all 0, not {weights}"
+            )
         if not 1 <= self.k < self.frames_per_sequence:
             raise DatasetError("k must be at least 1 and below frames_per_sequence")
         if not 0.0 <= self.upright_fraction <= 1.0:
@@ -292,7 +307,11 @@ class ArmMotion:
             self._time_left = c.max_target_time
             return
         count = 1 if c.kind == "thesis" else rng.integers(1, c.max_joints + 1)
-        joints = rng.choice(n, size=count, replace=False)
+        if c.joint_weights is None or c.kind != "thesis":
+            joints = rng.choice(n, size=count, replace=False)
+        else:
+            weights = np.asarray(c.joint_weights, float)
+            joints = rng.choice(n, size=count, replace=False, p=weights / weights.sum())
         self._velocity = np.zeros(n)
         self._velocity[joints] = rng.uniform(*c.speed_range, size=count) * rng.choice(
             [-1, 1], count

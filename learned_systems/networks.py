@@ -46,8 +46,8 @@ class ModelConfig:
     """Masks decoded at 1/mask_stride of the input's height and width (a power of 2: the
     mask decoder stops log2(mask_stride) stages short), then nearest-upsampled to it (the
     centroid space keeps them coarse, `servo.at_masks`). At 2 the decoder's last, costliest
-    stage goes: 3.8 against 8.1 ms at 120x160 (one thread; README, "Visuomotor control":
-    such a model did not servo). 1: the thesis's full-resolution masks."""
+    stage goes: 3.8 against 8.1 ms at 120x160 (one thread; such a model did not servo).
+    1: the thesis's full-resolution masks."""
     input_fold: int = 1
     """The encoder first folds each input_fold × input_fold block of the cloud's pixels into
     channels (`ConvEncoder`), so that its conv stages, and the masks, run at 1/input_fold
@@ -55,6 +55,9 @@ class ModelConfig:
     a 240x320 cloud costs about what a 60x80 one costs unfolded (10.4 against 7.4 ms for
     width 12, one thread, 20.6 at 120x160). Masks are decoded on that grid, further
     coarsened by `mask_stride` (`mask_grid_stride`)."""
+    kernel_sizes: tuple[int, ...] = (3, 3, 3, 3, 3)
+    """Odd kernel size of each of the conv encoder's 5 stages (the authors' pose encoder:
+    9, 7, 5, 3, 3; decoders keep 3)."""
     sharpening: bool = True
     gamma_every: int = 500  # iterations per +1 on the sharpening exponent γ
     gamma_max: float = 100.0
@@ -108,8 +111,13 @@ class WeightSharpener(nn.Module):
         return torch.softmax(self.gamma * logits, dim=1)
 
 
-def conv_block(cin: int, cout: int) -> nn.Sequential:
-    return nn.Sequential(nn.Conv2d(cin, cout, 3, padding=1), nn.BatchNorm2d(cout), nn.PReLU(cout))
+def conv_block(cin: int, cout: int, kernel: int = 3) -> nn.Sequential:
+    """Conv (odd `kernel`, same size out), BatchNorm, PReLU."""
+    if kernel < 1 or kernel % 2 == 0:
+        raise ValueError(f"a conv kernel size must be odd and positive, not {kernel}")
+    return nn.Sequential(
+        nn.Conv2d(cin, cout, kernel, padding=kernel // 2), nn.BatchNorm2d(cout), nn.PReLU(cout)
+    )
 
 
 def fc_block(cin: int, cout: int) -> nn.Sequential:
@@ -134,17 +142,19 @@ class ConvEncoder(nn.Module):
     """5 conv + max-pool stages; returns every stage's features (for skip-adds). With
     `fold` f > 1 the input (B, cin, H, W) is first folded into (B, cin·f², H/f, W/f)
     (`F.pixel_unshuffle`: channel c·f² + i·f + j holds pixel (f·y + i, f·x + j) of channel
-    c), so the stages run on the coarser `grid`."""
+    c), so the stages run on the coarser `grid`. `kernels`: each stage's kernel size."""
 
-    def __init__(self, cin: int, width: int, fold: int = 1):
+    def __init__(self, cin: int, width: int, fold: int = 1, kernels=(3, 3, 3, 3, 3)):
         super().__init__()
         if fold < 1:
             raise ValueError(f"fold must be 1 or more, not {fold}")
         self.fold = fold
         self.channels = [width * m for m in (1, 2, 4, 8, 8)]
+        if len(kernels) != len(self.channels):
+            raise ValueError(f"give {len(self.channels)} kernel sizes, not {len(kernels)}")
         sizes = [cin * fold * fold] + self.channels
         self.stages = nn.ModuleList(
-            conv_block(a, b) for a, b in zip(sizes[:-1], sizes[1:], strict=True)
+            conv_block(a, b, int(k)) for a, b, k in zip(sizes[:-1], sizes[1:], kernels, strict=True)
         )
 
     def grid(self, size) -> tuple[int, int]:
@@ -296,7 +306,7 @@ class SE3Net(nn.Module):
     def __init__(self, config: ModelConfig, use_joints: bool = False):
         super().__init__()
         self.config, self.use_joints = config, use_joints
-        self.encoder = ConvEncoder(3, config.width, config.input_fold)
+        self.encoder = ConvEncoder(3, config.width, config.input_fold, config.kernel_sizes)
         self.control = control_encoder(config, use_joints)
         bottleneck = self.encoder.channels[-1]
         self.decoder = SkipDecoder(
@@ -337,7 +347,7 @@ class PoseEncoder(nn.Module):
     def __init__(self, config: ModelConfig, use_joints: bool = False, num_poses: int | None = None):
         super().__init__()
         self.config, self.use_joints = config, use_joints
-        self.encoder = ConvEncoder(3, config.width, config.input_fold)
+        self.encoder = ConvEncoder(3, config.width, config.input_fold, config.kernel_sizes)
         self.decoder = SkipDecoder(
             self.encoder.channels, config.num_masks, stride=config.mask_stride
         )
@@ -451,7 +461,7 @@ class FlowNet(nn.Module):
                 f"the flow baseline predicts every pixel: input_fold must be 1, "
                 f"not {config.input_fold}"
             )
-        self.encoder = ConvEncoder(3, config.width)
+        self.encoder = ConvEncoder(3, config.width, kernels=config.kernel_sizes)
         self.control = control_encoder(config, use_joints)
         self.decoder = SkipDecoder(self.encoder.channels, 3, config.fc_width // 2)
         nn.init.zeros_(self.decoder.head.weight)
@@ -515,7 +525,7 @@ def for_inference(network: nn.Module, device: str | torch.device = "cpu") -> nn.
     its conv weights in channels_last memory format, which the CPU's conv kernels run
     faster (and with them the layers after, which keep the format). `network` itself is
     not changed. The systems that run networks in a diagram (`learned_systems.systems`)
-    hold such copies; README, "Visuomotor control", has the times."""
+    hold such copies; `make bench` (its inference section) times both."""
     fused = copy.deepcopy(network).eval()
     for block in fused.modules():
         if (

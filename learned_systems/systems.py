@@ -206,7 +206,9 @@ class PoseEncoderSystem(_CloudNetworkSystem):
     `with_masks`: every estimate carries its masks (for the centroid space's controller;
     a frame whose masks are not finite is then not ok). `pipelined`: each update renders
     its frame, hands it to a worker thread and publishes the estimate of the frame one
-    period before (its `time` says which; `OnePeriodLate`); `reset` starts a new run."""
+    period before (its `time` says which; `OnePeriodLate`); `reset` starts a new run.
+    An encoder that also reads joint angles (the "+JA" variants, `encoder.use_joints`)
+    has a `joint_state` input [q; v] (rad, rad/s) of its `config.joint_dim` joints."""
 
     def __init__(
         self,
@@ -224,6 +226,11 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         self._late = OnePeriodLate(lambda job, _: self.encode(*job), period) if pipelined else None
         h, w = camera_shape
         k = encoder.config.num_masks
+        self._joint_state = None
+        if encoder.use_joints:
+            self._joint_state = self.DeclareVectorInputPort(
+                "joint_state", 2 * encoder.config.joint_dim
+            )
         self._estimate = self._declare_periodic_result(
             "estimate", PoseEstimate(), period, offset, self._encode_input
         )
@@ -251,13 +258,22 @@ class PoseEncoderSystem(_CloudNetworkSystem):
     def _read(self, context) -> PoseEstimate:
         return context.get_abstract_state(self._estimate).get_value()
 
-    def encode(self, cloud: np.ndarray, t: float = float("nan")) -> PoseEstimate:
-        """The estimate of one full-resolution cloud (3, H, W); also encodes targets."""
+    def encode(
+        self, cloud: np.ndarray, t: float = float("nan"), joint_angles: np.ndarray | None = None
+    ) -> PoseEstimate:
+        """The estimate of one full-resolution cloud (3, H, W), with the arm's joint angles
+        (rad) for a "+JA" encoder (ValueError without them); also encodes targets."""
+        if (joint_angles is None) == (self._joint_state is not None):
+            raise ValueError(
+                "a +JA encoder needs the joint angles"
+                if joint_angles is None
+                else "this encoder reads no joint angles"
+            )
         small = subsample(cloud, self.stride)
         problem = frame_problem(small)
         if problem is not None:
             return PoseEstimate(time=t, reason=problem)
-        poses, features = self._poses_of(small)
+        poses, features = self._poses_of(small, joint_angles)
         poses = poses[0].cpu().numpy()
         if not np.all(np.isfinite(poses)):
             return PoseEstimate(time=t, reason="encoder output is not finite")
@@ -270,8 +286,11 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         return PoseEstimate(t, True, "", poses, small, masks)
 
     @torch.no_grad()
-    def _poses_of(self, small: np.ndarray):
-        return self.network.poses_alone(torch.from_numpy(small)[None].to(self.device))
+    def _poses_of(self, small: np.ndarray, joint_angles: np.ndarray | None = None):
+        if joint_angles is not None:
+            joint_angles = torch.as_tensor(joint_angles, dtype=torch.float32)[None]
+            joint_angles = joint_angles.to(self.device)
+        return self.network.poses_alone(torch.from_numpy(small)[None].to(self.device), joint_angles)
 
     def _masks_of(self, estimate: PoseEstimate, no_masks: np.ndarray) -> np.ndarray:
         """The masks (K, h, w) of an estimate's cloud; `no_masks` for a lost frame or
@@ -288,7 +307,10 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         if cached is not None and np.array_equal(cached[0], estimate.cloud):
             features = cached[1]
         else:
-            features = self._poses_of(estimate.cloud)[1]
+            with torch.no_grad():
+                features = self.network.encoder(
+                    torch.from_numpy(estimate.cloud)[None].to(self.device)
+                )
         masks = self._decode(features, estimate.cloud)
         if not np.all(np.isfinite(masks)):
             self._warn("encoder masks are not finite")
@@ -310,7 +332,11 @@ class PoseEncoderSystem(_CloudNetworkSystem):
     def _encode_input(self, context) -> PoseEstimate:
         # timed with the rendering that the cloud's evaluation triggers
         cloud, t = self._cloud.Eval(context), context.get_time()
-        estimate = self.encode(cloud, t) if self._late is None else self._late(t, (cloud, t))
+        q = None
+        if self._joint_state is not None:
+            q = self._joint_state.Eval(context)[: self.network.config.joint_dim].copy()
+        job = (cloud, t, q)
+        estimate = self.encode(*job) if self._late is None else self._late(t, job)
         if not estimate.ok:
             self._warn(estimate.reason)
         return estimate

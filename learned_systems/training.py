@@ -129,6 +129,8 @@ class TrainConfig:
     input_fold: int = 1
     """The encoder folds input_fold × input_fold pixel blocks into channels first
     (`ModelConfig.input_fold`)."""
+    kernel_sizes: tuple[int, ...] = (3, 3, 3, 3, 3)
+    """The conv encoder's kernel size per stage (`ModelConfig.kernel_sizes`)."""
     trained: str = "all"
     """The parameters trained (`TRAINED_PARTS`): "all"; or one part of an SE3-Net or
     SE3-Pose-Net, everything else frozen with its BatchNorm statistics: "mask_decoder",
@@ -186,11 +188,11 @@ PRESETS = {
     ),
 }
 """`paper`: the thesis's (240×320, 100K iterations; for a GPU). `cpu`: this project's
-60×80, width-12 budget for every model's flow table (3000 iterations; 18 min of training
-for an SE3-Pose-Net on 2 cores, measured 2026-12-16).
+60×80, width-12 budget for every model's flow table (3000 iterations; about 18 min of
+training for an SE3-Pose-Net on 2 cores).
 `cpu_servo`: an SE3-Pose-Net that servoes the Baxter in its masks' centroid space (masks
-also fitted to the link labels, local deltas, 4500 iterations; 856 s with the loading on
-2 cores, measured 2026-12-18; README "Visuomotor control")."""
+also fitted to the link labels, local deltas, 4500 iterations; about 15 min with the
+loading on 2 cores)."""
 
 
 ANNEAL_FLOOR = 0.01
@@ -219,6 +221,7 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
         local_deltas=config.local_deltas,
         mask_stride=config.mask_stride,
         input_fold=config.input_fold,
+        kernel_sizes=tuple(config.kernel_sizes),
         gamma_every=max(1, round(500 * scale)),
         sigma_every=max(1, round(1000 * scale)),
     )
@@ -295,14 +298,18 @@ def read_tagged(path: str | Path, kind: str, version: int, what: str, device="cp
     return saved
 
 
-def load_checkpoint(path: str | Path, model_name: str | None = None, device="cpu"):
-    """(model in eval mode, checkpoint dict); CheckpointError on a wrong file."""
+def load_checkpoint(
+    path: str | Path, model_name: str | tuple[str, ...] | None = None, device="cpu"
+):
+    """(model in eval mode, checkpoint dict); CheckpointError on a wrong file, or on a
+    model other than `model_name` (one name, or a tuple of the names accepted)."""
     checkpoint = read_tagged(
         path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "flow-model checkpoint", device
     )
-    if model_name is not None and checkpoint["model_name"] != model_name:
+    accepted = (model_name,) if isinstance(model_name, str) else model_name
+    if accepted is not None and checkpoint["model_name"] not in accepted:
         raise CheckpointError(
-            f"{str(path)!r} holds a {checkpoint['model_name']}, not a {model_name}"
+            f"{str(path)!r} holds a {checkpoint['model_name']}, not a {' or '.join(accepted)}"
         )
     model = make_model(checkpoint["model_name"], ModelConfig(**checkpoint["model_config"]))
     model.load_state_dict(checkpoint["model_state"])
@@ -373,14 +380,23 @@ def fold_first_conv(weight: torch.Tensor, fold: int) -> torch.Tensor:
 
 def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) -> None:
     """ValueError, naming the option to pass, when the model config `saved` of the
-    checkpoint a run resumes from has another input fold or mask stride than the run's."""
-    for field in ("input_fold", "mask_stride"):
-        if saved.get(field, 1) != getattr(mcfg, field):
+    checkpoint a run resumes from has another input fold, mask stride or encoder kernel
+    sizes than the run's."""
+    defaults = ModelConfig()
+    for field in ("input_fold", "mask_stride", "kernel_sizes"):
+        had, has = saved.get(field, getattr(defaults, field)), getattr(mcfg, field)
+        if isinstance(has, tuple):
+            had, has = tuple(had), tuple(has)
+        if had != has:
+            shown = " ".join(map(str, had)) if isinstance(had, tuple) else had
             raise ValueError(
-                f"{checkpoint_path} has {field} {saved.get(field, 1)}, this run "
-                f"{getattr(mcfg, field)}: resume it with --{field.replace('_', '-')} "
-                f"{saved.get(field, 1)}, or export it at the new value first "
-                "(training.export_checkpoint)"
+                f"{checkpoint_path} has {field} {shown}, this run {has}: resume it with "
+                f"--{field.replace('_', '-')} {shown}"
+                + (
+                    ", or export it at the new value first (training.export_checkpoint)"
+                    if field != "kernel_sizes"
+                    else ""
+                )
             )
 
 
@@ -428,8 +444,7 @@ class PreloadedPairs:
     `grid_stride` s > 1 the flow and the labels on every s-th pixel alone, all that
     `losses.training_loss(grid_stride=s)` reads, and zero elsewhere in a batch. At 240x320
     with s = 4 a pair of the Baxter set takes 0.68 MB against 3.8 MB stacked in full, so
-    all 15,400 of its training pairs fit in 10.4 GB (README, "Models, training and
-    evaluation")."""
+    all 15,400 of its training pairs fit in 10.4 GB."""
 
     CLOUDS = ("cloud", "next_cloud")
     ON_GRID = ("flow", "labels")

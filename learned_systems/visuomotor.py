@@ -32,6 +32,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.data_generation import (
     ArmMotionConfig,
+    BaxterGenerator,
     DatasetConfig,
     arm_motion_bounds,
     full_positions,
@@ -57,7 +58,7 @@ from learned_systems.training import load_checkpoint
 
 CONTROLLERS = ("gn", "bp", "obs", "oracle")
 SHIPPED_CHECKPOINT = MODELS_DIR / "checkpoints" / "se3posenet_cpu.pt"
-"""The SE3-Pose-Net trained with the cpu configuration (see its README)."""
+"""The default SE3-Pose-Net (its recipe: models/checkpoints/README.md)."""
 CAMERA = "camera0"
 SUCCESS_DEG = 2.5
 """A task succeeds when every joint ends within this many degrees of the goal."""
@@ -137,12 +138,16 @@ def benchmark_tasks(
     error_deg: float = 25.0,
     perturbed_joints: int = 6,
     box: tuple[np.ndarray, np.ndarray] | None = None,
+    accept=None,
 ) -> list[ServoTask]:
     """The thesis's servo benchmark: `count` goals drawn uniformly inside `box` (lower,
     upper, rad: the joint positions the model's training data covered, `data_joint_box`;
     default the default generator's) shrunk by `error_deg` on every joint, each started
     `error_deg` away, with random signs, on the first `perturbed_joints` joints (the last,
-    the wrist roll, barely changes the cloud), so that starts and goals lie in the box."""
+    the wrist roll, barely changes the cloud), so that starts and goals lie in the box.
+    `accept(q) -> bool`, when given, keeps only the tasks whose start and goal pass it
+    (e.g. `arm_in_view`), drawing on (at most `ACCEPT_TRIES` per task) from the same
+    stream."""
     lower, upper = data_joint_box() if box is None else box
     rng = np.random.default_rng(seed)
     offset = np.radians(error_deg)
@@ -152,13 +157,29 @@ def benchmark_tasks(
             f"a {error_deg} deg error does not fit in the joint box "
             f"{np.round(lower, 3)} .. {np.round(upper, 3)} rad"
         )
-    tasks = []
-    for _ in range(count):
+    tasks, tries = [], 0
+    while len(tasks) < count:
+        if tries == ACCEPT_TRIES * count:
+            raise ValueError(
+                f"only {len(tasks)} of {tries} tasks drawn had their start and goal accepted"
+            )
+        tries += 1
         goal = rng.uniform(low, high)
         start = goal.copy()
         start[:perturbed_joints] += offset * rng.choice([-1.0, 1.0], perturbed_joints)
-        tasks.append(ServoTask(start.tolist(), goal.tolist()))
+        if accept is None or (accept(start) and accept(goal)):
+            tasks.append(ServoTask(start.tolist(), goal.tolist()))
     return tasks
+
+
+ACCEPT_TRIES = 50
+"""Tasks `benchmark_tasks` draws per task asked for before it gives up on `accept`."""
+
+
+def arm_in_view_test():
+    """q_arm (7 rad) -> whether the scenario's camera sees the Baxter's lower forearm and
+    hand whole (`BaxterGenerator.arm_in_view`), for `benchmark_tasks(accept=...)`."""
+    return BaxterGenerator(DatasetConfig()).arm_in_view
 
 
 def data_joint_box(
@@ -375,8 +396,8 @@ class ServoLoop:
     control law (its decoding of every control) for obs.
     `render_at_model_size` (gn, bp, obs): the camera renders at the network's input size
     (`subsampled_camera`), not at its own to be subsampled: the same rays, one pixel in
-    stride² rendered. False renders the scenario's camera as it is (the README's servo
-    tables measured before 2026-12-22 11:00).
+    stride² rendered. False renders the scenario's camera as it is and subsamples its
+    cloud.
     """
 
     def __init__(
@@ -405,7 +426,7 @@ class ServoLoop:
         self.perturbation = perturbation or Perturbation()
         model = loaded = None
         if controller != "oracle":
-            expected = "se3net" if controller == "obs" else "se3posenet"
+            expected = ("se3net",) if controller == "obs" else ("se3posenet", "se3posenet_ja")
             model, loaded = load_checkpoint(checkpoint, expected, device)
         base = load_scenario(scenario) if isinstance(scenario, str) else scenario
         if isinstance(scenario, str) and loaded is not None:
@@ -508,7 +529,12 @@ class ServoLoop:
                 )
             )
             self.encoder.set_name("pose_encoder")
-            builder.Connect(self._cloud, self.encoder.get_input_port())
+            builder.Connect(self._cloud, self.encoder.GetInputPort("point_cloud"))
+            if model.encoder.use_joints:
+                builder.Connect(
+                    station.GetOutputPort(f"{station.robot_name}.joint_state"),
+                    self.encoder.GetInputPort("joint_state"),
+                )
             dynamics = LearnedPoseModel(model.transition, device, space)
             num_controls = model.config.control_dim
         elif self.controller == "oracle":
@@ -645,9 +671,10 @@ class ServoLoop:
         if not isinstance(self.encoder, PoseEncoderSystem):
             raise ValueError(f"controller {self.controller!r} has no pose encoder")
         target = self._scene_at(q_arm)
-        return self.encoder.encode(
-            self._cloud.Eval(self._cloud_system.GetMyContextFromRoot(target))
-        )
+        cloud = self._cloud.Eval(self._cloud_system.GetMyContextFromRoot(target))
+        if self.encoder.network.use_joints:
+            return self.encoder.encode(cloud, joint_angles=np.asarray(q_arm, float))
+        return self.encoder.encode(cloud)
 
     def _scene_at(self, q_arm):
         """The loop's spare context with the arm at q_arm (rad), the others held."""

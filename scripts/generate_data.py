@@ -76,6 +76,14 @@ def parse_args(argv=None):
         "wrist and hand whole",
     )
     parser.add_argument(
+        "--joint-weights",
+        type=float,
+        nargs=7,
+        metavar="W",
+        help="Baxter: relative weights of s0 s1 e0 e1 w0 w1 w2 as the joint a single-joint "
+        "segment moves (default: all alike)",
+    )
+    parser.add_argument(
         "--visual-variant",
         choices=VISUAL_VARIANTS,
         default=DatasetConfig.visual_variant,
@@ -173,7 +181,10 @@ def main(argv=None) -> int:
         dynamics=args.dynamics,
         seed=args.seed,
         motion=ArmMotionConfig(
-            kind=args.motion, joint_range=args.joint_range, in_view=args.in_view
+            kind=args.motion,
+            joint_range=args.joint_range,
+            in_view=args.in_view,
+            joint_weights=None if args.joint_weights is None else tuple(args.joint_weights),
         ),
         visual_variant=args.visual_variant,
         clutter=args.clutter,

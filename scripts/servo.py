@@ -37,6 +37,7 @@ from learned_systems.visuomotor import (
     SUCCESS_DEG,
     ServoLoop,
     ServoTask,
+    arm_in_view_test,
     benchmark_tasks,
     data_joint_box,
     encoder_bound,
@@ -84,6 +85,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--tasks", type=int, help="run the benchmark: N tasks (thesis: 11)")
     parser.add_argument("--seed", type=int, default=0, help="benchmark task seed")
     parser.add_argument("--error-deg", type=float, default=25.0, help="benchmark initial error")
+    parser.add_argument(
+        "--in-view-tasks",
+        action="store_true",
+        help="draw only benchmark tasks whose start and goal show the lower forearm and hand "
+        "whole in the scenario's camera (another task set than the default's)",
+    )
     parser.add_argument("--controller", nargs="+", choices=CONTROLLERS, default=["gn"])
     parser.add_argument(
         "--perturbation", nargs="+", choices=sorted(PERTURBATIONS), default=["none"]
@@ -161,8 +168,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--render-full-size",
         action="store_true",
         help="render the camera at its own 320x240 and subsample the cloud to the network's "
-        "input, as the README's servo tables measured before 2026-12-22 11:00 did (default: "
-        "render at the network's input size, the same rays)",
+        "input (default: render at the network's input size, the same rays)",
     )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
@@ -305,7 +311,8 @@ def main(argv=None) -> int:
     if args.tasks is not None:
         try:  # the goals lie where the SE3-Pose-Net's training data went
             box = data_joint_box(trained.get("data_generator"))
-            tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg, box=box)
+            accept = arm_in_view_test() if args.in_view_tasks else None
+            tasks = benchmark_tasks(args.tasks, args.seed, args.error_deg, box=box, accept=accept)
         except (CheckpointError, ValueError) as error:
             print(f"error: {error}", file=sys.stderr)
             return 2

@@ -84,11 +84,26 @@ def main(argv=None) -> int:
         "network runs at 1/N of --resolution and sees every pixel (default 1; see ModelConfig)",
     )
     parser.add_argument(
+        "--kernel-sizes",
+        type=int,
+        nargs=5,
+        metavar="K",
+        help="the conv encoder's kernel size per stage (default 3 3 3 3 3; the authors' "
+        "pose encoder: 9 7 5 3 3)",
+    )
+    parser.add_argument(
         "--trained",
         choices=list(TRAINED_PARTS),
         help="the parameters trained: all (default); or the mask decoder alone, the rest "
         "frozen (a fine-tune of the masks, say to a new --mask-stride); or the encoder's "
         "first conv alone (a folded export learning its new pixels; see TrainConfig)",
+    )
+    parser.add_argument(
+        "--consistency-weight",
+        type=float,
+        help="weight of the pose-consistency term L_p (summed over each pose's 12 entries; "
+        "default 10, the thesis's; the authors' code averages over the entries and halves: "
+        "their 10 is 10/24 here; see losses.pose_consistency_loss)",
     )
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
@@ -111,6 +126,7 @@ def main(argv=None) -> int:
         "num_masks",
         "schedule_iterations",
         "mask_supervision",
+        "consistency_weight",
         "flow_balance",
         "mask_stride",
         "input_fold",
@@ -122,6 +138,8 @@ def main(argv=None) -> int:
         changes["local_deltas"] = True
     if args.resolution is not None:
         changes["resolution"] = tuple(args.resolution)
+    if args.kernel_sizes is not None:
+        changes["kernel_sizes"] = tuple(args.kernel_sizes)
     config = dc.replace(PRESETS[args.config], **changes)
     start = time.perf_counter()
     try:

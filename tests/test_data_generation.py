@@ -18,6 +18,7 @@ from diagrams.data_format import (
 )
 from diagrams.data_generation import (
     CLUTTER_OBJECTS,
+    ArmMotion,
     ArmMotionConfig,
     DatasetConfig,
     arm_motion_bounds,
@@ -422,3 +423,27 @@ def test_camera_fraction_moves_that_share_of_sequences_with_the_same_placements(
         np.testing.assert_array_equal(X, placement.GetAsMatrix4())
         moved += 1
     assert 10 <= moved <= 30
+
+
+class _TargetAsIs:
+    """An IK stand-in: the whole-arm target is the sampled configuration itself."""
+
+    def solve(self, q_now, q_sample, lower, upper):
+        return q_sample
+
+
+def test_joint_weights_pick_which_joint_a_single_joint_segment_moves():
+    lower, upper = -np.ones(7), np.ones(7)
+    moved = np.zeros(7)
+    for seed in range(40):
+        config = ArmMotionConfig(joint_weights=(0, 0, 0, 0, 1, 3, 0))
+        motion = ArmMotion(config, np.random.default_rng(seed), lower, upper, _TargetAsIs(), 0.1)
+        motion._new_segment(np.zeros(7))
+        if motion._goal is None:  # a single-joint segment
+            moved += motion._velocity != 0
+    assert moved[[0, 1, 2, 3, 6]].sum() == 0
+    assert moved[4] > 0 and moved[5] > moved[4]  # w1 weighs three times w0
+    with pytest.raises(DatasetError, match="7 finite weights"):
+        DatasetConfig(motion=ArmMotionConfig(joint_weights=(1, 1))).validate()
+    with pytest.raises(DatasetError, match="thesis's motions"):
+        DatasetConfig(motion=ArmMotionConfig(kind="babbling", joint_weights=(1,) * 7)).validate()

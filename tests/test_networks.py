@@ -154,6 +154,25 @@ def test_a_fold_runs_the_network_on_the_coarser_grid_and_must_divide_the_input()
         make_model("flow", dc.replace(SMALL, input_fold=2))
 
 
+@pytest.mark.parametrize("name", ["se3posenet", "se3net", "flow"])
+def test_the_authors_encoder_kernels_keep_every_stage_the_size_it_was(name):
+    """Kernels 9, 7, 5, 3, 3 (the authors' pose encoder) pad to the same maps as 3s do,
+    so the outputs keep their shapes; an even kernel is refused."""
+    authors = make_model(name, dc.replace(SMALL, kernel_sizes=(9, 7, 5, 3, 3)))
+    convs = [
+        stage[0]
+        for stage in (authors.encoder.encoder if name == "se3posenet" else authors.encoder).stages
+    ]
+    assert [c.kernel_size for c in convs] == [(9, 9), (7, 7), (5, 5), (3, 3), (3, 3)]
+    batch = rigid_boxes()
+    out, reference = authors(batch), make_model(name, SMALL)(batch)
+    assert {k: v.shape for k, v in out.items()} == {k: v.shape for k, v in reference.items()}
+    with pytest.raises(ValueError, match="must be odd"):
+        make_model(name, dc.replace(SMALL, kernel_sizes=(4, 3, 3, 3, 3)))
+    with pytest.raises(ValueError, match="give 5 kernel sizes"):
+        make_model(name, dc.replace(SMALL, kernel_sizes=(3, 3)))
+
+
 @pytest.mark.parametrize(
     "name, fold", [("se3posenet", 1), ("se3posenet", 2), ("se3net", 1), ("se3net", 2)]
 )
@@ -234,7 +253,7 @@ def overfit_rigid_boxes(name: str, lr: float, seed: int, **config) -> tuple[floa
 
 # 500 full-batch steps end chaotically: one seed's result changes with the CPU and the
 # thread count (float rounding), so the SE3-Pose-Net is judged by the median of 3 seeds.
-# Seeds 0-4 on one machine (2026-12-21): the SE3-Net at 1e-3 ends at 9-12% of the motion
+# Seeds 0-4 on one machine: the SE3-Net at 1e-3 ends at 9-12% of the motion
 # and the flow model at 3e-3 at 15-17% (1 thread); the SE3-Pose-Net, with the local deltas
 # that the Baxter models use, at 4e-3 at 17-31% with 1 and 2 threads (its flow goes through
 # the encoded poses and the transition, held consistent by L_p; 1000 steps end there too),

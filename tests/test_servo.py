@@ -502,6 +502,35 @@ def test_a_pipelined_encoder_publishes_each_frame_one_period_late():
         np.testing.assert_allclose(estimate.poses, expected[frame], atol=1e-6)
 
 
+def test_a_joint_angle_encoder_reads_its_joint_state_port():
+    """The "+JA" encoder's poses are its network's on (cloud, q) for the q of the
+    joint_state input [q; v], and encoding without joint angles is refused."""
+    network = make_model(
+        "se3posenet_ja", ModelConfig(num_masks=3, width=4, fc_width=16, joint_dim=2)
+    ).encoder
+    with torch.no_grad():  # make the pose head depend on its inputs
+        for parameter in network.poses.parameters():
+            parameter.normal_(0, 0.3)
+    _, clouds = tiny_encoder_and_clouds(1)
+    period = 0.1
+    encoder = PoseEncoderSystem(network, (16, 16), 2, period)
+    simulator = Simulator(encoder)
+    context = simulator.get_mutable_context()
+    encoder.GetInputPort("point_cloud").FixValue(context, clouds[0])
+    poses = []
+    for k, q in enumerate(([0.3, -0.2], [0.5, 0.1])):
+        encoder.GetInputPort("joint_state").FixValue(context, np.array(q + [9.0, 9.0]))
+        simulator.AdvanceTo((k + 0.5) * period)  # the update at k·P sees this q
+        poses.append(encoder.GetOutputPort("poses").Eval(context))
+        small = torch.from_numpy(clouds[0][:, ::2, ::2].copy())[None]
+        with torch.no_grad():
+            expected = network.eval()(small, torch.tensor([q], dtype=torch.float32))[0]
+        np.testing.assert_allclose(poses[-1], expected[0].numpy(), atol=1e-5)
+    assert np.abs(poses[0] - poses[1]).max() > 1e-3
+    with pytest.raises(ValueError, match="needs the joint angles"):
+        encoder.encode(clouds[0])
+
+
 class LinearPoseModel:
     """A pose model whose features move by `horizon` · u under a constant control u."""
 

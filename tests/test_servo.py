@@ -619,6 +619,23 @@ def test_benchmark_tasks_lie_inside_the_box_the_data_covered():
         benchmark_tasks(1, box=data_joint_box({"motion": {"joint_range": 0.3}}))
 
 
+def test_accepted_benchmark_tasks_are_drawn_on_from_the_same_stream():
+    box = data_joint_box({"motion": {"joint_range": 0.8}})
+    plain = benchmark_tasks(6, seed=2, box=box)
+    assert benchmark_tasks(6, seed=2, box=box, accept=lambda q: True) == plain
+    center = (box[0] + box[1]) / 2
+
+    def s0_above_center(q):
+        return q[0] > center[0]
+
+    kept = benchmark_tasks(6, seed=2, box=box, accept=s0_above_center)
+    assert all(s0_above_center(t.start) and s0_above_center(t.goal) for t in kept)
+    drawn = benchmark_tasks(40, seed=2, box=box)  # the same stream, the rejects included
+    assert kept == [t for t in drawn if s0_above_center(t.start) and s0_above_center(t.goal)][:6]
+    with pytest.raises(ValueError, match="had their start and goal accepted"):
+        benchmark_tasks(2, seed=2, box=box, accept=lambda q: False)
+
+
 @pytest.fixture(scope="module")
 def oracle_loop():
     return ServoLoop("oracle")

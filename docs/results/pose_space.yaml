@@ -1,0 +1,64 @@
+title: "Algorithm 2 in pose space: what each confound changes"
+intro: |
+  Controlled ablations of the SE3-Pose-Net that servoes in its own pose space (thesis
+  Algorithm 2, no data association). Every row is the `cpu_servo` recipe (60×80 clouds,
+  width 12, 4500 iterations of batch 16, masks also fitted to the link labels, deltas in
+  each pose's frame) on the same 20,010-frame data set and seed, with the one change its
+  second column names. Each is measured on the 11 benchmark tasks of seed 0 (25° off on
+  six joints, 200 steps, the thesis's decaying speed) by Gauss-Newton and backprop in pose
+  space, and by `--sensitivity`: how far 0.1 rad of each joint moves the encoded poses
+  (‖Δp‖ over the K 3×4 poses, median over the 11 goals) and the cosine between the
+  transition's predicted change and the encoded one. The true link poses move by 0.394
+  0.364 0.323 0.289 0.245 0.200 per 0.1 rad of s0 … w1 (w0/s0 0.62, w1/s0 0.51), so a
+  pose space that follows the links has w0/s0 and w1/s0 well above the 0.25 aimed at.
+  Success: all six joints within 2.5°.
+notes: |
+  The validation flow MSE is on 512 pairs of the data set's own validation split (the
+  best checkpoint's, which the servo runs use). The encoder bound servoes each task
+  kinematically on the encoder's own rendered Jacobian: what a perfect transition would
+  reach with that encoder.
+rows:
+  - name: baseline
+    change: "none (the cpu_servo recipe)"
+    commands:
+      - python scripts/generate_data.py --scenario baxter --frames 20000 --joint-range 0.8 --sequence-frames 30 --seed 0 --workers 2 --out data/baxter_r08_s30
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --out runs/ablation/r0_baseline
+      - python scripts/servo.py --checkpoint runs/ablation/r0_baseline/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_baseline/servo_poses
+    train_run: runs/ablation/r0_baseline
+    servo_run: runs/ablation/r0_baseline/servo_poses
+  - name: consistency as the authors'
+    change: "pose-consistency weight 10/24 (the authors' 10 on their ½·mean over the 12 entries; ours sums them)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --consistency-weight 0.4167 --out runs/ablation/r2_consistency_authors
+      - python scripts/servo.py --checkpoint runs/ablation/r2_consistency_authors/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r2_consistency_authors/servo_poses
+    train_run: runs/ablation/r2_consistency_authors
+    servo_run: runs/ablation/r2_consistency_authors/servo_poses
+  - name: +JA
+    change: "the encoder also gets the joint angles (se3posenet_ja)"
+    commands:
+      - python scripts/train.py --model se3posenet_ja --data data/baxter_r08_s30 --config cpu_servo --out runs/ablation/r1_ja
+      - python scripts/servo.py --checkpoint runs/ablation/r1_ja/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r1_ja/servo_poses
+    train_run: runs/ablation/r1_ja
+    servo_run: runs/ablation/r1_ja/servo_poses
+  - name: per-pair flow loss
+    change: "each pair's flow loss over its own moving points, then the batch mean (the authors'), not the batch's moving points"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --flow-balance pairs --out runs/ablation/r3_pairs
+      - python scripts/servo.py --checkpoint runs/ablation/r3_pairs/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r3_pairs/servo_poses
+    train_run: runs/ablation/r3_pairs
+    servo_run: runs/ablation/r3_pairs/servo_poses
+  - name: authors' kernels
+    change: "encoder kernels 9 7 5 3 3 (the authors'), not 3 everywhere"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --kernel-sizes 9 7 5 3 3 --out runs/ablation/r4_kernels
+      - python scripts/servo.py --checkpoint runs/ablation/r4_kernels/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r4_kernels/servo_poses
+    train_run: runs/ablation/r4_kernels
+    servo_run: runs/ablation/r4_kernels/servo_poses
+  - name: wrist-biased data
+    change: "single-joint segments move w0 and w1 three times as often as each other joint (same frames, same seed)"
+    commands:
+      - python scripts/generate_data.py --scenario baxter --frames 20000 --joint-range 0.8 --sequence-frames 30 --seed 0 --workers 2 --joint-weights 1 1 1 1 3 3 1 --out data/baxter_r08_s30_w0w1x3
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30_w0w1x3 --config cpu_servo --out runs/ablation/r5_wrist_data
+      - python scripts/servo.py --checkpoint runs/ablation/r5_wrist_data/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r5_wrist_data/servo_poses
+    train_run: runs/ablation/r5_wrist_data
+    servo_run: runs/ablation/r5_wrist_data/servo_poses

@@ -1,0 +1,153 @@
+#!/usr/bin/env python3
+"""Write a results document from its manifest and the run folders the manifest names.
+
+A manifest (`docs/results/NAME.yaml`) lists the rows of one experiment family: for each
+row, what it changes, the commands that made it, and the run folders those commands
+wrote. This script reads each run folder's result files and writes the table beside the
+manifest (`docs/results/NAME.md`), so that rerunning the commands and then this script
+regenerates the document. Rows whose run folders are missing are listed as not run.
+
+Example:
+  python scripts/results.py docs/results/pose_space.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+JOINTS = ["s0", "s1", "e0", "e1", "w0", "w1", "w2"]
+
+
+class ManifestError(ValueError):
+    """A manifest that is not a mapping with a title and a list of rows."""
+
+
+def read_manifest(path: Path) -> dict:
+    try:
+        manifest = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as error:
+        raise ManifestError(f"cannot read the manifest {path}: {error}") from error
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("rows"), list):
+        raise ManifestError(f"{path}: a manifest is a mapping with 'title' and a list 'rows'")
+    for i, row in enumerate(manifest["rows"]):
+        missing = {"name", "change", "commands", "train_run", "servo_run"} - set(row)
+        if missing:
+            raise ManifestError(f"{path}: row {i} lacks {', '.join(sorted(missing))}")
+    return manifest
+
+
+def _json(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def servo_cell(runs: list[dict] | None) -> str:
+    """'successes/tasks, mean ± sd final error (deg), w0 w1 (deg)' of one controller."""
+    if not runs:
+        return "–"
+    final = np.array([r["final_error_deg"] for r in runs])
+    mean = final.mean(axis=1)
+    wrist = np.abs(final[:, 4:6]).mean(axis=0)
+    return (
+        f"{sum(r['success'] for r in runs)}/{len(runs)}, {mean.mean():.2f} ± {mean.std():.2f}"
+        f" (w0 {wrist[0]:.1f}, w1 {wrist[1]:.1f})"
+    )
+
+
+def pose_space_row(row: dict, root: Path) -> list[str] | None:
+    """One row of the pose-space ablation table, or None when its runs are missing."""
+    train = _json(root / row["train_run"] / "result.json")
+    servo = _json(root / row["servo_run"] / "results.json")
+    if train is None or servo is None:
+        return None
+    sensitivity = servo.get("sensitivity")
+    if sensitivity:
+        moved = sensitivity["encoded"]
+        norms = " ".join(f"{v:.3f}" for v in moved[:6])
+        ratios = f"{moved[4] / moved[0]:.2f} / {moved[5] / moved[0]:.2f}"
+        cosines = f"{sensitivity['cosine'][4]:.2f} / {sensitivity['cosine'][5]:.2f}"
+    else:
+        norms = ratios = cosines = "–"
+    bound = servo.get("encoder_bound")
+    flow = train.get("best_flow_mse_cm2", train.get("final_flow_mse_cm2"))
+    return [
+        row["name"],
+        row["change"],
+        "–" if flow is None else f"{flow:.3f}",
+        norms,
+        ratios,
+        cosines,
+        servo_cell(servo.get("gn/none")),
+        servo_cell(servo.get("bp/none")),
+        "–"
+        if not bound
+        else f"{bound['successes']}/{bound['tasks']}, {bound['mean_final_error_deg']:.2f}",
+    ]
+
+
+POSE_SPACE_HEADER = [
+    "row",
+    "change (one at a time, against the baseline)",
+    "validation flow MSE (cm²)",
+    "‖Δp‖ per 0.1 rad, s0 s1 e0 e1 w0 w1",
+    "w0/s0, w1/s0",
+    "cosine predicted vs encoded, w0 / w1",
+    "GN: successes, final error (deg)",
+    "backprop: successes, final error (deg)",
+    "encoder bound: successes, error (deg)",
+]
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in rows]
+    return "\n".join(lines)
+
+
+def render(manifest: dict, root: Path) -> str:
+    """The document: title, introduction, the table of the rows measured, the rows not
+    run, and each row's commands."""
+    rows, missing = [], []
+    for row in manifest["rows"]:
+        cells = pose_space_row(row, root)
+        (rows.append(cells) if cells else missing.append(row["name"]))
+    parts = [f"# {manifest['title']}", "", manifest.get("intro", "").strip(), ""]
+    parts += [markdown_table(POSE_SPACE_HEADER, rows), ""]
+    if missing:
+        parts += [f"Not run yet (no run folder): {', '.join(missing)}.", ""]
+    if manifest.get("notes"):
+        parts += [manifest["notes"].strip(), ""]
+    parts += ["## Commands", ""]
+    for row in manifest["rows"]:
+        parts += [f"**{row['name']}** ({row['change']}):", "", "```"]
+        parts += [command.strip() for command in row["commands"]]
+        parts += ["```", ""]
+    return "\n".join(parts).rstrip() + "\n"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("manifest", type=Path, help="docs/results/NAME.yaml")
+    parser.add_argument(
+        "--root", type=Path, default=Path("."), help="where the run folders' paths start"
+    )
+    parser.add_argument("--out", type=Path, help="default: the manifest's path with .md")
+    args = parser.parse_args(argv)
+    try:
+        manifest = read_manifest(args.manifest)
+    except ManifestError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    out = args.out or args.manifest.with_suffix(".md")
+    out.write_text(render(manifest, args.root))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,80 @@
+"""scripts/results.py: a results document from a manifest and the run folders it names."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).parents[1] / "scripts" / "results.py"
+spec = importlib.util.spec_from_file_location("results_script", SCRIPT)
+results = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(results)
+
+
+def servo_run(final_errors):
+    return [
+        {"final_error_deg": e, "success": max(map(abs, e)) < 2.5, "diverged": False}
+        for e in final_errors
+    ]
+
+
+def write_row(root: Path, name: str) -> dict:
+    train = root / "runs" / name
+    (train / "servo").mkdir(parents=True)
+    (train / "result.json").write_text(json.dumps({"best_flow_mse_cm2": 0.25}))
+    servo = {
+        "gn/none": servo_run([[0.1] * 7, [3.0] + [0.0] * 6]),
+        "bp/none": servo_run([[10.0] * 7]),
+        "sensitivity": {"encoded": [0.4, 0.3, 0.2, 0.2, 0.1, 0.05, 0.0], "cosine": [1.0] * 7},
+    }
+    (train / "servo" / "results.json").write_text(json.dumps(servo))
+    return {
+        "name": name,
+        "change": f"{name} change",
+        "commands": [f"python scripts/train.py --out runs/{name}"],
+        "train_run": f"runs/{name}",
+        "servo_run": f"runs/{name}/servo",
+    }
+
+
+def test_the_document_tabulates_measured_rows_and_lists_the_missing(tmp_path):
+    manifest = {
+        "title": "T",
+        "intro": "why",
+        "rows": [
+            write_row(tmp_path, "a"),
+            {
+                "name": "b",
+                "change": "never run",
+                "commands": ["x"],
+                "train_run": "runs/b",
+                "servo_run": "runs/b/servo",
+            },
+        ],
+    }
+    path = tmp_path / "m.yaml"
+    path.write_text(json.dumps(manifest))  # JSON is YAML
+    assert results.main([str(path), "--root", str(tmp_path)]) == 0
+    text = (tmp_path / "m.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| a |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[2] == "0.250"
+    assert cells[3] == "0.400 0.300 0.200 0.200 0.100 0.050"
+    assert cells[4] == "0.25 / 0.12"  # w0/s0, w1/s0
+    # GN: one task within 2.5 deg on every joint, one not; mean of the per-task means
+    assert cells[6].startswith("1/2, 0.26 ± 0.16")
+    assert "Not run yet (no run folder): b." in text
+    assert "python scripts/train.py --out runs/a" in text
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [("rows: 3", "a list 'rows'"), ("[1, 2]", "a list 'rows'"), ("rows: [{name: x}]", "lacks")],
+)
+def test_a_bad_manifest_is_refused_with_exit_code_2(tmp_path, capsys, content, message):
+    path = tmp_path / "m.yaml"
+    path.write_text(content)
+    assert results.main([str(path)]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "m.md").exists()

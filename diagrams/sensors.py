@@ -103,7 +103,7 @@ def depth_to_organized_cloud(depth: np.ndarray, info: CameraInfo) -> np.ndarray:
     """Back-projects a depth image (H, W) or (H, W, 1), metres, into a (3, H, W) float32
     cloud in the camera frame; non-finite and non-positive depths give the point 0.
     In float32 with the rays cached per camera: 15-20x faster at 320x240 than in float64
-    with the rays recomputed per call (2026-12-16, this 2-core machine; README)."""
+    with the rays recomputed per call (on a 2-core CPU machine)."""
     h, w = info.height(), info.width()
     z = np.asarray(depth, dtype=np.float32).reshape(h, w)
     z = np.where(np.isfinite(z) & (z > 0), z, np.float32(0.0))

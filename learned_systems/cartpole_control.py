@@ -158,7 +158,7 @@ class PoseStateEstimator(LeafSystem):
     v_t = (1 − g) v_{t−1} + g d_t (1: the raw difference). Differencing the encoder's
     frame-to-frame errors makes the rate noisy, and ground-truth MPPI fed the true state
     with 0.8° of angle noise, differenced, fails to balance where it balances with
-    g = 0.3 (README, Cart-pole).
+    g = 0.3 (docs/results/cartpole.md).
 
     The output is the state at the current frame (direct feedthrough from the cloud, so
     a controller updating at the same time acts on this frame, as the ground-truth one
@@ -240,7 +240,7 @@ LEARNED_MPPI = MPPIConfig(
 )  # fmt: skip
 """The thesis's 20000 rollouts for the learned models, over the ground truth's 30 steps:
 the thesis's 8 (0.16 s) are too short for our cart-pole, on which even MPPI on the exact
-model does not balance with horizons of 8-20 steps (README, Cart-pole). The temperature
+model does not balance with horizons of 8-20 steps. The temperature
 is the one at which the shipped Linear model balanced best; on the exact model it does
 not balance (`EXACT_MPPI`'s rule does), nor does the Linear model at that rule."""
 LEARNED_RATE_GAIN = 0.5
@@ -316,7 +316,7 @@ EXACT_MPPI = MPPIConfig(
 )  # fmt: skip
 """The exact model at the learned models' counts, its temperature set for an effective
 sample size of 10% of the samples: on it the learned models' own setting (temperature 0.1
-of the costs' spread) does not balance the pole (README, Cart-pole)."""
+of the costs' spread) does not balance the pole."""
 
 
 def exact_controller(config: MPPIConfig = EXACT_MPPI, seed: int = 0):

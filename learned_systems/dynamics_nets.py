@@ -10,7 +10,7 @@ them out batched (`pose_space_rollout`):
   acceleration is linear in the control u. With c = 1 and α = 0.02, h_lin must output
   w ~ 20 for the cart-pole's force (a one-step pose change α² w u); from a zero last
   layer, Adam got there too slowly: after 2000 iterations the force's effect was 1/6 of
-  the data's. c = 1/α (h_lin outputs per-step rate changes) learned it (README).
+  the data's. c = 1/α (h_lin outputs per-step rate changes) learned it.
 * Recurrent: state s = (p, v, h), h a GRU's hidden state; the GRU reads (p, v, u) and a
   head maps its output to a correction of the coasting step: p' = p + α v + Δp(h'),
   v' = (p' − p) / α. (The thesis's GRU reads (p, u); without v, ours stayed at the
@@ -112,8 +112,7 @@ class LinearTransition(nn.Module):
         last view returned (a rollout's start) is copied in first, so the caller's start
         state is left untouched. A start whose rows are one state broadcast (stride 0, as
         `batched_rollout` passes it) has one H, so its step is an outer product in u.
-        20000 x 8 MPPI rollouts: 1.2-1.3x the speed of stepping row-major states in place
-        (README)."""
+        20000 x 8 MPPI rollouts: 1.2-1.3x the speed of stepping row-major states in place."""
         c = self.config
         p, m, h, alpha = c.pose_dim, c.control_dim, c.hidden, c.alpha
         beta = alpha * c.acceleration_scale
@@ -408,7 +407,7 @@ class DynamicsNetConfig:
     """Weight of our residual-part loss (see `sequence_losses`): the last mask's pose also
     fits the moving points that the mask before it explains worst. On the cart-pole, with
     a static background from iteration 300, it gave the pole a mask of its own in three
-    warm-ups of seven (README; the shipped model's encoder is one), which nothing else
+    warm-ups of seven, which nothing else
     tried did."""
     residual_part_start: int = 300
     """Iteration from which the residual-part loss applies (before it, the previous part
@@ -422,8 +421,7 @@ class DynamicsNetConfig:
     masks (batch["labels"]) instead of the predicted masks (not in the thesis). Trained
     with the predicted masks, whose pole mask leaks onto background and cart pixels (static
     points weigh 1/β = 1000 in the normalized loss), the pole's pose change stays a
-    sideways shift; fine-tuning a mask-supervised encoder with the labels turns it (README,
-    cart-pole)."""
+    sideways shift; fine-tuning a mask-supervised encoder with the labels turns it."""
     pose_init_std: float = 0.0
     """Standard deviation of the pose head's initial weights (0: zero, every pose starts
     at `pose_origin` whatever the cloud; the warm-ups that gave the pole its mask used

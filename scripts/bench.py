@@ -334,7 +334,7 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     (`ExactCartPole`, `EXACT_MPPI`: its temperature by effective sample size) at 20000 x 8
     and x 30, and Dynamics-Nets' transitions at
     20000 x 8 (the shipped Linear and Recurrent ones, and a Linear one with the 32-wide
-    h_lin shipped until 2026-12-17, untrained: the time does not depend on the weights),
+    h_lin of an earlier shipped model, untrained: the time does not depend on the weights),
     the shipped Linear one also through its `forward` instead of
     `rollout_step`, and the Linear and Recurrent ones at the learned models' default
     20000 x 30 (`LEARNED_MPPI`). The settings take turns, one command each per round

@@ -537,9 +537,8 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
     """The Fig. 3.12 check on the shipped Linear Dynamics-Net, on freshly generated
     sequences: one learned pose dimension alone follows the true cart position (|r| > 0.98;
     0.999-1.000 on data seeds 0-2), another the cosine of the pole angle and another its
-    sine (|r| > 0.95; 0.992-0.999 and 0.996-0.998; the model shipped until 2026-12-17:
-    0.965-0.989 for the cosine, the one before it, whose pole had no mask of its own,
-    0.3-0.6)."""
+    sine (|r| > 0.95; 0.992-0.999 and 0.996-0.998; an earlier model whose pole had no mask
+    of its own: 0.3-0.6)."""
     from learned_systems.datasets import Sequences
     from learned_systems.dynamics_nets import (
         SHIPPED_DYNAMICS_NET,

@@ -135,6 +135,14 @@ def write_shard(path: Path, arrays: dict[str, np.ndarray]) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def shard_intact(path: Path, entry: SequenceEntry) -> bool:
+    """Whether the shard file exists with the checksum meta.json records for it."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest() == entry.sha256
+    except OSError:
+        return False
+
+
 def read_shard(path: Path, meta: DatasetMeta, entry: SequenceEntry | None = None) -> dict:
     """Reads and checks a shard against the meta data (shapes, dtypes, and the checksum
     when `entry` is given); raises DatasetError naming the file on any mismatch."""

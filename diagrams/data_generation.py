@@ -16,6 +16,7 @@ import copy
 import dataclasses as dc
 import multiprocessing
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,7 @@ from diagrams.data_format import (
     SequenceEntry,
     depth_to_storage,
     read_meta,
+    shard_intact,
     write_meta,
     write_shard,
 )
@@ -950,7 +952,13 @@ def generate_dataset(
                 f"{out}/meta.json was written with other settings ({', '.join(changed)}); "
                 "use another output folder"
             )
-        meta.sequences = existing.sequences
+        meta.sequences = [s for s in existing.sequences if shard_intact(out / s.file, s)]
+        lost = len(existing.sequences) - len(meta.sequences)
+        if lost:
+            warnings.warn(
+                f"{out}: {lost} shard(s) missing or damaged; generating them again",
+                stacklevel=2,
+            )
     write_meta(out, meta)
     bar = tqdm(
         total=frames,

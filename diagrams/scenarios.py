@@ -123,6 +123,8 @@ def validate_scenario(scenario: Scenario) -> None:
     for name, camera in scenario.cameras.items():
         if camera.width <= 0 or camera.height <= 0:
             raise ScenarioError(f"camera {name!r} has a non-positive image size")
+        if not camera.fps > 0:
+            raise ScenarioError(f"cameras.{name}.fps must be positive, not {camera.fps}")
 
 
 def with_model(

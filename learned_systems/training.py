@@ -8,6 +8,7 @@ from per-epoch permutations seeded by (seed, epoch), and the torch RNG is restor
 
 from __future__ import annotations
 
+import argparse
 import csv
 import dataclasses as dc
 import json
@@ -504,9 +505,28 @@ class BatchStream:
 
 
 def resolve_device(device: str) -> torch.device:
+    """'auto' (CUDA when available, else the CPU), 'cpu', 'cuda' or 'cuda:N'; ValueError
+    for another name, or for CUDA on a machine without it."""
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
+    try:
+        resolved = torch.device(device)
+    except (RuntimeError, TypeError):
+        resolved = None
+    if resolved is None or resolved.type not in ("cpu", "cuda"):
+        raise ValueError(f"unknown device {device!r}: use auto, cpu or cuda")
+    if resolved.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device {device!r} asked for, but this machine has no CUDA")
+    return resolved
+
+
+def device_argument(text: str) -> str:
+    """An argparse type for --device: the name, checked by `resolve_device`."""
+    try:
+        resolve_device(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
 
 
 def evaluate_pairs(model, pairs: dict, batch_size: int = 32) -> dict:

@@ -20,6 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.cli import (
+    nonnegative_float,
+    output_folder,
+    positive_float,
+    positive_int,
+)
 from diagrams.data_format import DatasetError, read_meta
 from diagrams.data_generation import (
     DATA_SCENARIOS,
@@ -33,19 +39,21 @@ from diagrams.scenarios import VISUAL_VARIANTS
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", choices=DATA_SCENARIOS, default="baxter")
-    parser.add_argument("--frames", type=int, required=True, help="frames to generate at least")
-    parser.add_argument("--out", type=Path, required=True, help="the data set folder")
+    parser.add_argument(
+        "--frames", type=positive_int, required=True, help="frames to generate at least"
+    )
+    parser.add_argument("--out", type=output_folder, required=True, help="the data set folder")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=1, help="generator processes")
+    parser.add_argument("--workers", type=positive_int, default=1, help="generator processes")
     parser.add_argument(
         "--sequence-frames",
-        type=int,
+        type=positive_int,
         help="frames per motion sequence (default 150 for the Baxter, 30 = 1 s for boxes)",
     )
-    parser.add_argument("--fps", type=float, default=30.0, help="camera frame rate")
+    parser.add_argument("--fps", type=positive_float, default=30.0, help="camera frame rate")
     parser.add_argument(
         "--k",
-        type=int,
+        type=positive_int,
         default=2,
         help="frames between the two of a pair "
         "(2 at 30 fps = 66 ms; the thesis's 0.15 s is --fps 20 --k 3)",
@@ -64,7 +72,7 @@ def parse_args(argv=None):
     )
     parser.add_argument(
         "--joint-range",
-        type=float,
+        type=positive_float,
         default=None,
         help="Baxter: rad each joint stays within of the scenario's initial position (a "
         "workspace in front of the camera; default: the joint limits less 0.5 rad)",
@@ -77,7 +85,7 @@ def parse_args(argv=None):
     )
     parser.add_argument(
         "--joint-weights",
-        type=float,
+        type=nonnegative_float,
         nargs=7,
         metavar="W",
         help="Baxter: relative weights of s0 s1 e0 e1 w0 w1 w2 as the joint a single-joint "
@@ -98,13 +106,13 @@ def parse_args(argv=None):
     )
     parser.add_argument(
         "--camera-shift",
-        type=float,
+        type=nonnegative_float,
         default=DatasetConfig.camera_shift,
         help="Baxter, m: move each sequence's camera by up to this along each world axis",
     )
     parser.add_argument(
         "--camera-turn",
-        type=float,
+        type=nonnegative_float,
         default=DatasetConfig.camera_turn_deg,
         help="Baxter, deg: and turn it by up to this in each of roll, pitch and yaw",
     )
@@ -138,7 +146,7 @@ def parse_args(argv=None):
     )
     parser.add_argument(
         "--stats-pairs",
-        type=int,
+        type=positive_int,
         default=200,
         help="pairs sampled for the motion statistics printed at the end",
     )
@@ -195,6 +203,11 @@ def main(argv=None) -> int:
         upright_forces=args.upright_forces,
         upright_spread=tuple(args.upright_spread),
     )
+    try:
+        config.validate()
+    except DatasetError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     start = time.perf_counter()
     try:
         before = 0

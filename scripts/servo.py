@@ -27,9 +27,24 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from diagrams.cli import (
+    existing_file,
+    finite_vector,
+    nonnegative_float,
+    nonnegative_int,
+    output_folder,
+    positive_float,
+    positive_int,
+    with_negative_values,
+)
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.servo import SPACES, SPEED_RULES, ServoConfig
-from learned_systems.training import CheckpointError, load_checkpoint, resolve_device
+from learned_systems.training import (
+    CheckpointError,
+    device_argument,
+    load_checkpoint,
+    resolve_device,
+)
 from learned_systems.visuomotor import (
     CONTROLLERS,
     PERTURBATIONS,
@@ -38,6 +53,7 @@ from learned_systems.visuomotor import (
     ServoLoop,
     ServoTask,
     arm_in_view_test,
+    baxter_arm_limits,
     benchmark_tasks,
     data_joint_box,
     encoder_bound,
@@ -67,24 +83,27 @@ LABELS = {
 JOINT_NAMES = ["s0", "s1", "e0", "e1", "w0", "w1", "w2"]
 
 
-def joint_vector(text: str) -> list[float]:
-    values = [float(x) for x in text.replace(" ", "").split(",") if x]
-    if len(values) != 7:
-        raise argparse.ArgumentTypeError(f"expected 7 comma-separated radians, got {len(values)}")
-    return values
+JOINT_VECTORS = ("--start-q", "--goal-q")
 
 
 def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
-        "--checkpoint", type=Path, default=SHIPPED_CHECKPOINT, help="SE3-Pose-Net (gn, bp)"
+        "--checkpoint", type=existing_file, default=SHIPPED_CHECKPOINT, help="SE3-Pose-Net (gn, bp)"
     )
-    parser.add_argument("--se3net-checkpoint", type=Path, help="SE3-Net for --controller obs")
+    parser.add_argument(
+        "--se3net-checkpoint", type=existing_file, help="SE3-Net for --controller obs"
+    )
+    joint_vector = finite_vector(7)
     parser.add_argument("--start-q", type=joint_vector, help="7 right-arm joint angles, rad")
     parser.add_argument("--goal-q", type=joint_vector, help="7 right-arm joint angles, rad")
-    parser.add_argument("--tasks", type=int, help="run the benchmark: N tasks (thesis: 11)")
+    parser.add_argument(
+        "--tasks", type=positive_int, help="run the benchmark: N tasks (thesis: 11)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="benchmark task seed")
-    parser.add_argument("--error-deg", type=float, default=25.0, help="benchmark initial error")
+    parser.add_argument(
+        "--error-deg", type=positive_float, default=25.0, help="benchmark initial error"
+    )
     parser.add_argument(
         "--in-view-tasks",
         action="store_true",
@@ -95,8 +114,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument(
         "--perturbation", nargs="+", choices=sorted(PERTURBATIONS), default=["none"]
     )
-    parser.add_argument("--steps", type=int, default=200, help="control steps per task")
-    parser.add_argument("--max-speed", type=float, default=1.0, help="u_max, rad/s")
+    parser.add_argument("--steps", type=positive_int, default=200, help="control steps per task")
+    parser.add_argument("--max-speed", type=positive_float, default=1.0, help="u_max, rad/s")
     parser.add_argument(
         "--space",
         choices=SPACES,
@@ -113,34 +132,35 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--decay-fraction",
-        type=float,
+        type=positive_float,
         default=ServoConfig.decay_fraction,
         help="the speed decays linearly once the pose residual falls below this fraction "
         "of the task's initial residual",
     )
     parser.add_argument(
         "--controlled-joints",
-        type=int,
+        type=nonnegative_int,
         default=ServoConfig.controlled_joints,
         help="command only the first N joints, the others held (the thesis's benchmark: 6); 0: all",
     )
     parser.add_argument(
         "--device",
+        type=device_argument,
         default="auto",
         help="where the networks run: auto (CUDA if available), cpu, cuda",
     )
     parser.add_argument(
         "--threads",
-        type=int,
+        type=positive_int,
         default=1,
         help="torch CPU threads (1: the small networks gain nothing from more, and a second "
         "thread makes the loop 10x slower whenever another job shares the cores)",
     )
-    parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    parser.add_argument("--log", type=output_folder, metavar="DIR", help="run folder")
     parser.add_argument("--json", type=Path, help="write the results here too")
     parser.add_argument(
         "--log-image-period",
-        type=float,
+        type=positive_float,
         help="s between logged images and clouds (default: every frame for one task, 1 s "
         "for the benchmark)",
     )
@@ -171,10 +191,28 @@ def parse_args(argv=None) -> argparse.Namespace:
         "input (default: render at the network's input size, the same rays)",
     )
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
-    parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
-    args = parser.parse_args(argv)
+    parser.add_argument(
+        "--realtime",
+        type=nonnegative_float,
+        default=0.0,
+        help="target realtime rate (0: as fast as it runs)",
+    )
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parser.parse_args(with_negative_values(argv, JOINT_VECTORS))
     if args.tasks is None and (args.start_q is None or args.goal_q is None):
         parser.error("give --start-q and --goal-q, or --tasks N")
+    if args.controlled_joints > 7:
+        parser.error(f"--controlled-joints: the arm has 7 joints, not {args.controlled_joints}")
+    if args.tasks is None:
+        lower, upper = baxter_arm_limits()
+        for flag, q in zip(JOINT_VECTORS, (args.start_q, args.goal_q), strict=True):
+            outside = [
+                f"{JOINT_NAMES[j]} {q[j]:.3f} not in [{lower[j]:.3f}, {upper[j]:.3f}]"
+                for j in range(7)
+                if not lower[j] <= q[j] <= upper[j]
+            ]
+            if outside:
+                parser.error(f"{flag}: outside the joint limits (rad): {'; '.join(outside)}")
     if "obs" in args.controller and args.se3net_checkpoint is None:
         parser.error("--controller obs needs --se3net-checkpoint")
     if args.speed == "step" and "bp" in args.controller:

@@ -18,44 +18,65 @@ import sys
 import time
 from pathlib import Path
 
+from diagrams.cli import (
+    nonnegative_float,
+    nonnegative_int,
+    output_folder,
+    positive_float,
+    positive_int,
+)
 from learned_systems.losses import FLOW_BALANCES
 from learned_systems.networks import MODELS
-from learned_systems.training import PRESETS, TRAINED_PARTS, train
+from learned_systems.training import PRESETS, TRAINED_PARTS, device_argument, train
+
+
+def data_folder(text: str) -> Path:
+    """A data set folder: one holding meta.json."""
+    path = Path(text)
+    if not (path / "meta.json").is_file():
+        raise argparse.ArgumentTypeError(f"{path} is not a data set (no meta.json)")
+    return path
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--model", choices=sorted(MODELS), required=True)
-    parser.add_argument("--data", type=Path, required=True, help="data set folder")
+    parser.add_argument("--data", type=data_folder, required=True, help="data set folder")
     parser.add_argument("--config", choices=sorted(PRESETS), default="cpu")
-    parser.add_argument("--out", type=Path, required=True, help="run folder")
+    parser.add_argument("--out", type=output_folder, required=True, help="run folder")
     parser.add_argument("--resume", action="store_true", help="continue the run in --out")
-    parser.add_argument("--iterations", type=int, help="override the preset's iterations")
-    parser.add_argument("--learning-rate", type=float, help="override the preset's Adam lr")
+    parser.add_argument("--iterations", type=positive_int, help="override the preset's iterations")
+    parser.add_argument(
+        "--learning-rate", type=positive_float, help="override the preset's Adam lr"
+    )
     parser.add_argument(
         "--anneal-iterations",
-        type=int,
+        type=nonnegative_int,
         help="the learning rate falls linearly to 1%% of itself over the last N iterations "
         "(default 0: constant)",
     )
-    parser.add_argument("--train-pairs", type=int, help="use only the first N training pairs")
+    parser.add_argument(
+        "--train-pairs", type=positive_int, help="use only the first N training pairs"
+    )
     parser.add_argument(
         "--resolution",
-        type=int,
+        type=positive_int,
         nargs=2,
         metavar=("H", "W"),
         help="override the preset's input resolution (must divide the stored images evenly)",
     )
-    parser.add_argument("--width", type=int, help="override the first conv layer's channels")
-    parser.add_argument("--num-masks", type=int, help="K (8 for the Baxter, 3 for boxes)")
+    parser.add_argument(
+        "--width", type=positive_int, help="override the first conv layer's channels"
+    )
+    parser.add_argument("--num-masks", type=positive_int, help="K (8 for the Baxter, 3 for boxes)")
     parser.add_argument(
         "--schedule-iterations",
-        type=int,
+        type=positive_int,
         help="the run length the sharpening schedule is stretched to (see TrainConfig)",
     )
     parser.add_argument(
         "--mask-supervision",
-        type=float,
+        type=nonnegative_float,
         help="weight of the masks' cross-entropy against the simulator's link labels "
         "(0: the thesis's unsupervised masks; see TrainConfig)",
     )
@@ -73,19 +94,19 @@ def main(argv=None) -> int:
     )
     parser.add_argument(
         "--mask-stride",
-        type=int,
+        type=positive_int,
         help="decode the masks at 1/N of the input resolution, then upsample them "
         "(a power of 2; default 1; see ModelConfig)",
     )
     parser.add_argument(
         "--input-fold",
-        type=int,
+        type=positive_int,
         help="fold N x N pixel blocks into channels before the first conv, so that the "
         "network runs at 1/N of --resolution and sees every pixel (default 1; see ModelConfig)",
     )
     parser.add_argument(
         "--kernel-sizes",
-        type=int,
+        type=positive_int,
         nargs=5,
         metavar="K",
         help="the conv encoder's kernel size per stage (default 3 3 3 3 3; the authors' "
@@ -100,7 +121,7 @@ def main(argv=None) -> int:
     )
     parser.add_argument(
         "--consistency-weight",
-        type=float,
+        type=nonnegative_float,
         help="weight of the pose-consistency term L_p (summed over each pose's 12 entries; "
         "default 10, the thesis's; the authors' code averages over the entries and halves: "
         "their 10 is 10/24 here; see losses.pose_consistency_loss)",
@@ -108,9 +129,16 @@ def main(argv=None) -> int:
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--device", default="auto", help="auto (CUDA if available), cpu or cuda")
+    parser.add_argument(
+        "--device",
+        type=device_argument,
+        default="auto",
+        help="auto (CUDA if available), cpu or cuda",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.resume and not (args.out / "checkpoints" / "last.pt").is_file():
+        parser.error(f"--resume: {args.out} holds no checkpoints/last.pt to resume")
     changes = {
         "model": args.model,
         "seed": args.seed,
@@ -140,7 +168,7 @@ def main(argv=None) -> int:
         changes["resolution"] = tuple(args.resolution)
     if args.kernel_sizes is not None:
         changes["kernel_sizes"] = tuple(args.kernel_sizes)
-    config = dc.replace(PRESETS[args.config], **changes)
+    config = dc.replace(PRESETS[args.config], **changes, device=args.device)
     start = time.perf_counter()
     try:
         result = train(config, args.data, args.out, resume=args.resume, progress=not args.quiet)

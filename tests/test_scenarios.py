@@ -53,6 +53,8 @@ def test_wrong_type_is_named(tmp_path):
         ("mesh_decimation: 1.5\n", "mesh_decimation"),
         ("driver: {control_period: -1.0}\n", "control_period"),
         ("driver: {joints: [a, a]}\n", "repeats"),
+        ("cameras:\n  camera0: {name: camera0, fps: 0.0}\n", r"cameras\.camera0\.fps"),
+        ("cameras:\n  camera0: {name: camera0, fps: -30.0}\n", r"cameras\.camera0\.fps"),
     ],
 )
 def test_out_of_range_values_are_named(tmp_path, text, message):

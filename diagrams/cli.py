@@ -1,0 +1,102 @@
+"""Argument types and checks shared by the command-line scripts (no torch here).
+
+Each type raises `argparse.ArgumentTypeError`, so argparse prints a one-line error that
+names the argument and exits with code 2 before anything is built or written."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+from pathlib import Path
+
+_NEGATIVE_NUMBER = re.compile(r"^-\.?\d")
+
+
+def _number(text: str, kind, what: str):
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An integer ≥ 1 (counts: steps, tasks, frames, workers, threads)."""
+    value = _number(text, int, "an integer")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be 1 or more, not {value}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    value = _number(text, int, "an integer")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, not {value}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (rates, durations, speeds)."""
+    value = _number(text, float, "a number")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, not {value}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    value = _number(text, float, "a number")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, not {value}")
+    return value
+
+
+def finite_vector(size: int, unit: str = "rad"):
+    """A type for `size` comma-separated finite numbers (e.g. 7 joint angles)."""
+
+    def parse(text: str) -> list[float]:
+        parts = [p for p in text.replace(" ", "").split(",") if p]
+        if len(parts) != size:
+            raise argparse.ArgumentTypeError(
+                f"expected {size} comma-separated values ({unit}), got {len(parts)}"
+            )
+        return [_number(p, float, "a number") for p in parts]
+
+    return parse
+
+
+def with_negative_values(argv: list[str], options: tuple[str, ...]) -> list[str]:
+    """argv with `--option -0.3,...` written `--option=-0.3,...` for the given options,
+    which argparse would otherwise read as an option of its own."""
+    fixed, i = [], 0
+    while i < len(argv):
+        token = argv[i]
+        if token in options and i + 1 < len(argv) and _NEGATIVE_NUMBER.match(argv[i + 1]):
+            fixed.append(f"{token}={argv[i + 1]}")
+            i += 2
+            continue
+        fixed.append(token)
+        i += 1
+    return fixed
+
+
+def output_folder(text: str) -> Path:
+    """A run folder to write into: it may exist as a folder, never as a file, and the
+    nearest existing folder above it must be writable."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a file, not a folder")
+    existing = path if path.exists() else next(p for p in path.absolute().parents if p.exists())
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"cannot write into {existing}")
+    return path
+
+
+def existing_file(text: str) -> Path:
+    path = Path(text)
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"no such file: {path}")
+    return path

@@ -1,0 +1,90 @@
+"""Bad command-line inputs: each script refuses them with a one-line error that names the
+argument, exit code 2, before building a diagram or writing anything."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).parents[1] / "scripts"
+
+
+def script(name: str):
+    spec = importlib.util.spec_from_file_location(f"script_{name}", SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+Q = "0,-0.5,0,1.2,0,0.8,0"
+SERVO = [
+    (["--tasks", "0"], "--tasks: must be 1 or more"),
+    (["--tasks", "-3"], "--tasks: must be 1 or more"),
+    (["--tasks", "2", "--steps", "0"], "--steps: must be 1 or more"),
+    (["--tasks", "2", "--threads", "0"], "--threads: must be 1 or more"),
+    (["--tasks", "2", "--realtime", "-1"], "--realtime: must be 0 or more"),
+    (["--tasks", "2", "--max-speed", "0"], "--max-speed: must be positive"),
+    (["--tasks", "2", "--error-deg", "inf"], "--error-deg: expected a finite number"),
+    (["--tasks", "2", "--controlled-joints", "8"], "--controlled-joints: the arm has 7"),
+    (["--tasks", "2", "--device", "tpu"], "--device: unknown device"),
+    (["--tasks", "2", "--device", "cuda"], "--device: device 'cuda' asked for"),
+    (["--tasks", "2", "--checkpoint", "missing.pt"], "--checkpoint: no such file"),
+    (["--tasks", "2", "--log", "README_FILE"], "--log: "),
+    (["--start-q", "1,2,3", "--goal-q", Q], "--start-q: expected 7 comma-separated"),
+    (["--start-q", "nan,0,0,1,0,1,0", "--goal-q", Q], "--start-q: expected a finite number"),
+    (["--start-q", Q, "--goal-q", "0,-0.5,0,9,0,0.8,0"], "--goal-q: outside the joint limits"),
+    (["--start-q", Q], "give --start-q and --goal-q"),
+]
+TRAIN = [
+    (["--model", "se3posenet", "--data", "missing", "--out", "RUN"], "--data: "),
+    (["--model", "se3posenet", "--data", "DATA", "--out", "README_FILE"], "--out: "),
+    (["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--resume"], "--resume: "),
+    (
+        ["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--iterations", "0"],
+        "--iterations",
+    ),
+    (
+        ["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--learning-rate", "nan"],
+        "--learning-rate",
+    ),
+    (["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--width", "-4"], "--width"),
+    (["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--device", "cuda"], "--device"),
+]
+GENERATE = [
+    (["--frames", "0", "--out", "RUN"], "--frames: must be 1 or more"),
+    (["--frames", "10", "--workers", "0", "--out", "RUN"], "--workers: must be 1 or more"),
+    (["--frames", "10", "--fps", "-30", "--out", "RUN"], "--fps: must be positive"),
+    (["--frames", "10", "--out", "README_FILE"], "--out: "),
+    (["--frames", "10", "--joint-range", "0", "--out", "RUN"], "--joint-range: must be positive"),
+]
+
+
+def resolved(args: list[str], tmp_path: Path) -> list[str]:
+    """The arguments with the placeholders for a file, a data set and a run folder."""
+    (tmp_path / "a_file").write_text("not a folder")
+    (tmp_path / "data").mkdir(exist_ok=True)
+    (tmp_path / "data" / "meta.json").write_text("{}")
+    names = {"README_FILE": tmp_path / "a_file", "DATA": tmp_path / "data", "RUN": tmp_path / "run"}
+    return [str(names.get(a, a)) for a in args]
+
+
+@pytest.mark.parametrize(
+    "name, args, message",
+    [("servo", *case) for case in SERVO]
+    + [("train", *case) for case in TRAIN]
+    + [("generate_data", *case) for case in GENERATE],
+)
+def test_a_bad_argument_is_a_one_line_error_with_exit_code_2(name, args, message, tmp_path, capsys):
+    module = script(name)
+    entry = module.parse_args if hasattr(module, "parse_args") else module.main
+    with pytest.raises(SystemExit) as exit_info:
+        entry(resolved(args, tmp_path))
+    assert exit_info.value.code == 2
+    error = capsys.readouterr().err.strip().splitlines()[-1]
+    assert message in error
+    assert not (tmp_path / "run").exists()
+
+
+def test_negative_joint_angles_parse_after_a_space():
+    args = script("servo").parse_args(["--start-q", "-0.3,-0.5,0,1.2,0,0.8,0", "--goal-q", Q])
+    assert args.start_q[:2] == [-0.3, -0.5]

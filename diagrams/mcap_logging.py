@@ -27,6 +27,7 @@ from __future__ import annotations
 import atexit
 import dataclasses as dc
 import json
+import math
 import os
 import signal
 import subprocess
@@ -63,8 +64,16 @@ JOINT_STATE_SCHEMA = {
     "type": "object",
     "properties": {
         "name": {"type": "array", "items": {"type": "string"}},
-        "position": {"type": "array", "items": {"type": "number"}, "description": "rad or m"},
-        "velocity": {"type": "array", "items": {"type": "number"}, "description": "rad/s or m/s"},
+        "position": {
+            "type": "array",
+            "items": {"type": ["number", "null"]},
+            "description": "rad or m",
+        },
+        "velocity": {
+            "type": "array",
+            "items": {"type": ["number", "null"]},
+            "description": "rad/s or m/s",
+        },
     },
     "required": ["name", "position", "velocity"],
 }
@@ -283,15 +292,34 @@ def encode_point_cloud(cloud: np.ndarray, labels: np.ndarray, frame_id: str, t_n
     return message.SerializeToString()
 
 
+def _finite_or_null(value):
+    """`value` with every non-finite float (NaN, ±inf) replaced by None, recursively."""
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite_or_null(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite_or_null(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _finite_or_null(value.tolist())
+    return value
+
+
+def json_message(value) -> bytes:
+    """A JSON message's bytes: floats written exactly (shortest repr), NaN and infinities as
+    null, which strict JSON readers (Foxglove's among them) accept where they refuse NaN."""
+    return json.dumps(_finite_or_null(value), allow_nan=False).encode()
+
+
 def encode_joint_state(names: Sequence[str], position, velocity) -> bytes:
     """JSON {name, position, velocity}; floats are written exactly (shortest repr)."""
-    return json.dumps(
+    return json_message(
         {
             "name": list(names),
             "position": [float(x) for x in position],
             "velocity": [float(x) for x in velocity],
         }
-    ).encode()
+    )
 
 
 # --------------------------------------------------------------------------- the system
@@ -310,13 +338,26 @@ class Stream:
     period: float
 
 
-def json_stream(topic: str, source: OutputPort, title: str, encode, period: float) -> Stream:
-    """A Stream of one output port written as JSON: encode(value) -> a JSON-able object."""
+NUMBERS = {"type": "array", "items": {"type": ["number", "null"]}}
+"""The JSON schema of a list of numbers (null where a value is not finite)."""
+NAMES = {"type": "array", "items": {"type": "string"}}
+
+
+def json_schema(title: str, properties: dict) -> dict:
+    """The JSON schema of an object with these properties (each a JSON schema)."""
+    return {"title": title, "type": "object", "properties": properties}
+
+
+def json_stream(
+    topic: str, source: OutputPort, title: str, encode, period: float, properties: dict
+) -> Stream:
+    """A Stream of one output port written as JSON: encode(value) -> a JSON-able object
+    whose fields `properties` describes (JSON schemas by name)."""
     return Stream(
         topic,
         [source],
-        lambda values, t_ns: json.dumps(encode(values[0])).encode(),
-        {"title": title, "type": "object"},
+        lambda values, t_ns: json_message(encode(values[0])),
+        json_schema(title, properties),
         period,
     )
 
@@ -499,12 +540,8 @@ def add_mcap_logger(
             Stream(
                 topic,
                 [station.GetOutputPort(port_name)],
-                lambda v, t: json.dumps({"value": np.asarray(v[0], float).tolist()}).encode(),
-                {
-                    "title": f"structdyn.Vector.{port_name}",
-                    "type": "object",
-                    "properties": {"value": {"type": "array", "items": {"type": "number"}}},
-                },
+                lambda v, t: json_message({"value": np.asarray(v[0], float)}),
+                json_schema(f"structdyn.Vector.{port_name}", {"value": NUMBERS}),
                 state_period,
             )
         )

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import collections
 import dataclasses as dc
-import json
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +28,14 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
-from diagrams.mcap_logging import McapFile, encode_raw_image, git_commit
+from diagrams.mcap_logging import (
+    NUMBERS,
+    McapFile,
+    encode_raw_image,
+    git_commit,
+    json_message,
+    json_schema,
+)
 from diagrams.rewards import SceneState
 from diagrams.station import make_station
 from diagrams.tabletop import (
@@ -410,6 +416,10 @@ def check_action(action) -> np.ndarray:
     return np.clip(action, -1.0, 1.0)
 
 
+ACTION_NAMES = ("dx", "dy", "dz", "gripper", "wrist")
+"""The tabletop's 5 actions: TCP velocity along world x, y, z, gripper, wrist yaw rate."""
+
+
 class EpisodeRecorder:
     """Writes episodes to an MCAP file: per control step the camera images
     (/camera_left/color, /camera_right/color as foxglove.RawImage), and JSON messages
@@ -433,18 +443,32 @@ class EpisodeRecorder:
         if env.renderer is not None:
             for name in env.renderer.cameras:
                 self._images[name] = self.log.protobuf_channel(f"/{name}/color", RawImage)
-        vector = {"type": "object", "additionalProperties": True}
+        number = {"type": ["number", "null"]}
+        numbers = {"type": "object", "additionalProperties": number}
         self._proprio = self.log.json_channel(
-            "/tabletop/proprio", {"title": "tabletop.Proprio", **vector}
+            "/tabletop/proprio",
+            json_schema("tabletop.Proprio", {name: number for name in PROPRIO_NAMES}),
         )
         self._action = self.log.json_channel(
-            "/tabletop/action", {"title": "tabletop.Action", **vector}
+            "/tabletop/action",
+            json_schema("tabletop.Action", {name: number for name in ACTION_NAMES}),
         )
         self._reward = self.log.json_channel(
-            "/tabletop/reward", {"title": "tabletop.Reward", **vector}
+            "/tabletop/reward",
+            json_schema(
+                "tabletop.Reward",
+                {
+                    "episode": {"type": "integer"},
+                    "step": {"type": "integer"},
+                    "rewards": numbers,
+                    "terms": numbers,
+                    "failure": {"type": ["string", "null"]},
+                },
+            ),
         )
         self._objects = self.log.json_channel(
-            "/tabletop/objects", {"title": "tabletop.Objects", **vector}
+            "/tabletop/objects",
+            {"title": "tabletop.Objects", "type": "object", "additionalProperties": NUMBERS},
         )
         self.episode = -1
 
@@ -460,16 +484,15 @@ class EpisodeRecorder:
                 image = np.moveaxis(observation["images"][3 * k : 3 * k + 3], 0, -1)
                 self.log.write(channel, t_ns, encode_raw_image(image, "rgb8", name, t_ns))
         proprio = dict(zip(PROPRIO_NAMES, map(float, observation["proprio"]), strict=True))
-        self.log.write(self._proprio, t_ns, json.dumps(proprio).encode())
+        self.log.write(self._proprio, t_ns, json_message(proprio))
         state = self.env.true_state()
         objects = {n: [float(v) for v in p] for n, p in state.positions.items()}
-        self.log.write(self._objects, t_ns, json.dumps(objects).encode())
+        self.log.write(self._objects, t_ns, json_message(objects))
         if action is not None and result is not None:
-            names = ["dx", "dy", "dz", "gripper", "wrist"]
             self.log.write(
                 self._action,
                 t_ns,
-                json.dumps(dict(zip(names, map(float, action), strict=True))).encode(),
+                json_message(dict(zip(ACTION_NAMES, map(float, action), strict=True))),
             )
             reward = {
                 "episode": self.episode,
@@ -480,7 +503,7 @@ class EpisodeRecorder:
                 "terms": result.terms,
                 "failure": result.failure,
             }
-            self.log.write(self._reward, t_ns, json.dumps(reward).encode())
+            self.log.write(self._reward, t_ns, json_message(reward))
 
     def close(self) -> Path:
         return self.log.close()

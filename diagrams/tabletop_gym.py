@@ -1,7 +1,8 @@
 """`gymnasium` adapter of the tabletop environment, and its vectorised form across
 processes.
 
-    env = TabletopGymEnv("Lift-R")  # or gymnasium.make("structdyn/Tabletop-v0", task=...)
+    env = TabletopGymEnv("Lift-R")
+    env = gymnasium.make("diagrams.tabletop_gym:structdyn/Tabletop-v0", task="Lift-R")
     observation, info = env.reset(seed=0)
     observation, reward, terminated, truncated, info = env.step(env.action_space.sample())
 
@@ -24,6 +25,8 @@ from diagrams.tabletop_env import FEATURES_PER_OBJECT, TabletopEnv
 from diagrams.tabletop_tasks import PROPRIO_SIZE, get_task
 
 ENV_ID = "structdyn/Tabletop-v0"
+"""Registered on import of this module; `gymnasium.make("diagrams.tabletop_gym:" + ENV_ID)`
+imports it first. Its spec's `max_episode_steps` is the episode's 200 steps."""
 
 
 class TabletopGymEnv(gym.Env):
@@ -108,4 +111,6 @@ def make_vector_env(
 
 
 if ENV_ID not in gym.registry:
-    gym.register(ENV_ID, entry_point=TabletopGymEnv, max_episode_steps=None)
+    gym.register(
+        ENV_ID, entry_point=TabletopGymEnv, max_episode_steps=TabletopConfig().episode_steps
+    )

@@ -22,7 +22,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from diagrams.cartpole import DT, MAX_FORCE, angle_from_upright, make_cartpole_station
-from diagrams.mcap_logging import McapFile, McapLogger, git_commit, json_stream
+from diagrams.mcap_logging import NUMBERS, McapFile, McapLogger, git_commit, json_stream
 from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout
 from learned_systems.networks import for_inference
 
@@ -352,10 +352,20 @@ class CartPoleLoop:
             self.log.add_metadata("structdyn", {"git_commit": git_commit(), "task": "cartpole"})
             streams = [
                 json_stream(
-                    "/cartpole/state", station.GetOutputPort("state"), "cartpole.State", _values, DT
+                    "/cartpole/state",
+                    station.GetOutputPort("state"),
+                    "cartpole.State",
+                    _values,
+                    DT,
+                    {"value": NUMBERS},
                 ),
                 json_stream(
-                    "/cartpole/force", controller.get_output_port(), "cartpole.Force", _values, DT
+                    "/cartpole/force",
+                    controller.get_output_port(),
+                    "cartpole.Force",
+                    _values,
+                    DT,
+                    {"value": NUMBERS},
                 ),
             ]
             logger = builder.AddSystem(McapLogger(self.log, streams))

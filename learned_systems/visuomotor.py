@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses as dc
-import json
 import time
 from pathlib import Path
 
@@ -38,7 +37,16 @@ from diagrams.data_generation import (
     full_positions,
 )
 from diagrams.ground_truth import add_goal_association, label_bodies
-from diagrams.mcap_logging import Stream, add_mcap_logger, encode_point_cloud, json_stream
+from diagrams.mcap_logging import (
+    NAMES,
+    NUMBERS,
+    Stream,
+    add_mcap_logger,
+    encode_point_cloud,
+    json_message,
+    json_schema,
+    json_stream,
+)
 from diagrams.model_assets import MODELS_DIR
 from diagrams.scenarios import Scenario, load_scenario, with_model
 from diagrams.sensors import DepthNoise, OrganizedPointCloud, subsampled_camera
@@ -610,25 +618,28 @@ class ServoLoop:
     def _servo_streams(self, joints: list[str], image_period: float) -> list[Stream]:
         period = self.config.period
         streams = [
-            json_stream(topic, port, title, encode, period)
-            for topic, port, title, encode in [
+            json_stream(topic, port, title, encode, period, properties)
+            for topic, port, title, encode, properties in [
                 (
                     "/servo/joint_error",
                     self.joint_error.get_output_port(),
                     "structdyn.JointError",
-                    lambda v: {"name": joints, "error_deg": np.asarray(v).tolist()},
+                    lambda v: {"name": joints, "error_deg": np.asarray(v)},
+                    {"name": NAMES, "error_deg": NUMBERS},
                 ),
                 (
                     "/servo/command",
                     self.servo.GetOutputPort("velocity_command"),
                     "structdyn.VelocityCommand",
-                    lambda v: {"name": joints, "velocity": np.asarray(v).tolist()},
+                    lambda v: {"name": joints, "velocity": np.asarray(v)},
+                    {"name": NAMES, "velocity": NUMBERS},
                 ),
                 (
                     "/servo/residual",
                     self.servo.GetOutputPort("residual_norm"),
                     "structdyn.Residual",
                     lambda v: {"residual_norm": float(np.asarray(v)[0])},
+                    {"residual_norm": {"type": ["number", "null"]}},
                 ),
             ]
         ]
@@ -639,14 +650,14 @@ class ServoLoop:
             def poses(values, t_ns):
                 estimate, target = values
                 current = self.pose_model.target(estimate) if estimate.ok else []
-                return json.dumps(
+                return json_message(
                     {
                         "ok": estimate.ok,
                         "space": self.config.space,
-                        "current": np.asarray(current, float).reshape(-1).tolist(),
-                        "target": np.asarray(target, float).reshape(-1).tolist(),
+                        "current": np.asarray(current, float).reshape(-1),
+                        "target": np.asarray(target, float).reshape(-1),
                     }
-                ).encode()
+                )
 
             streams.append(
                 Stream(
@@ -656,7 +667,15 @@ class ServoLoop:
                         self.servo.GetOutputPort("target_poses"),
                     ],
                     poses,
-                    {"title": "structdyn.ServoPoses", "type": "object"},
+                    json_schema(
+                        "structdyn.ServoPoses",
+                        {
+                            "ok": {"type": "boolean"},
+                            "space": {"type": "string"},
+                            "current": NUMBERS,
+                            "target": NUMBERS,
+                        },
+                    ),
                     period,
                 )
             )

@@ -1,6 +1,7 @@
 """MCAP logging: round trip, forward kinematics, crash safety and bad input."""
 
 import copy
+import json
 import os
 import signal
 import subprocess
@@ -11,13 +12,17 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, PortDataType
+from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import CameraInfo
 
 from diagrams.mcap_logging import (
+    NUMBERS,
     LoggingError,
     McapFile,
     add_mcap_logger,
     encode_camera_calibration,
+    json_message,
+    json_stream,
     recover_log,
 )
 from diagrams.mcap_reader import LogReader
@@ -274,3 +279,25 @@ def test_sigterm_or_an_exception_still_finishes_the_file(tmp_path, mode):
     _, times, _, _ = LogReader(path).joint_states("/baxter/joint_states")
     assert len(times) >= 50
     assert os.path.getsize(path) > 1000
+
+
+def test_json_messages_write_non_finite_numbers_as_null():
+    """Strict JSON readers (Foxglove's) refuse NaN: it is written null, at any depth."""
+    message = json_message(
+        {"residual_norm": float("nan"), "v": np.array([1.5, np.inf]), "n": [np.float32(-np.inf)]}
+    )
+    assert json.loads(message) == {"residual_norm": None, "v": [1.5, None], "n": [None]}
+    assert b"NaN" not in message and b"Infinity" not in message
+    assert json.loads(json_message({"q": [0.1, 1e-300]})) == {"q": [0.1, 1e-300]}  # exact
+
+
+def test_a_json_stream_schema_lists_its_properties():
+    source = ConstantVectorSource([1.0]).get_output_port()
+    stream = json_stream(
+        "/x", source, "structdyn.X", lambda v: {"value": v}, 0.1, {"value": NUMBERS}
+    )
+    assert stream.channel == {
+        "title": "structdyn.X",
+        "type": "object",
+        "properties": {"value": NUMBERS},
+    }

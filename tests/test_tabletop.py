@@ -285,6 +285,18 @@ def test_gymnasium_adapter_passes_the_env_checker_and_multitask_picks_the_channe
         multi.reset(options={"task_id": 5})
 
 
+def test_gymnasium_make_builds_the_registered_env_with_the_episode_length():
+    import gymnasium
+    from gymnasium.utils.env_checker import check_env
+
+    env = gymnasium.make(
+        "diagrams.tabletop_gym:structdyn/Tabletop-v0", task="Lift-R", state_only=True
+    )
+    assert env.spec.max_episode_steps == 200
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
 def test_vector_env_steps_environments_in_separate_processes():
     from diagrams.tabletop_gym import make_vector_env
 

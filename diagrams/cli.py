@@ -24,34 +24,25 @@ def _number(text: str, kind, what: str):
     return value
 
 
-def positive_int(text: str) -> int:
-    """An integer ≥ 1 (counts: steps, tasks, frames, workers, threads)."""
-    value = _number(text, int, "an integer")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be 1 or more, not {value}")
-    return value
+def _bounded(kind, what: str, holds, requirement: str, doc: str):
+    def parse(text: str):
+        value = _number(text, kind, what)
+        if not holds(value):
+            raise argparse.ArgumentTypeError(f"must be {requirement}, not {value}")
+        return value
+
+    parse.__doc__ = doc
+    return parse
 
 
-def nonnegative_int(text: str) -> int:
-    value = _number(text, int, "an integer")
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, not {value}")
-    return value
-
-
-def positive_float(text: str) -> float:
-    """A finite number > 0 (rates, durations, speeds)."""
-    value = _number(text, float, "a number")
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, not {value}")
-    return value
-
-
-def nonnegative_float(text: str) -> float:
-    value = _number(text, float, "a number")
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, not {value}")
-    return value
+positive_int = _bounded(
+    int, "an integer", lambda v: v >= 1, "1 or more", "An integer ≥ 1 (counts: steps, tasks)."
+)
+nonnegative_int = _bounded(int, "an integer", lambda v: v >= 0, "0 or more", "An integer ≥ 0.")
+positive_float = _bounded(
+    float, "a number", lambda v: v > 0, "positive", "A finite number > 0 (rates, durations)."
+)
+nonnegative_float = _bounded(float, "a number", lambda v: v >= 0, "0 or more", "A number ≥ 0.")
 
 
 def finite_vector(size: int, unit: str = "rad"):

@@ -21,23 +21,17 @@ from pathlib import Path
 
 import torch
 
+from diagrams.cli import positive_int
 from learned_systems.dynamics_nets import load_dynamics_net, save_dynamics_net
 from learned_systems.training import CheckpointError, export_checkpoint
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be 1 or more, not {value}")
-    return value
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("source", type=Path, help="a run's checkpoint (last.pt or best.pt)")
     parser.add_argument("target", type=Path, help="the file to write")
-    parser.add_argument("--input-fold", type=_positive, help="flow models: fold F x F blocks")
-    parser.add_argument("--mask-stride", type=_positive, help="flow models: masks at 1/S")
+    parser.add_argument("--input-fold", type=positive_int, help="flow models: fold F x F blocks")
+    parser.add_argument("--mask-stride", type=positive_int, help="flow models: masks at 1/S")
     args = parser.parse_args(argv)
     if not args.source.is_file():
         parser.error(f"source: no such file {args.source}")

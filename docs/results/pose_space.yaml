@@ -62,3 +62,17 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r5_wrist_data/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r5_wrist_data/servo_poses
     train_run: runs/ablation/r5_wrist_data
     servo_run: runs/ablation/r5_wrist_data/servo_poses
+  - name: baseline, in-view tasks
+    change: "none; the 11 tasks drawn so that start and goal show the lower forearm and hand whole (--in-view-tasks)"
+    commands:
+      - python scripts/servo.py --checkpoint runs/ablation/r0_baseline/checkpoints/best.pt --tasks 11 --seed 0 --in-view-tasks --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_baseline/servo_poses_inview
+    train_run: runs/ablation/r0_baseline
+    servo_run: runs/ablation/r0_baseline/servo_poses_inview
+  - name: wrist in view, in-view tasks
+    change: "data whose sequences start and aim where the wrist is whole in the image (--in-view), on the in-view tasks"
+    commands:
+      - python scripts/generate_data.py --scenario baxter --frames 20000 --joint-range 0.8 --sequence-frames 30 --seed 0 --workers 2 --in-view --out data/baxter_r08_s30_inview
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30_inview --config cpu_servo --out runs/ablation/r6_inview
+      - python scripts/servo.py --checkpoint runs/ablation/r6_inview/checkpoints/best.pt --tasks 11 --seed 0 --in-view-tasks --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r6_inview/servo_poses_inview
+    train_run: runs/ablation/r6_inview
+    servo_run: runs/ablation/r6_inview/servo_poses_inview

@@ -44,6 +44,37 @@ def pair_balanced_3d_loss(
     return (error / moving.clamp_min(floor)).mean()
 
 
+def link_relative_flow_loss(
+    flow: torch.Tensor, target: torch.Tensor, valid: torch.Tensor, labels: torch.Tensor
+) -> torch.Tensor:
+    """Every moving link's flow error relative to its own motion, each link of each pair
+    weighing the same (ours, beyond the thesis): the mean over the (pair, link) groups
+    with moving points of Σ_j ‖x̂_j − x̃_j‖² / Σ_j ‖x̃_j‖² over the group's moving points
+    (1 for a model that predicts no motion; what `evaluation.link_flow_ratios` measures).
+    The normalized 3D loss weighs a point by its motion, so a wrist that turns a few
+    millimetres counts next to nothing beside a shoulder that moves the arm by
+    centimetres; here it counts as much.
+
+    flow, target (B, 3, H, W) m; valid (B, H, W) bool; labels (B, H, W) int, the
+    simulator's link labels (0 the background)."""
+    moving = (target.norm(dim=1) > MOVING) & valid & (labels > 0)
+    links = int(labels.max()) + 1
+    group = (labels + links * torch.arange(len(labels), device=labels.device)[:, None, None])[
+        moving
+    ]
+    size = links * len(labels)
+    error = torch.zeros(size, device=flow.device).index_add_(
+        0, group, (flow - target).pow(2).sum(1)[moving]
+    )
+    motion = torch.zeros(size, device=flow.device).index_add_(
+        0, group, target.pow(2).sum(1)[moving]
+    )
+    present = motion > 0
+    if not present.any():
+        return flow.sum() * 0.0
+    return (error[present] / motion[present]).mean()
+
+
 def normalized_errors(
     flow: torch.Tensor, target: torch.Tensor, alpha: float = 0.5, beta: float = 1e-3, dim: int = 1
 ) -> torch.Tensor:
@@ -118,10 +149,12 @@ def training_loss(
     mask_weight: float = 0.0,
     flow_balance: str = "points",
     grid_stride: int = 1,
+    link_flow_weight: float = 0.0,
 ) -> dict:
     """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only) + mask_weight · `mask_label_loss`
-    (models with masks; batch["labels"] needed when mask_weight > 0); L_x is
-    `normalized_3d_loss` ("points", the thesis's) or `pair_balanced_3d_loss` ("pairs").
+    (models with masks) + link_flow_weight · `link_relative_flow_loss` (batch["labels"]
+    needed for either weight > 0); L_x is `normalized_3d_loss` ("points", the thesis's)
+    or `pair_balanced_3d_loss` ("pairs").
     `grid_stride` s: L_x and the mask loss on every s-th pixel only (a folded model's,
     `ModelConfig.input_fold`: the points its masks' grid keeps, which the centroid space
     reads, `servo.at_masks`). Returns the terms and the total."""
@@ -144,6 +177,11 @@ def training_loss(
             pick(out["masks"]), pick(batch["labels"]).long(), valid
         )
         total = total + mask_weight * terms["mask_loss"]
+    if link_flow_weight > 0:
+        terms["link_flow_loss"] = link_relative_flow_loss(
+            pick(out["flow"]), pick(batch["flow"]), valid, pick(batch["labels"]).long()
+        )
+        total = total + link_flow_weight * terms["link_flow_loss"]
     terms["loss"] = total
     return terms
 

@@ -62,6 +62,7 @@ METRIC_COLUMNS = [
     "samples_per_s",
     "mask_loss",
     "learning_rate",
+    "link_flow_loss",
 ]
 """The columns of a training run's metrics.csv, one row per logged step."""
 VALIDATION_COLUMNS = ["iteration", "flow_mse_cm2", "flow_rmse_cm"]
@@ -145,6 +146,11 @@ class TrainConfig:
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
     mask k for label k) in the training loss; 0: the thesis's unsupervised masks. Models
     with masks only (SE3-Nets, SE3-Pose-Nets); the labels are used in training only."""
+    link_flow_weight: float = 0.0
+    """Weight of `losses.link_relative_flow_loss` (each moving link's flow error relative
+    to its own motion, every link of every pair alike; ours, beyond the thesis: small
+    wrist motions then count as much as the shoulders'); it reads the simulator's link
+    labels in training only. 0: the thesis's loss."""
     flow_balance: str = "points"
     """How the flow loss weighs the batch (`losses.FLOW_BALANCES`): "points", the thesis's
     mean over all moving points; "pairs", each pair's own mean, then the mean over pairs
@@ -403,7 +409,8 @@ def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) ->
 
 def batch_keys(config: TrainConfig) -> tuple[str, ...]:
     """The pair fields a training step of `config` reads."""
-    return TRAINING_KEYS + (("labels",) if config.mask_supervision > 0 else ())
+    labelled = config.mask_supervision > 0 or config.link_flow_weight > 0
+    return TRAINING_KEYS + (("labels",) if labelled else ())
 
 
 def preload_pairs(
@@ -686,6 +693,7 @@ def train(
                 config.mask_supervision,
                 config.flow_balance,
                 mcfg.input_fold,
+                config.link_flow_weight,
             )
             lr = learning_rate_at(config, iteration)
             if optimizer:
@@ -714,6 +722,7 @@ def train(
                         "samples_per_s": f"{rate:.1f}",
                         "mask_loss": f"{terms.get('mask_loss', zero).item():.6g}",
                         "learning_rate": f"{lr:.6g}",
+                        "link_flow_loss": f"{terms.get('link_flow_loss', zero).item():.6g}",
                     }
                 )
                 bar.set_postfix(loss=f"{terms['loss'].item():.4g}")

@@ -81,6 +81,12 @@ def main(argv=None) -> int:
         "(0: the thesis's unsupervised masks; see TrainConfig)",
     )
     parser.add_argument(
+        "--link-flow-weight",
+        type=nonnegative_float,
+        help="weight of the flow error of each moving link relative to its own motion, every "
+        "link alike (ours; uses the link labels in training; default 0; see TrainConfig)",
+    )
+    parser.add_argument(
         "--flow-balance",
         choices=sorted(FLOW_BALANCES),
         help="points: the thesis's flow loss over the batch's moving points; pairs: every "
@@ -155,6 +161,7 @@ def main(argv=None) -> int:
         "schedule_iterations",
         "mask_supervision",
         "consistency_weight",
+        "link_flow_weight",
         "flow_balance",
         "mask_stride",
         "input_fold",

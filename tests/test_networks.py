@@ -15,6 +15,7 @@ from diagrams.data_generation import DatasetConfig, generate_dataset
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import link_flow_ratios, mask_link_shares, moving_parts
 from learned_systems.losses import (
+    link_relative_flow_loss,
     mask_label_loss,
     normalized_3d_loss,
     one_hot_masks,
@@ -349,6 +350,29 @@ def test_pair_balanced_loss_by_hand():
     # the thesis's loss divides both by the batch's 54 moving points
     thesis = normalized_3d_loss(flow, target, valid).item()
     assert thesis == pytest.approx((small + spurious) / 54)
+
+
+def test_link_relative_loss_weighs_every_moving_link_of_every_pair_alike():
+    flow, target = torch.zeros(2, 3, 10, 10), torch.zeros(2, 3, 10, 10)
+    labels = torch.zeros(2, 10, 10, dtype=torch.long)
+    labels[:, :5] = 1  # the shoulder: 50 points
+    labels[:, 9, :2] = 7  # the hand: 2 points
+    target[0, 0, :5] = 0.03  # pair 0: the shoulder moves 3 cm, predicted exactly
+    flow[0, 0, :5] = 0.03
+    target[0, 1, 9, :2] = 0.002  # and the hand 2 mm, predicted still
+    target[1, 2, 9, :2] = 0.004  # pair 1: the hand alone moves 4 mm, predicted at half
+    flow[1, 2, 9, :2] = 0.002
+    flow[1, 0, 0, 0] = 0.05  # a still shoulder point predicted to move: not a moving point
+    valid = torch.ones(2, 10, 10, dtype=torch.bool)
+    # groups (pair 0, shoulder) 0, (pair 0, hand) 1, (pair 1, hand) (0.002 / 0.004)² = 0.25
+    assert link_relative_flow_loss(flow, target, valid, labels).item() == pytest.approx(
+        (0 + 1 + 0.25) / 3
+    )
+    assert link_relative_flow_loss(target, target, valid, labels).item() == 0.0
+    still = torch.zeros_like(target)
+    assert link_relative_flow_loss(still, target, valid, labels).item() == pytest.approx(1.0)
+    nothing = link_relative_flow_loss(still, still, valid, labels)
+    assert nothing.item() == 0.0
 
 
 def test_residual_fit_loss_weights_what_the_reference_misses():
@@ -749,6 +773,15 @@ def test_training_with_the_pair_balanced_flow_loss(tiny_data, tmp_path):
     assert config["train"]["flow_balance"] == "pairs"
     with pytest.raises(ValueError, match="flow_balance must be one of"):
         train(tiny_config(flow_balance="pixels"), tiny_data, tmp_path / "bad")
+
+
+def test_training_with_the_link_relative_flow_loss_logs_it(tiny_data, tmp_path):
+    result = train(
+        tiny_config(link_flow_weight=1.0, iterations=4), tiny_data, tmp_path / "run", progress=False
+    )
+    assert np.isfinite(result["flow_mse_cm2"])
+    rows = read_csv(tmp_path / "run" / "metrics.csv")
+    assert all(float(row["link_flow_loss"]) > 0 for row in rows)
 
 
 def test_preloaded_pairs_are_the_data_sets_pairs(tiny_data):

@@ -76,3 +76,36 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r6_inview/checkpoints/best.pt --tasks 11 --seed 0 --in-view-tasks --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r6_inview/servo_poses_inview
     train_run: runs/ablation/r6_inview
     servo_run: runs/ablation/r6_inview/servo_poses_inview
+  - name: baseline, step rule
+    change: "none in training; Gauss-Newton commands its own step (--speed step), not the thesis's decaying speed"
+    commands:
+      - python scripts/servo.py --checkpoint runs/ablation/r0_baseline/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --speed step --controlled-joints 6 --log runs/ablation/r0_baseline/servo_poses_step
+    train_run: runs/ablation/r0_baseline
+    servo_run: runs/ablation/r0_baseline/servo_poses_step
+  - name: +JA, step rule
+    change: "+JA as above; Gauss-Newton commands its own step (--speed step)"
+    commands:
+      - python scripts/servo.py --checkpoint runs/ablation/r1_ja/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --speed step --controlled-joints 6 --log runs/ablation/r1_ja/servo_poses_step
+    train_run: runs/ablation/r1_ja
+    servo_run: runs/ablation/r1_ja/servo_poses_step
+  - name: weaker consistency
+    change: "pose-consistency weight 10/240 (the authors' 1)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --consistency-weight 0.0417 --out runs/ablation/r10_consistency_weak
+      - python scripts/servo.py --checkpoint runs/ablation/r10_consistency_weak/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r10_consistency_weak/servo_poses
+    train_run: runs/ablation/r10_consistency_weak
+    servo_run: runs/ablation/r10_consistency_weak/servo_poses
+  - name: link-relative flow loss
+    change: "adds 0.1 × each moving link's flow error relative to its own motion, every link of every pair alike (ours)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --link-flow-weight 0.1 --out runs/ablation/r9_link
+      - python scripts/servo.py --checkpoint runs/ablation/r9_link/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r9_link/servo_poses
+    train_run: runs/ablation/r9_link
+    servo_run: runs/ablation/r9_link/servo_poses
+  - name: +JA, link-relative flow loss
+    change: "+JA and the link-relative flow loss (two changes: the +JA row is its reference)"
+    commands:
+      - python scripts/train.py --model se3posenet_ja --data data/baxter_r08_s30 --config cpu_servo --link-flow-weight 0.1 --out runs/ablation/r8_ja_link
+      - python scripts/servo.py --checkpoint runs/ablation/r8_ja_link/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r8_ja_link/servo_poses
+    train_run: runs/ablation/r8_ja_link
+    servo_run: runs/ablation/r8_ja_link/servo_poses

@@ -36,6 +36,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from diagrams.cli import positive_float, positive_int
 from diagrams.tabletop_env import EpisodeRecorder
 from diagrams.tabletop_policies import ScriptedPolicy
 from diagrams.tabletop_tasks import TASKS, get_task
@@ -177,7 +178,9 @@ def at_size(episodes: list[dict], size: int) -> list[dict]:
 
 def train_variant(label: str, config: IVGConfig, train, held_out, args, log: CsvLog) -> list[dict]:
     """Trains one learner for args.seconds (evaluation time not counted), evaluating every
-    args.eval_every seconds, at the MILESTONES and at the end; returns the evaluation rows."""
+    args.eval_every seconds, at the MILESTONES and at the end; or, with args.updates, for
+    that many updates, evaluating at the MILESTONES and at the end alone (the same rows
+    on any machine). Returns the evaluation rows."""
     torch.manual_seed(args.seed)
     learner = Learner(config)
     replay = ReplayBuffer(10**9, config.sequence_length, seed=args.seed)
@@ -203,20 +206,24 @@ def train_variant(label: str, config: IVGConfig, train, held_out, args, log: Csv
 
     evaluate()
     next_eval = args.eval_every
-    with tqdm(
-        total=args.seconds, desc=label, unit="s", bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s"
-    ) as bar:
-        while trained < args.seconds:
+    by_updates = args.updates is not None
+
+    def finished() -> bool:
+        return learner.updates >= args.updates if by_updates else trained >= args.seconds
+
+    total, unit = (args.updates, "update") if by_updates else (args.seconds, "s")
+    with tqdm(total=total, desc=label, unit=unit) as bar:
+        while not finished():
             start = time.perf_counter()
             out = learner.update(replay.sample(config.batch_size))
             step = time.perf_counter() - start
             trained += step
-            bar.update(min(step, args.seconds - bar.n))
+            bar.update(1 if by_updates else min(step, args.seconds - bar.n))
             losses = {k: out[k] for k in ("model", "reward", "image") if k in out}
-            milestone = learner.updates in MILESTONES
-            if milestone or trained >= next_eval or trained >= args.seconds:
+            timed = not by_updates and trained >= next_eval
+            if learner.updates in MILESTONES or timed or finished():
                 evaluate()
-                if trained >= next_eval:
+                if timed:
                     next_eval += args.eval_every
     spec = TrainSpec(task=args.task, config=config)
     name = label.replace(",", "").replace(" ", "_").replace("(", "").replace(")", "")
@@ -330,7 +337,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--episode-steps", type=int, default=200)
     p.add_argument("--image-size", type=int, default=64, help="collected images (paper: 64)")
     p.add_argument("--noise", type=float, default=0.5, help="behaviour noise std on [-1, 1]")
-    p.add_argument("--seconds", type=float, default=240.0, help="training time per variant")
+    p.add_argument(
+        "--seconds", type=positive_float, default=240.0, help="training time per variant"
+    )
+    p.add_argument(
+        "--updates",
+        type=positive_int,
+        help="train each variant for this many updates instead of --seconds",
+    )
     p.add_argument("--eval-every", type=float, default=20.0, help="seconds between evaluations")
     p.add_argument("--eval-sequences", type=int, default=64)
     p.add_argument("--only", nargs="+", help="train only these variants (labels as listed)")

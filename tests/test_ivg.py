@@ -445,7 +445,7 @@ def test_a_pixel_agent_acts_from_the_cameras_and_shows_its_predictions(tmp_path)
 def test_the_reductions_script_trains_each_variant_on_the_same_data(tmp_path):
     out = tmp_path / "reductions"
     args = ["--image-size", "16", "--episodes", "2", "--held-out", "1", "--episode-steps", "20"]
-    args += ["--seconds", "1.5", "--eval-every", "0.5", "--eval-sequences", "4", "--out", str(out)]
+    args += ["--updates", "30", "--eval-sequences", "4", "--out", str(out)]
     only = ["--only", "cpu", "cpu, 16x16 images"]
     script = [sys.executable, "scripts/ivg_reductions.py"]
     result = subprocess.run(script + args + only, capture_output=True, text=True, timeout=600)
@@ -453,10 +453,8 @@ def test_the_reductions_script_trains_each_variant_on_the_same_data(tmp_path):
     rows = list(csv.DictReader(open(out / "metrics.csv")))
     for variant in ("cpu", "cpu, 16x16 images"):
         mine = [r for r in rows if r["variant"] == variant]
-        assert mine[0]["updates"] == "0" and len(mine) >= 3
-        assert float(mine[-1]["seconds"]) >= 1.5
-        updates = [int(r["updates"]) for r in mine]
-        assert updates == sorted(updates) and updates[-1] > 0
+        # evaluated at the start, at the milestone of 25 updates and at the end
+        assert [int(r["updates"]) for r in mine] == [0, 25, 30]
         assert all(np.isfinite(float(r[k])) for r in mine for k in ("reward", "image"))
     for name in ("config.json", "summary.json", "table.md", "curves.png", "held_out.mcap"):
         assert (out / name).stat().st_size > 0, name

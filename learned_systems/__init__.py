@@ -1,4 +1,3 @@
 """torch side of structdyn: SE(3) math, networks, losses, data sets and the LeafSystems
-that wrap networks. Import pydrake before torch (pydrake is imported here first)."""
-
-import pydrake  # noqa: F401  (the Drake docs advise importing pydrake before torch)
+that wrap networks. The pure-torch modules (se3, networks, losses, servo, mppi, ivg)
+load no Drake; the systems import pydrake before torch, as the Drake docs advise."""

@@ -436,7 +436,7 @@ def station_streams(
     image_period: float = 1 / 30,
     state_period: float = 1 / 30,
     cameras: Sequence[str] | None = None,
-    point_clouds: bool = True,
+    point_clouds: bool = False,
 ) -> list[Stream]:
     """The standard streams of a station (see the module docstring)."""
     plant = station.GetSubsystemByName("plant")
@@ -524,14 +524,17 @@ def add_mcap_logger(
     image_period: float = 1 / 30,
     state_period: float = 1 / 30,
     cameras: Sequence[str] | None = None,
-    point_clouds: bool = True,
+    point_clouds: bool = False,
     chunk_size: int = 1 << 20,
     flush_period: float = 1.0,
 ) -> McapLogger:
     """Adds an McapLogger writing `path` (a `.mcap` file) with the station's standard
     streams, `extra_streams`, and `extra_ports` ({topic: station output port name}, logged
-    as JSON arrays at state_period); returns it. Every problem (unknown port or camera,
-    topic clash, unwritable path) raises LoggingError before any simulation starts."""
+    as JSON arrays at state_period); returns it. `point_clouds` also logs each camera's
+    organized cloud on /<camera>/points (16 bytes a pixel; off by default: it repeats the
+    depth image, and `LogReader.point_clouds` derives it from depth and camera_info).
+    Every problem (unknown port or camera, topic clash, unwritable path) raises
+    LoggingError before any simulation starts."""
     streams = station_streams(station, scenario, image_period, state_period, cameras, point_clouds)
     for topic, port_name in (extra_ports or {}).items():
         if not station.HasOutputPort(port_name):

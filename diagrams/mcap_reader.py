@@ -10,8 +10,10 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
+from pydrake.systems.sensors import CameraInfo
 
 from diagrams.mcap_logging import IMAGE_ENCODINGS, POINT_STRIDE
+from diagrams.sensors import depth_to_organized_cloud
 
 
 class LogReader:
@@ -76,11 +78,21 @@ class LogReader:
             frames.append(pixels[..., 0] if channels == 1 else pixels)
         return np.array(times, np.int64), np.array(frames)
 
+    def camera_info(self, camera: str) -> CameraInfo:
+        """The intrinsics of /<camera>/camera_info (Drake's pixel convention)."""
+        _, calibration = next(self.messages(f"/{camera.strip('/')}/camera_info"))
+        fx, _, cx, _, fy, cy = calibration.K[:6]
+        return CameraInfo(calibration.width, calibration.height, fx, fy, cx + 0.5, cy + 0.5)
+
     def point_clouds(self, topic: str, shape: tuple[int, int] | None = None):
-        """Times (N,), organized points (N, 3, H, W) float32 and labels (N, H, W) uint16 of
-        a /<camera>/points topic; `shape` (H, W) defaults to the camera_info's."""
+        """Times (N,), organized points (N, 3, H, W) float32 (camera frame, m; invalid = 0)
+        and labels (N, H, W) uint16 of a /<camera>/points topic; `shape` (H, W) defaults
+        to the camera_info's. A log without that topic (the default) gives the same
+        arrays derived from /<camera>/depth, camera_info and label."""
+        camera = topic.rsplit("/", 1)[0]
+        if topic not in self.topics():
+            return self._derived_point_clouds(camera)
         if shape is None:
-            camera = topic.rsplit("/", 1)[0]
             _, info = next(self.messages(f"{camera}/camera_info"))
             shape = (info.height, info.width)
         times, points, labels = [], [], []
@@ -92,6 +104,20 @@ class LogReader:
             points.append(packed[:, :3].T.reshape(3, *shape))
             labels.append(packed.view(np.uint16)[:, 6].reshape(shape))
         return np.array(times, np.int64), np.array(points), np.array(labels)
+
+    def _derived_point_clouds(self, camera: str):
+        """`point_clouds` from a camera's depth, camera_info and label topics."""
+        if f"{camera}/depth" not in self.topics():
+            raise KeyError(f"the log has neither {camera}/points nor {camera}/depth")
+        info = self.camera_info(camera)
+        times, depth = self.images(f"{camera}/depth")
+        points = np.array([depth_to_organized_cloud(d, info) for d in depth])
+        labels = np.zeros(depth.shape, np.uint16)
+        if f"{camera}/label" in self.topics():
+            label_times, labels = self.images(f"{camera}/label")
+            if not np.array_equal(label_times, times):
+                raise ValueError(f"{camera}/label and {camera}/depth are not at the same times")
+        return times, points, labels
 
     def joint_states(self, topic: str):
         """Joint names, times (N,), positions (N, n) and velocities (N, n) of a JSON

@@ -40,7 +40,8 @@ from diagrams.station import make_station
 MODES = {
     "plain": "no camera, no logging",
     "camera": "camera depth+label at 30 Hz",
-    "log": "MCAP logging of every standard topic, 30 Hz",
+    "log": "MCAP logging, the default topics, 30 Hz",
+    "log_clouds": "MCAP logging with /camera0/points too",
 }
 VARIANTS = [("primitive", 0.9), ("realistic", 0.9), ("realistic", 0.97), ("realistic", 0.0)]
 
@@ -90,8 +91,8 @@ class CameraSampler(LeafSystem):
 
 def real_time_factor(mode: str, duration: float, log_dir: Path) -> tuple[float, float]:
     """Real-time factor of the Baxter station with `mode` 'plain', 'camera' (depth and
-    label at 30 Hz) or 'log' (every standard MCAP topic at 30 Hz), and MB written per
-    simulated second."""
+    label at 30 Hz), 'log' (the default MCAP topics at 30 Hz) or 'log_clouds' (those and
+    the organized cloud), and MB written per simulated second."""
     builder = DiagramBuilder()
     scenario = load_scenario("baxter")
     station = builder.AddSystem(make_station(scenario))
@@ -102,8 +103,10 @@ def real_time_factor(mode: str, duration: float, log_dir: Path) -> tuple[float, 
         sampler = builder.AddSystem(CameraSampler(320, 240, 30.0))
         builder.Connect(station.GetOutputPort("camera0.depth_image"), sampler.get_input_port(0))
         builder.Connect(station.GetOutputPort("camera0.label_image"), sampler.get_input_port(1))
-    elif mode == "log":
-        logger = add_mcap_logger(builder, station, log_dir / "bench.mcap", scenario)
+    elif mode.startswith("log"):
+        logger = add_mcap_logger(
+            builder, station, log_dir / f"{mode}.mcap", scenario, point_clouds=mode == "log_clouds"
+        )
     simulator = Simulator(builder.Build())
     simulator.Initialize()
     start = time.perf_counter()
@@ -711,12 +714,12 @@ def rtf_section(args) -> None:
     print(f"\nBaxter station, primitive visuals, {args.duration:.0f} s of sinusoidal motion")
     with tempfile.TemporaryDirectory() as log_dir:
         rates = {m: real_time_factor(m, args.duration, Path(log_dir)) for m in MODES}
-    plain = rates["plain"][0]
-    print(f"{'':<44}{'real-time factor':>17}{'x slower':>10}")
+    plain, camera = rates["plain"][0], rates["camera"][0]
+    print(f"{'':<44}{'real-time factor':>17}{'x slower':>10}{'x camera alone':>16}")
     for mode, label in MODES.items():
         rate, megabytes = rates[mode]
-        extra = f"   {megabytes:.1f} MB per simulated second" if mode == "log" else ""
-        print(f"{label:<44}{rate:>17.2f}{plain / rate:>10.2f}{extra}")
+        extra = f"   {megabytes:.1f} MB per simulated second" if mode.startswith("log") else ""
+        print(f"{label:<44}{rate:>17.2f}{plain / rate:>10.2f}{camera / rate:>16.2f}{extra}")
 
 
 def generation_section(args) -> None:

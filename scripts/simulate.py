@@ -17,6 +17,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.cli import nonnegative_float, output_folder, positive_float
 from diagrams.mcap_logging import LoggingError, add_mcap_logger
 from diagrams.meshcat_tools import save_recording, start_meshcat
 from diagrams.motions import SinusoidalJointVelocity
@@ -31,11 +32,16 @@ def parse_args(argv=None) -> argparse.Namespace:
         default="baxter",
         help=f"scenario name ({', '.join(available_scenarios())}) or a YAML path",
     )
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds")
+    parser.add_argument("--duration", type=positive_float, default=5.0, help="simulated seconds")
     parser.add_argument(
-        "--amplitude", type=float, default=0.3, help="sinusoid amplitude per joint (rad)"
+        "--amplitude",
+        type=nonnegative_float,
+        default=0.3,
+        help="sinusoid amplitude per joint (rad)",
     )
-    parser.add_argument("--frequency", type=float, default=0.25, help="sinusoid frequency (Hz)")
+    parser.add_argument(
+        "--frequency", type=nonnegative_float, default=0.25, help="sinusoid frequency (Hz)"
+    )
     parser.add_argument(
         "--visual-variant",
         choices=VISUAL_VARIANTS,
@@ -50,16 +56,22 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--log",
-        type=Path,
+        type=output_folder,
         metavar="DIR",
         help="write DIR/log.mcap (and DIR/meshcat.html with --meshcat)",
     )
     parser.add_argument(
-        "--log-period", type=float, default=1 / 30, help="seconds between logged frames"
+        "--log-period", type=positive_float, default=1 / 30, help="seconds between logged frames"
+    )
+    parser.add_argument(
+        "--point-clouds",
+        action="store_true",
+        help="also log each camera's organized cloud on /<camera>/points (it repeats the depth "
+        "image; LogReader.point_clouds derives it when it is left out)",
     )
     parser.add_argument(
         "--realtime",
-        type=float,
+        type=nonnegative_float,
         default=0.0,
         help="target real-time rate (0 = as fast as possible)",
     )
@@ -99,6 +111,7 @@ def main(argv=None) -> int:
                 scenario,
                 image_period=args.log_period,
                 state_period=args.log_period,
+                point_clouds=args.point_clouds,
             )
         except LoggingError as error:
             print(f"error: {error}", file=sys.stderr)

@@ -81,7 +81,7 @@ def build_logged_run(path, scenario, **logger_options):
 def logged_run(tmp_path_factory):
     path = tmp_path_factory.mktemp("log") / "run.mcap"
     scenario = load_scenario("baxter")
-    diagram, station, logger, probe = build_logged_run(path, scenario)
+    diagram, station, logger, probe = build_logged_run(path, scenario, point_clouds=True)
     Simulator(diagram).AdvanceTo(0.3)
     assert logger.log.partial_path.exists() and not path.exists()
     logger.log.close()
@@ -130,6 +130,22 @@ def test_images_and_clouds_round_trip_bit_exactly(logged_run):
     np.testing.assert_array_equal(points, s["camera0.point_cloud"])
     np.testing.assert_array_equal(point_labels, label)
     assert label.dtype == np.uint16 and label.max() == 7
+
+
+def test_the_default_log_leaves_the_cloud_out_and_the_reader_derives_it(tmp_path):
+    """/camera0/points repeats the depth image: by default it is not logged, and
+    LogReader.point_clouds derives the same points, bit for bit, from depth and
+    camera_info."""
+    path = tmp_path / "default.mcap"
+    diagram, _, logger, probe = build_logged_run(path, load_scenario("baxter"))
+    Simulator(diagram).AdvanceTo(0.1)
+    logger.log.close()
+    reader = LogReader(path)
+    assert "/camera0/points" not in reader.topics()
+    _, points, labels = reader.point_clouds("/camera0/points")
+    np.testing.assert_array_equal(points, probe.samples["camera0.point_cloud"])
+    _, label = reader.images("/camera0/label")
+    np.testing.assert_array_equal(labels, label)
 
 
 def test_joint_states_and_commands_round_trip(logged_run):

@@ -34,6 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.cartpole import DT, angle_from_upright, upright_state
+from diagrams.cli import output_folder
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.cartpole_control import (
     BALANCE_DEG,
@@ -113,7 +114,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="low-pass gain in (0, 1] of the learned models' differenced pose rate (1: none)",
     )
     parser.add_argument("--meshcat", action="store_true")
-    parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    parser.add_argument("--log", type=output_folder, metavar="DIR", help="run folder")
     args = parser.parse_args(argv)
     counts = (args.runs, args.steps, args.samples, args.horizon)
     if min(counts + (args.exact_samples, args.exact_horizon)) < 1:

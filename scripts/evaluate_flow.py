@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.cli import existing_file, nonnegative_int, output_folder, positive_int
 from diagrams.data_format import read_meta
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import (
@@ -39,12 +40,14 @@ from learned_systems.training import CheckpointError, load_checkpoint
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--checkpoint", type=Path, nargs="+", required=True)
+    parser.add_argument("--checkpoint", type=existing_file, nargs="+", required=True)
     parser.add_argument("--data", type=Path, required=True)
     parser.add_argument("--split", default="test", choices=["train", "val", "test"])
-    parser.add_argument("--pairs", type=int, default=0, help="evaluate the first N pairs (0 = all)")
-    parser.add_argument("--horizon", type=int, default=8, help="rollout steps")
-    parser.add_argument("--out", type=Path, help="folder for table.md and the figures")
+    parser.add_argument(
+        "--pairs", type=nonnegative_int, default=0, help="evaluate the first N pairs (0 = all)"
+    )
+    parser.add_argument("--horizon", type=positive_int, default=8, help="rollout steps")
+    parser.add_argument("--out", type=output_folder, help="folder for table.md and the figures")
     parser.add_argument("--json", type=Path, help="write every number here")
     parser.add_argument(
         "--only-joints",

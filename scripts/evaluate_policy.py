@@ -19,8 +19,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
+from diagrams.cli import (
+    existing_file,
+    nonnegative_float,
+    nonnegative_int,
+    output_folder,
+    positive_int,
+)
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.ivg_system import evaluate_agent
 from learned_systems.ivg_training import load_agent
@@ -28,16 +34,18 @@ from learned_systems.ivg_training import load_agent
 
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--checkpoint", required=True, type=Path)
+    p.add_argument("--checkpoint", type=existing_file, required=True)
     p.add_argument("--task", help="default: the task the agent was trained on")
-    p.add_argument("--task-id", type=int, default=0, help="reward channel of a multi-task agent")
-    p.add_argument("--episodes", type=int, default=10)
-    p.add_argument("--episode-steps", type=int, default=200)
+    p.add_argument(
+        "--task-id", type=nonnegative_int, default=0, help="reward channel of a multi-task agent"
+    )
+    p.add_argument("--episodes", type=positive_int, default=10)
+    p.add_argument("--episode-steps", type=positive_int, default=200)
     p.add_argument("--seed", type=int, default=10_000, help="episode i uses seed + i")
     p.add_argument("--no-video", action="store_true", help="no cameras for a state agent")
     p.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
-    p.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
-    p.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    p.add_argument("--realtime", type=nonnegative_float, default=0.0, help="target realtime rate")
+    p.add_argument("--log", type=output_folder, metavar="DIR", help="run folder")
     args = p.parse_args(argv)
     if args.episodes < 1 or args.episode_steps < 1:
         p.error("--episodes and --episode-steps must be at least 1")

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from diagrams.cli import nonnegative_float, output_folder, positive_int
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from diagrams.tabletop import TabletopConfig
 from diagrams.tabletop_env import EpisodeRecorder, TabletopEnv
@@ -41,13 +42,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     parser.add_argument("--all-tasks", action="store_true", help="every task in turn")
     parser.add_argument("--policy", choices=POLICIES, default="scripted")
-    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--episodes", type=positive_int, default=3)
     parser.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
-    parser.add_argument("--episode-steps", type=int, default=TabletopConfig.episode_steps)
+    parser.add_argument("--episode-steps", type=positive_int, default=TabletopConfig.episode_steps)
     parser.add_argument("--no-cameras", action="store_true", help="skip rendering (faster)")
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
-    parser.add_argument("--realtime", type=float, default=0.0, help="target realtime rate")
-    parser.add_argument("--log", type=Path, metavar="DIR", help="run folder")
+    parser.add_argument(
+        "--realtime", type=nonnegative_float, default=0.0, help="target realtime rate"
+    )
+    parser.add_argument("--log", type=output_folder, metavar="DIR", help="run folder")
     parser.add_argument("--json", type=Path, help="write the per-episode results here too")
     args = parser.parse_args(argv)
     if args.all_tasks:

@@ -24,10 +24,18 @@ import sys
 
 import torch
 
+from diagrams.cli import (
+    nonnegative_float,
+    nonnegative_int,
+    output_folder,
+    positive_float,
+    positive_int,
+)
 from diagrams.tabletop_env import FEATURES_PER_OBJECT
 from diagrams.tabletop_tasks import TASKS, get_task
 from learned_systems.ivg import CONFIGS, make_config
 from learned_systems.ivg_training import TrainSpec, load_checkpoint, train
+from learned_systems.training import device_argument
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -44,28 +52,37 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     p.add_argument(
         "--policy-horizon",
-        type=int,
+        type=nonnegative_int,
         default=None,
         help="N of the value gradient (default: the config's, 5); 0 = SVG(0)",
     )
-    p.add_argument("--actors", type=int, default=1, help="actor processes (0: in the learner)")
-    p.add_argument("--env-steps", type=int, default=100_000)
-    p.add_argument("--hours", type=float, default=None, help="stop after this wall time")
-    p.add_argument("--warmup", type=int, default=500, help="sequences before the first update")
+    p.add_argument(
+        "--actors", type=nonnegative_int, default=1, help="actor processes (0: in the learner)"
+    )
+    p.add_argument("--env-steps", type=positive_int, default=100_000)
+    p.add_argument("--hours", type=positive_float, default=None, help="stop after this wall time")
+    p.add_argument(
+        "--warmup", type=nonnegative_int, default=500, help="sequences before the first update"
+    )
     p.add_argument(
         "--update-ratio",
-        type=float,
+        type=nonnegative_float,
         default=1.0,
         help="at most this many updates per environment step (0: no limit)",
     )
-    p.add_argument("--episode-steps", type=int, default=200)
-    p.add_argument("--eval-episodes", type=int, default=5, help="greedy episodes at the end")
+    p.add_argument("--episode-steps", type=positive_int, default=200)
+    p.add_argument(
+        "--eval-episodes", type=nonnegative_int, default=5, help="greedy episodes at the end"
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--device", type=device_argument, default="cpu")
+    p.add_argument("--out", type=output_folder, required=True, help="run folder")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--transfer", help="start from this checkpoint's encoder/transition/decoder")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.resume and not (args.out / "checkpoints" / "latest.pt").is_file():
+        p.error(f"--resume: {args.out} holds no checkpoints/latest.pt to resume")
+    return args
 
 
 def main(argv=None) -> int:

@@ -59,6 +59,34 @@ GENERATE = [
 ]
 
 
+SIMULATE = [
+    (["--duration", "0"], "--duration: must be positive"),
+    (["--realtime", "-2"], "--realtime: must be 0 or more"),
+    (["--log-period", "nan"], "--log-period: expected a finite number"),
+    (["--log", "README_FILE"], "--log: "),
+]
+TABLETOP = [
+    (["--episodes", "0"], "--episodes: must be 1 or more"),
+    (["--episode-steps", "-5"], "--episode-steps: must be 1 or more"),
+    (["--log", "README_FILE"], "--log: "),
+]
+TRAIN_IVG = [
+    (["--env-steps", "0", "--out", "RUN"], "--env-steps: must be 1 or more"),
+    (["--actors", "-1", "--out", "RUN"], "--actors: must be 0 or more"),
+    (["--hours", "0", "--out", "RUN"], "--hours: must be positive"),
+    (["--device", "cuda", "--out", "RUN"], "--device: "),
+    (["--resume", "--out", "RUN"], "--resume: "),
+]
+EVALUATE_POLICY = [
+    (["--checkpoint", "missing.pt"], "--checkpoint: no such file"),
+    (["--checkpoint", "README_FILE", "--episodes", "0"], "--episodes: must be 1 or more"),
+]
+EVALUATE_FLOW = [
+    (["--checkpoint", "missing.pt", "--data", "DATA"], "--checkpoint: no such file"),
+    (["--checkpoint", "README_FILE", "--data", "DATA", "--horizon", "0"], "--horizon: must be 1"),
+]
+
+
 def resolved(args: list[str], tmp_path: Path) -> list[str]:
     """The arguments with the placeholders for a file, a data set and a run folder."""
     (tmp_path / "a_file").write_text("not a folder")
@@ -72,7 +100,12 @@ def resolved(args: list[str], tmp_path: Path) -> list[str]:
     "name, args, message",
     [("servo", *case) for case in SERVO]
     + [("train", *case) for case in TRAIN]
-    + [("generate_data", *case) for case in GENERATE],
+    + [("generate_data", *case) for case in GENERATE]
+    + [("simulate", *case) for case in SIMULATE]
+    + [("tabletop", *case) for case in TABLETOP]
+    + [("train_ivg", *case) for case in TRAIN_IVG]
+    + [("evaluate_policy", *case) for case in EVALUATE_POLICY]
+    + [("evaluate_flow", *case) for case in EVALUATE_FLOW],
 )
 def test_a_bad_argument_is_a_one_line_error_with_exit_code_2(name, args, message, tmp_path, capsys):
     module = script(name)

@@ -738,8 +738,11 @@ class ServoLoop:
         )
         self._sensor.SetX_PB(sensor_context, moved)
 
-    def run(self, task: ServoTask, steps: int = 200, realtime: float = 0.0) -> ServoResult:
-        """Servos from task.start to task.goal for `steps` control periods."""
+    def run(
+        self, task: ServoTask, steps: int = 200, realtime: float = 0.0, on_step=None
+    ) -> ServoResult:
+        """Servos from task.start to task.goal for `steps` control periods; `on_step()`,
+        when given, is called after each (a progress bar's update)."""
         start, goal = np.asarray(task.start, float), np.asarray(task.goal, float)
         if start.shape != (len(self.arm_joints),) or goal.shape != start.shape:
             raise ValueError(f"start and goal must hold {len(self.arm_joints)} joint positions")
@@ -778,6 +781,8 @@ class ServoLoop:
         for i in range(steps + 1):
             if i:
                 self.simulator.AdvanceTo(i * period)
+                if on_step is not None:
+                    on_step()
             errors.append(np.array(error_port.Eval(self.joint_error.GetMyContextFromRoot(context))))
             residuals.append(float(residual_port.Eval(self.servo.GetMyContextFromRoot(context))[0]))
             commanded.append(

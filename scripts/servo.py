@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from tqdm import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 from diagrams.cli import (
     existing_file,
@@ -339,6 +340,12 @@ def plot(curves: dict, path: Path) -> None:
 def main(argv=None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
+    with logging_redirect_tqdm():  # warnings go above the progress bars, not through them
+        return run(args)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Runs the task or benchmark that `args` asks for and writes its results."""
     trained = None
     if args.tasks is not None or args.sensitivity or args.encoder_bound:
         try:
@@ -365,7 +372,9 @@ def main(argv=None) -> int:
     results, curves, sensitivity, bound = {}, {}, None, None
     rows = []
     conditions = [(c, p) for c in args.controller for p in args.perturbation]
-    bar = tqdm(total=len(conditions) * len(tasks), desc="servo", unit="task")
+    bar = tqdm(
+        total=len(conditions) * len(tasks), desc="servo", unit="task", disable=len(tasks) == 1
+    )
     for controller, perturbation in conditions:
         checkpoint = args.se3net_checkpoint if controller == "obs" else args.checkpoint
         log_path = None if args.log is None else args.log / f"{controller}_{perturbation}.mcap"
@@ -406,7 +415,14 @@ def main(argv=None) -> int:
                 curves[("encoder bound", "none")] = errors_deg
                 tqdm.write(bound_line(bound))
             for i, task in enumerate(tasks):
-                result = loop.run(task, args.steps, args.realtime)
+                steps = None
+                if len(tasks) == 1:  # one task: its steps are the progress
+                    steps = tqdm(
+                        total=args.steps, desc=f"{controller}, {perturbation}", unit="step"
+                    )
+                result = loop.run(task, args.steps, args.realtime, steps.update if steps else None)
+                if steps is not None:
+                    steps.close()
                 runs.append(result.summary())
                 errors.append(result.errors_deg)
                 rows += [

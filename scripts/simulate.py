@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
+from tqdm import tqdm
 
 from diagrams.cli import nonnegative_float, output_folder, positive_float
 from diagrams.mcap_logging import LoggingError, add_mcap_logger
@@ -23,6 +24,9 @@ from diagrams.meshcat_tools import save_recording, start_meshcat
 from diagrams.motions import SinusoidalJointVelocity
 from diagrams.scenarios import VISUAL_VARIANTS, ScenarioError, available_scenarios, load_scenario
 from diagrams.station import make_station
+
+PROGRESS_STEP = 0.1
+"""Simulated seconds between progress-bar updates."""
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -126,7 +130,12 @@ def main(argv=None) -> int:
         meshcat.StartRecording()
     simulator.Initialize()
     start = time.perf_counter()
-    simulator.AdvanceTo(args.duration)
+    steps = max(1, int(np.ceil(args.duration / PROGRESS_STEP)))
+    with tqdm(total=round(args.duration, 3), unit="s", desc="simulating") as bar:
+        for k in range(1, steps + 1):
+            t = min(k * PROGRESS_STEP, args.duration)
+            simulator.AdvanceTo(t)
+            bar.update(round(t - bar.n, 3))
     wall = time.perf_counter() - start
 
     context = station.GetMyContextFromRoot(simulator.get_context())

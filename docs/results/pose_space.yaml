@@ -14,9 +14,32 @@ intro: |
   Success: all six joints within 2.5°.
 notes: |
   The validation flow MSE is on 512 pairs of the data set's own validation split (the
-  best checkpoint's, which the servo runs use). The encoder bound servoes each task
-  kinematically on the encoder's own rendered Jacobian: what a perfect transition would
-  reach with that encoder.
+  best checkpoint's, which the servo runs use). The controller and the benchmark are
+  sound: with the true link poses and the arm's kinematics in place of the network
+  (`python scripts/servo.py --tasks 11 --seed 0 --controller oracle --controlled-joints 6`)
+  Gauss-Newton with the thesis's decaying speed servoes 11/11 to 0.00°.
+
+  ## The camera and the wrist (measured 2026-12-24, 2-core CPU machine)
+
+  `python scripts/arm_in_view.py --joint-range R --configurations 150 [--tasks 11 --seed S]
+  [--camera X Y Z --aim X Y Z]` counts random configurations of the data's joint box whose
+  lower forearm and hand touch no image border and whose hand covers at least 0.25% of
+  the 320×240 image:
+
+  | camera, joint box | in view | on the border | hand too small or hidden | hand pixels (median) |
+  |---|---|---|---|---|
+  | the scenario's, ±0.8 rad | 45% | 41% | 14% | 1013 |
+  | the scenario's, ±0.6 rad | 51% | 41% | 8% | 1304 |
+  | the scenario's, ±0.4 rad | 68% | 32% | 0% | 1681 |
+  | at (1.753, 0.956, 1.565) m looking at (0.45, −0.65, 1.2), ±0.8 rad | 91% | 1% | 8% | 485 |
+
+  The last was the best of 60 placements tried (distances 1.4-2.1 m from three aim points,
+  azimuths 0-40°, elevations 10-60°): no placement reaches 95%, because at any distance
+  where the arm stays off the border the hand is hidden behind the arm, or too small, in
+  7-14% of the configurations, and narrowing the box keeps too little of it for the
+  benchmark's 25° offsets. The benchmark's starts are in view in 4, 3 and 3 of 11 tasks
+  (seeds 0, 1, 2), its goals in 10, 9 and 10. The rows "baseline, in-view tasks" and
+  "wrist in view" isolate what that costs.
 rows:
   - name: baseline
     change: "none (the cpu_servo recipe)"

@@ -55,6 +55,11 @@ class ModelConfig:
     a 240x320 cloud costs about what a 60x80 one costs unfolded (10.4 against 7.4 ms for
     width 12, one thread, 20.6 at 120x160). Masks are decoded on that grid, further
     coarsened by `mask_stride` (`mask_grid_stride`)."""
+    kinematic_chain: bool = False
+    """SE3-Pose-Net encoders: poses 2 … K−1 are each predicted relative to the one before,
+    p_k = p_{k−1} ∘ r_k (the authors' `use_kinchain` option), so that a joint's turn is
+    one relative transform wherever the arm is; pose 0 (the background) and pose 1 stand
+    alone. False: every pose in the camera frame (the thesis's)."""
     kernel_sizes: tuple[int, ...] = (3, 3, 3, 3, 3)
     """Odd kernel size of each of the conv encoder's 5 stages (the authors' pose encoder:
     9, 7, 5, 3, 3; decoders keep 3)."""
@@ -363,7 +368,18 @@ class PoseEncoder(nn.Module):
 
     def forward(self, cloud: torch.Tensor, joint_angles: torch.Tensor | None = None):
         params, masks = self.pose_parameters(cloud, joint_angles)
-        return se3_from_params(params, self.config.se3_kind), masks
+        return self._poses_of(params), masks
+
+    def _poses_of(self, params: torch.Tensor) -> torch.Tensor:
+        """The poses (B, N, 3, 4) of the pose head's parameters, chained along the arm
+        when `ModelConfig.kinematic_chain` says so."""
+        poses = se3_from_params(params, self.config.se3_kind)
+        if not self.config.kinematic_chain:
+            return poses
+        chained = [poses[:, 0], poses[:, 1]]
+        for k in range(2, poses.shape[1]):
+            chained.append(compose(chained[-1], poses[:, k]))
+        return torch.stack(chained, dim=1)
 
     def pose_parameters(self, cloud: torch.Tensor, joint_angles: torch.Tensor | None = None):
         """(pose parameters (B, K, P) of `se3_kind`, masks (B, K, H, W)): the poses before
@@ -377,7 +393,7 @@ class PoseEncoder(nn.Module):
         controllers that need no masks; `masks_of(features, ...)` decodes them later."""
         features = self.encoder(cloud)
         params = self._pose_head(features, joint_angles)
-        return se3_from_params(params, self.config.se3_kind), features
+        return self._poses_of(params), features
 
     def masks_of(
         self, features: list[torch.Tensor], size: tuple[int, int], upsample: bool = True

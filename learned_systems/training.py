@@ -133,6 +133,8 @@ class TrainConfig:
     (`ModelConfig.input_fold`)."""
     kernel_sizes: tuple[int, ...] = (3, 3, 3, 3, 3)
     """The conv encoder's kernel size per stage (`ModelConfig.kernel_sizes`)."""
+    kinematic_chain: bool = False
+    """SE3-Pose-Nets: each link's pose relative to the one before (`ModelConfig`)."""
     trained: str = "all"
     """The parameters trained (`TRAINED_PARTS`): "all"; or one part of an SE3-Net or
     SE3-Pose-Net, everything else frozen with its BatchNorm statistics: "mask_decoder",
@@ -229,6 +231,7 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
         mask_stride=config.mask_stride,
         input_fold=config.input_fold,
         kernel_sizes=tuple(config.kernel_sizes),
+        kinematic_chain=config.kinematic_chain,
         gamma_every=max(1, round(500 * scale)),
         sigma_every=max(1, round(1000 * scale)),
     )
@@ -390,7 +393,7 @@ def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) ->
     checkpoint a run resumes from has another input fold, mask stride or encoder kernel
     sizes than the run's."""
     defaults = ModelConfig()
-    for field in ("input_fold", "mask_stride", "kernel_sizes"):
+    for field in ("input_fold", "mask_stride", "kernel_sizes", "kinematic_chain"):
         had, has = saved.get(field, getattr(defaults, field)), getattr(mcfg, field)
         if isinstance(has, tuple):
             had, has = tuple(had), tuple(has)

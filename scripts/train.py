@@ -111,6 +111,12 @@ def main(argv=None) -> int:
         "network runs at 1/N of --resolution and sees every pixel (default 1; see ModelConfig)",
     )
     parser.add_argument(
+        "--kinematic-chain",
+        action="store_true",
+        help="SE3-Pose-Nets: each link's pose predicted relative to the one before it (the "
+        "authors' use_kinchain; see ModelConfig)",
+    )
+    parser.add_argument(
         "--kernel-sizes",
         type=positive_int,
         nargs=5,
@@ -171,6 +177,8 @@ def main(argv=None) -> int:
             changes[name] = getattr(args, name)
     if args.local_deltas:
         changes["local_deltas"] = True
+    if args.kinematic_chain:
+        changes["kinematic_chain"] = True
     if args.resolution is not None:
         changes["resolution"] = tuple(args.resolution)
     if args.kernel_sizes is not None:

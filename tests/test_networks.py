@@ -155,6 +155,23 @@ def test_a_fold_runs_the_network_on_the_coarser_grid_and_must_divide_the_input()
         make_model("flow", dc.replace(SMALL, input_fold=2))
 
 
+def test_a_kinematic_chain_composes_each_links_pose_on_the_one_before():
+    """With every relative transform a 0.1 rad turn about z and a 1 cm step in x, pose k
+    (k >= 1) is k such turns composed; the background (pose 0) stands alone."""
+    encoder = make_model("se3posenet", dc.replace(SMALL, num_masks=4, kinematic_chain=True)).encoder
+    with torch.no_grad():
+        encoder.poses.out.weight.zero_()
+        encoder.poses.out.bias.copy_(torch.tensor([0.01, 0, 0, 0, 0, 0.1] * 4))
+    poses, _ = encoder.eval()(rigid_boxes()["cloud"][:1])
+    step = se3_from_params(torch.tensor([[[0.01, 0, 0, 0, 0, 0.1]]]), "axis_angle")[0, 0]
+    expected = [step, step]
+    for _ in range(2):
+        expected.append(compose(expected[-1], step))
+    torch.testing.assert_close(poses[0], torch.stack(expected), atol=1e-6, rtol=0)
+    angle = torch.atan2(poses[0, :, 1, 0], poses[0, :, 0, 0])
+    torch.testing.assert_close(angle, torch.tensor([0.1, 0.1, 0.2, 0.3]), atol=1e-6, rtol=0)
+
+
 @pytest.mark.parametrize("name", ["se3posenet", "se3net", "flow"])
 def test_the_authors_encoder_kernels_keep_every_stage_the_size_it_was(name):
     """Kernels 9, 7, 5, 3, 3 (the authors' pose encoder) pad to the same maps as 3s do,

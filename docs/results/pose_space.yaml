@@ -132,3 +132,17 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r8_ja_link/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r8_ja_link/servo_poses
     train_run: runs/ablation/r8_ja_link
     servo_run: runs/ablation/r8_ja_link/servo_poses
+  - name: +JA, kinematic chain
+    change: "+JA and each link's pose predicted relative to the one before (--kinematic-chain, the authors' use_kinchain; the +JA row is its reference)"
+    commands:
+      - python scripts/train.py --model se3posenet_ja --data data/baxter_r08_s30 --config cpu_servo --kinematic-chain --out runs/ablation/r11_ja_chain
+      - python scripts/servo.py --checkpoint runs/ablation/r11_ja_chain/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r11_ja_chain/servo_poses
+    train_run: runs/ablation/r11_ja_chain
+    servo_run: runs/ablation/r11_ja_chain/servo_poses
+  - name: kinematic chain
+    change: "each link's pose predicted relative to the one before (--kinematic-chain)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --kinematic-chain --out runs/ablation/r12_chain
+      - python scripts/servo.py --checkpoint runs/ablation/r12_chain/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r12_chain/servo_poses
+    train_run: runs/ablation/r12_chain
+    servo_run: runs/ablation/r12_chain/servo_poses

@@ -227,7 +227,7 @@ class PoseEncoderSystem(_CloudNetworkSystem):
         h, w = camera_shape
         k = encoder.config.num_masks
         self._joint_state = None
-        if encoder.use_joints:
+        if getattr(encoder, "use_joints", False):
             self._joint_state = self.DeclareVectorInputPort(
                 "joint_state", 2 * encoder.config.joint_dim
             )

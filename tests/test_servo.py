@@ -988,10 +988,13 @@ def test_servo_table_averages_the_tasks_not_diverged_as_the_thesis_does():
 
 def test_servo_script_rejects_bad_input(tmp_path):
     result = run_servo("--start-q", "0,0,0", "--goal-q", "0,0,0,0,0,0,0")
-    assert result.returncode == 2 and "expected 7 comma-separated radians" in result.stderr
+    assert result.returncode == 2 and "expected 7 comma-separated values" in result.stderr
     result = run_servo("--tasks", "1", "--controller", "obs")
     assert result.returncode == 2 and "--se3net-checkpoint" in result.stderr
     result = run_servo("--tasks", "1", "--checkpoint", str(tmp_path / "missing.pt"))
+    assert result.returncode == 2 and "no such file" in result.stderr
+    (tmp_path / "junk.pt").write_text("not a checkpoint")
+    result = run_servo("--tasks", "1", "--checkpoint", str(tmp_path / "junk.pt"))
     assert result.returncode == 2 and "cannot read checkpoint" in result.stderr
     result = run_servo("--tasks", "1", "--controller", "gn", "bp", "--speed", "step")
     assert result.returncode == 2 and "--speed step needs Gauss-Newton" in result.stderr

@@ -167,6 +167,7 @@ def test_mppi_rejects_bad_settings_and_bad_rollouts():
         nan.command(torch.zeros(2))
 
 
+@pytest.mark.slow
 def test_ground_truth_mppi_keeps_the_pole_up_from_near_upright():
     loop = CartPoleLoop(ground_truth_controller())
     start = upright_state() + np.array([0.0, 0.15, 0.0, 0.0])  # 8.6 degrees off
@@ -207,6 +208,7 @@ def test_exact_cartpole_reads_the_plant_and_steps_as_it_does(station):
         )
 
 
+@pytest.mark.slow
 def test_exact_mppi_keeps_the_pole_up_from_near_upright():
     """MPPI on the exact model, 2000 x 30 rollouts at an effective sample size of 10%,
     balances the plant from 8.6 degrees off, the cart kept within half a metre."""
@@ -228,6 +230,7 @@ def cartpole_data(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_near_upright_sequences_are_balanced_or_left_to_fall(tmp_path):
     """The same seeds start from the same near-upright states; an LQR keeps them up, the
     random forces (held 1-5 steps) let them fall (0.4 s at the 4.6 /s instability)."""
@@ -371,6 +374,7 @@ def test_the_residual_part_loss_joins_when_asked_and_trains_the_last_pose(cartpo
     assert head[-1].abs().sum() > 0 and head[0].abs().sum() == 0  # the last pose only
 
 
+@pytest.mark.slow
 def test_mask_supervision_adds_the_label_loss_and_teaches_each_part_its_mask(cartpole_data):
     """The mask loss is `mask_label_loss` of the anchor frame's masks and joins the total
     with its weight; trained on it, the cart's and the pole's pixels (labels 1, 2) move to
@@ -644,6 +648,7 @@ def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
     assert len(result.compute_s) >= 5
 
 
+@pytest.mark.slow
 def test_cartpole_script_runs_ground_truth_and_exact_and_refuses_bad_input(tmp_path):
     import subprocess
     import sys
@@ -686,6 +691,7 @@ def test_cartpole_script_runs_ground_truth_and_exact_and_refuses_bad_input(tmp_p
     assert LogReader(tmp_path / "ground_truth_0.mcap").topics()["/cartpole/state"][1] == 11
 
 
+@pytest.mark.slow
 def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     """scripts/train_dynamics.py end to end on the tiny data set: a warm-up iteration, two
     joint ones, validation, the run folder's files; a missing data set exits 2."""

@@ -137,6 +137,7 @@ def test_meta_and_splits_by_sequence(dataset):
     assert total == len(FlowPairs(dataset, "all")) == meta.num_pairs
 
 
+@pytest.mark.slow
 def test_resume_after_an_interruption_gives_identical_shards(dataset, tmp_path, monkeypatch):
     import diagrams.data_generation as generation
 
@@ -230,6 +231,7 @@ def test_control_is_the_mean_command_over_the_pair(dataset):
     np.testing.assert_allclose(expected, (q[6] - q[4]) / (2 / 30), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_noise_options_change_inputs_or_targets_only(dataset):
     data = FlowPairs(dataset, "all")
     item = max(range(len(data)), key=lambda i: (data[i]["true_flow"].norm(dim=0) > 1e-3).sum())
@@ -259,6 +261,7 @@ def test_box_sequences_push_boxes():
     np.testing.assert_allclose(np.linalg.norm(quaternions, axis=1), 1.0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_generate_data_script_reports_throughput_and_motion(tmp_path):
     import subprocess
     import sys

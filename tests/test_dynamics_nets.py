@@ -108,6 +108,7 @@ def oscillator_sequences(n=256, steps=10, dt=0.05, seed=0, gain=(1.0, -2.0)):
     return torch.stack(poses, 1), controls
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "kind,factor,window", [("linear", 10.0, None), ("linear", 10.0, 5), ("recurrent", 2.0, None)]
 )
@@ -171,6 +172,7 @@ def test_open_loop_checks_its_inputs_and_the_pose_space_cost_sums_distances():
         pose_space_rollout(pushed, torch.zeros(1), control_scale=0.0)
 
 
+@pytest.mark.slow
 def test_acceleration_scale_lets_a_small_step_learn_a_strong_control():
     """At α = 0.02 a control's one-step pose change is α² B: with eq. 3.11's c = 1, h_lin
     must grow w to B = (20, -40) from a zero last layer, which 300 Adam steps do not do;

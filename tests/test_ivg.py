@@ -178,6 +178,7 @@ def test_losses_are_finite_and_reach_their_parameters(overrides):
         assert out["image"] > 0
 
 
+@pytest.mark.slow
 def test_the_learner_fits_a_tiny_fixed_data_set():
     config = tiny_config(learning_rate=3e-3, latent_size=16, encoder_hidden=32, decoder_hidden=32)
     torch.manual_seed(0)
@@ -191,6 +192,7 @@ def test_the_learner_fits_a_tiny_fixed_data_set():
     assert learner.updates == 301
 
 
+@pytest.mark.slow
 def test_the_policy_objective_improves_with_a_fixed_model():
     # The policy ascends its objective; its optimiser moves only the policy.
     config = tiny_config(learning_rate=3e-3)
@@ -301,6 +303,7 @@ def short_spec(**overrides) -> TrainSpec:
     return TrainSpec(**{**values, **overrides})
 
 
+@pytest.mark.slow
 def test_a_resumed_run_continues(tmp_path):
     run = train(short_spec(), tmp_path / "run", progress=False)
     first = load_checkpoint(run / "checkpoints" / "latest.pt")
@@ -321,6 +324,7 @@ def test_a_resumed_run_continues(tmp_path):
     assert (run / "learning_curves.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_actors_run_with_the_learners_parameters(tmp_path):
     run = train(short_spec(actors=1, env_steps=100), tmp_path / "run", progress=False)
     versions = [int(e["version"]) for e in csv.DictReader(open(run / "episodes.csv"))]
@@ -375,6 +379,7 @@ def test_the_policy_system_acts_as_the_actor_does():
         env.step(np.zeros(5))
 
 
+@pytest.mark.slow
 def test_train_and_evaluate_scripts(tmp_path):
     run = tmp_path / "run"
     common = [sys.executable]
@@ -442,6 +447,7 @@ def test_a_pixel_agent_acts_from_the_cameras_and_shows_its_predictions(tmp_path)
         assert (tmp_path / name).stat().st_size > 0, name
 
 
+@pytest.mark.slow
 def test_the_reductions_script_trains_each_variant_on_the_same_data(tmp_path):
     out = tmp_path / "reductions"
     args = ["--image-size", "16", "--episodes", "2", "--held-out", "1", "--episode-steps", "20"]

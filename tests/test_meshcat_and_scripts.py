@@ -108,6 +108,7 @@ def test_simulate_rejects_an_unknown_scenario():
     assert "unknown scenario 'nonexistent'" in result.stderr
 
 
+@pytest.mark.slow
 def test_simulate_log_writes_a_readable_mcap_and_recover_repairs_a_cut(tmp_path):
     from diagrams.mcap_reader import LogReader
 

@@ -277,6 +277,7 @@ def overfit_rigid_boxes(name: str, lr: float, seed: int, **config) -> tuple[floa
 # the encoded poses and the transition, held consistent by L_p; 1000 steps end there too),
 # each box 88-100% in one mask. With camera-frame deltas it ended at 9-30% and its boxes
 # 38-100% in one mask, which no bound on one seed or a median of 3 holds.
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, lr, config, seeds, bound",
     [
@@ -318,6 +319,7 @@ def test_one_hot_masks_and_mask_label_loss_by_hand():
         one_hot_masks(labels, 2)
 
 
+@pytest.mark.slow
 def test_mask_supervision_makes_the_masks_the_labels():
     """Rigid boxes whose two boxes move alike: the flow cannot tell them apart, the labels
     can (box 1 -> mask 1, box 2 -> mask 2)."""
@@ -526,6 +528,7 @@ def test_a_csv_log_resumed_under_new_columns_keeps_every_value_under_its_header(
     assert list(csv.reader(path.read_text().splitlines())) == [["iteration", "loss"], ["4", "0.2"]]
 
 
+@pytest.mark.slow
 def test_resuming_with_a_restretched_schedule_warns(tiny_data, tmp_path):
     first = tiny_config(schedule_iterations=6000)  # γ +1 every iteration: 13 at 12
     train(first, tiny_data, tmp_path, progress=False)
@@ -534,6 +537,7 @@ def test_resuming_with_a_restretched_schedule_warns(tiny_data, tmp_path):
         train(longer, tiny_data, tmp_path, resume=True, progress=False)
 
 
+@pytest.mark.slow
 def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     import learned_systems.training as training
 
@@ -588,6 +592,7 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
         train(tiny_config(), tiny_data, straight, progress=False)
 
 
+@pytest.mark.slow
 def test_best_checkpoint_holds_the_lowest_validation_error_across_a_resume(
     tiny_data, tmp_path, monkeypatch
 ):
@@ -615,6 +620,7 @@ def test_best_checkpoint_holds_the_lowest_validation_error_across_a_resume(
     assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["iteration"] == 24
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["se3posenet", "se3net"])
 def test_a_folded_export_computes_on_the_full_cloud_what_its_source_did_subsampled(
     name, tiny_data, tmp_path
@@ -668,6 +674,7 @@ def test_a_folded_export_computes_on_the_full_cloud_what_its_source_did_subsampl
     assert not before[:, others].any() and after[:, others].abs().sum() > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["se3posenet", "se3net"])
 def test_a_fine_tune_of_the_input_conv_changes_that_conv_alone(name, tiny_data, tmp_path):
     # a folded export's first conv learns its new pixels; every other weight and every
@@ -695,6 +702,7 @@ def test_a_fine_tune_of_the_input_conv_changes_that_conv_alone(name, tiny_data, 
         train(tiny_config(model="flow", trained="input_conv"), tiny_data, tmp_path / "bad")
 
 
+@pytest.mark.slow
 def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_tunes_its_masks(
     tiny_data, tmp_path
 ):
@@ -750,6 +758,7 @@ def test_the_learning_rate_anneals_linearly_over_the_last_iterations():
     assert learning_rate_at(dc.replace(config, anneal_iterations=0), 99) == 1e-3
 
 
+@pytest.mark.slow
 def test_a_resumed_run_follows_its_configs_learning_rate(tiny_data, tmp_path):
     """The saved optimizer state carries the old lr; the resumed run uses its config's
     and logs it, annealed over the last iterations."""
@@ -856,6 +865,7 @@ def test_compactly_preloaded_pairs_give_the_data_sets_batches_and_loss(tiny_data
     assert torch.equal(full["loss"], compact["loss"])
 
 
+@pytest.mark.slow
 def test_train_script_sets_the_resolution_width_local_deltas_and_mask_stride(tiny_data, tmp_path):
     import subprocess
     import sys
@@ -946,6 +956,7 @@ def test_link_flow_ratios_are_one_for_no_motion_and_zero_for_the_truth(tiny_data
     np.testing.assert_allclose(only[~np.isnan(only)], 1.0)
 
 
+@pytest.mark.slow
 def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     import subprocess
     import sys
@@ -1038,6 +1049,7 @@ def bar_clouds(count: int, seed: int, size: int = 32) -> tuple[torch.Tensor, tor
     return clouds, angles[:, None]
 
 
+@pytest.mark.slow
 def test_joint_readout_learns_an_angle_that_the_cloud_shows(tmp_path):
     from learned_systems.readout import ReadoutConfig, fit_readout
 
@@ -1076,6 +1088,7 @@ def test_joint_readout_learns_an_angle_that_the_cloud_shows(tmp_path):
     assert blind["rmse_deg"]["noise"] > 0.8 * blind["spread_deg"]["noise"]
 
 
+@pytest.mark.slow
 def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data, tmp_path):
     import subprocess
     import sys

@@ -60,6 +60,7 @@ def test_arm_links_see_meshes_and_collision_stays_primitive():
         assert not set(perception) & set(proximity)
 
 
+@pytest.mark.slow
 def test_decimation_removes_triangles_and_is_cached(tmp_path, monkeypatch):
     monkeypatch.setenv("STRUCTDYN_CACHE", str(tmp_path))
     package = realistic.realistic_package(0.5)

@@ -310,6 +310,7 @@ def true_next_poses(poses: torch.Tensor, u: torch.Tensor, horizon: float = 0.1) 
     return compose(se3_from_params(params), poses)
 
 
+@pytest.mark.slow
 def test_gn_and_bp_descend_on_a_trained_tiny_model():
     torch.manual_seed(0)
     transition = PoseTransition(ModelConfig(num_masks=2, fc_width=32, control_dim=3)).double()
@@ -649,6 +650,7 @@ def test_oracle_servo_converges_from_25_degrees(oracle_loop):
     assert result.final_error_deg.max() < 0.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "checkpoint",
     [
@@ -952,6 +954,7 @@ def run_servo(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.slow
 def test_servo_script_runs_one_task_and_writes_its_run_folder(tmp_path):
     (task,) = benchmark_tasks(1, seed=5)
     result = run_servo(
@@ -1003,6 +1006,7 @@ def test_servo_script_rejects_bad_input(tmp_path):
         assert result.returncode == 2 and f"{flag} needs" in result.stderr
 
 
+@pytest.mark.slow
 def test_servo_script_measures_the_pose_sensitivity_first(tmp_path):
     checkpoint = tiny_checkpoint(tmp_path / "model.pt", "se3posenet")
     result = run_servo(
@@ -1015,6 +1019,7 @@ def test_servo_script_measures_the_pose_sensitivity_first(tmp_path):
     assert measured["step_rad"] == 0.1 and measured["encoded"] == [0.0] * 7  # zero heads
 
 
+@pytest.mark.slow
 def test_servo_script_runs_the_encoder_bound_first(tmp_path):
     checkpoint = seeing_checkpoint(tmp_path / "model.pt")
     result = run_servo(

@@ -140,6 +140,7 @@ def test_wrist_action_turns_the_gripper_about_vertical(lift_env):
     assert 0.6 * expected < turned < 1.1 * expected
 
 
+@pytest.mark.slow
 def test_scripted_controller_lifts_the_red_cube_in_9_of_10_episodes_and_the_grasp_holds(lift_env):
     lifted = 0
     for seed in range(10):
@@ -297,6 +298,7 @@ def test_gymnasium_make_builds_the_registered_env_with_the_episode_length():
     env.close()
 
 
+@pytest.mark.slow
 def test_vector_env_steps_environments_in_separate_processes():
     from diagrams.tabletop_gym import make_vector_env
 
@@ -313,6 +315,7 @@ def test_vector_env_steps_environments_in_separate_processes():
         envs.close()
 
 
+@pytest.mark.slow
 def test_tabletop_script_writes_a_run_folder_with_an_mcap_log(tmp_path):
     import subprocess
     import sys

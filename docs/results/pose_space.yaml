@@ -146,3 +146,36 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r12_chain/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r12_chain/servo_poses
     train_run: runs/ablation/r12_chain
     servo_run: runs/ablation/r12_chain/servo_poses
+  - name: baseline, 9000 iterations
+    change: "the baseline's run resumed to 9000 iterations (the sharpening schedule kept at 4500 iterations a stretch)"
+    commands:
+      - cp -r runs/ablation/r0_baseline runs/ablation/r0_long
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --iterations 9000 --schedule-iterations 4500 --resume --out runs/ablation/r0_long
+      - cp -r runs/ablation/r0_long runs/ablation/r0_long.it9000
+      - python scripts/servo.py --checkpoint runs/ablation/r0_long/checkpoints/last.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_long.it9000/servo_poses
+    train_run: runs/ablation/r0_long.it9000
+    servo_run: runs/ablation/r0_long.it9000/servo_poses
+  - name: baseline, 13500 iterations
+    change: "the baseline's run resumed to 13500 iterations (the sharpening schedule kept at 4500 iterations a stretch)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --iterations 13500 --schedule-iterations 4500 --resume --out runs/ablation/r0_long
+      - cp -r runs/ablation/r0_long runs/ablation/r0_long.it13500
+      - python scripts/servo.py --checkpoint runs/ablation/r0_long/checkpoints/last.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_long.it13500/servo_poses
+    train_run: runs/ablation/r0_long.it13500
+    servo_run: runs/ablation/r0_long.it13500/servo_poses
+  - name: baseline, 18000 iterations
+    change: "the baseline's run resumed to 18000 iterations (the sharpening schedule kept at 4500 iterations a stretch)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --iterations 18000 --schedule-iterations 4500 --resume --out runs/ablation/r0_long
+      - cp -r runs/ablation/r0_long runs/ablation/r0_long.it18000
+      - python scripts/servo.py --checkpoint runs/ablation/r0_long/checkpoints/last.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_long.it18000/servo_poses
+    train_run: runs/ablation/r0_long.it18000
+    servo_run: runs/ablation/r0_long.it18000/servo_poses
+  - name: baseline, 22500 iterations
+    change: "the baseline's run resumed to 22500 iterations (the sharpening schedule kept at 4500 iterations a stretch)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --iterations 22500 --schedule-iterations 4500 --resume --out runs/ablation/r0_long
+      - cp -r runs/ablation/r0_long runs/ablation/r0_long.it22500
+      - python scripts/servo.py --checkpoint runs/ablation/r0_long/checkpoints/last.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_long.it22500/servo_poses
+    train_run: runs/ablation/r0_long.it22500
+    servo_run: runs/ablation/r0_long.it22500/servo_poses

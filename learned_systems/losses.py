@@ -107,10 +107,12 @@ def residual_fit_loss(
     return (weights * errors(candidate)).sum(1).mean()
 
 
-def pose_consistency_loss(poses, deltas, encoded_next) -> torch.Tensor:
+def pose_consistency_loss(poses, deltas, encoded_next, into_deltas: bool = False) -> torch.Tensor:
     """L_p = ‖(p_t ⊕ Δp_t) − h_enc(x_{t+1})‖² (summed over the 3x4 entries, mean over
-    parts and batch), with no gradient into Δp (thesis 3.3.4)."""
-    predicted = compose(deltas.detach(), poses)
+    parts and batch), with no gradient into Δp (thesis 3.3.4); `into_deltas`: the
+    gradient reaches Δp too, so that the transition also learns the encoder's pose
+    changes (the authors' code's default, which `--no-consis-delta-grads` turns off)."""
+    predicted = compose(deltas if into_deltas else deltas.detach(), poses)
     return (predicted - encoded_next).pow(2).sum((-1, -2)).mean()
 
 
@@ -150,6 +152,7 @@ def training_loss(
     flow_balance: str = "points",
     grid_stride: int = 1,
     link_flow_weight: float = 0.0,
+    consistency_into_deltas: bool = False,
 ) -> dict:
     """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only) + mask_weight · `mask_label_loss`
     (models with masks) + link_flow_weight · `link_relative_flow_loss` (batch["labels"]
@@ -169,7 +172,7 @@ def training_loss(
     total = terms["flow_loss"]
     if "encoded_next_poses" in out:
         terms["pose_loss"] = pose_consistency_loss(
-            out["poses"], out["transforms"], out["encoded_next_poses"]
+            out["poses"], out["transforms"], out["encoded_next_poses"], consistency_into_deltas
         )
         total = total + consistency_weight * terms["pose_loss"]
     if mask_weight > 0:

@@ -148,6 +148,9 @@ class TrainConfig:
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
     mask k for label k) in the training loss; 0: the thesis's unsupervised masks. Models
     with masks only (SE3-Nets, SE3-Pose-Nets); the labels are used in training only."""
+    consistency_into_deltas: bool = False
+    """The pose-consistency gradient also reaches the transition's deltas (the authors'
+    code's default); False: the thesis's, no gradient into Δp."""
     link_flow_weight: float = 0.0
     """Weight of `losses.link_relative_flow_loss` (each moving link's flow error relative
     to its own motion, every link of every pair alike; ours, beyond the thesis: small
@@ -697,6 +700,7 @@ def train(
                 config.flow_balance,
                 mcfg.input_fold,
                 config.link_flow_weight,
+                config.consistency_into_deltas,
             )
             lr = learning_rate_at(config, iteration)
             if optimizer:

@@ -81,6 +81,12 @@ def main(argv=None) -> int:
         "(0: the thesis's unsupervised masks; see TrainConfig)",
     )
     parser.add_argument(
+        "--consistency-into-deltas",
+        action="store_true",
+        help="the pose-consistency gradient also trains the transition's deltas (the "
+        "authors' code's default; the thesis: none into the deltas)",
+    )
+    parser.add_argument(
         "--link-flow-weight",
         type=nonnegative_float,
         help="weight of the flow error of each moving link relative to its own motion, every "
@@ -179,6 +185,8 @@ def main(argv=None) -> int:
         changes["local_deltas"] = True
     if args.kinematic_chain:
         changes["kinematic_chain"] = True
+    if args.consistency_into_deltas:
+        changes["consistency_into_deltas"] = True
     if args.resolution is not None:
         changes["resolution"] = tuple(args.resolution)
     if args.kernel_sizes is not None:

@@ -20,6 +20,7 @@ from learned_systems.losses import (
     normalized_3d_loss,
     one_hot_masks,
     pair_balanced_3d_loss,
+    pose_consistency_loss,
     training_loss,
 )
 from learned_systems.networks import (
@@ -392,6 +393,25 @@ def test_link_relative_loss_weighs_every_moving_link_of_every_pair_alike():
     assert link_relative_flow_loss(still, target, valid, labels).item() == pytest.approx(1.0)
     nothing = link_relative_flow_loss(still, still, valid, labels)
     assert nothing.item() == 0.0
+
+
+@pytest.mark.parametrize("into_deltas", [False, True])
+def test_pose_consistency_by_hand_and_where_its_gradient_goes(into_deltas):
+    """p_t = identity, Δp a 1 cm step in x, h_enc(x_{t+1}) a 3 cm step: the error is 2 cm
+    on one entry (0.02² summed, over 1 part); the gradient always reaches both poses and
+    reaches Δp only with `into_deltas`."""
+    poses = torch.eye(3, 4)[None, None].clone().requires_grad_()
+    deltas = torch.eye(3, 4)[None, None].clone()
+    deltas[..., 0, 3] = 0.01
+    deltas.requires_grad_()
+    encoded_next = torch.eye(3, 4)[None, None].clone()
+    encoded_next[..., 0, 3] = 0.03
+    encoded_next.requires_grad_()
+    loss = pose_consistency_loss(poses, deltas, encoded_next, into_deltas)
+    assert loss.item() == pytest.approx(0.02**2)
+    loss.backward()
+    assert poses.grad.abs().sum() > 0 and encoded_next.grad.abs().sum() > 0
+    assert (deltas.grad is not None and deltas.grad.abs().sum() > 0) == into_deltas
 
 
 def test_residual_fit_loss_weights_what_the_reference_misses():

@@ -179,3 +179,10 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r0_long/checkpoints/last.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_long.it22500/servo_poses
     train_run: runs/ablation/r0_long.it22500
     servo_run: runs/ablation/r0_long.it22500/servo_poses
+  - name: consistency into the deltas
+    change: "the pose-consistency gradient also trains the transition's deltas (the authors' code's default; the thesis stops it)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --consistency-into-deltas --out runs/ablation/r13_consistency_into_deltas
+      - python scripts/servo.py --checkpoint runs/ablation/r13_consistency_into_deltas/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r13_consistency_into_deltas/servo_poses
+    train_run: runs/ablation/r13_consistency_into_deltas
+    servo_run: runs/ablation/r13_consistency_into_deltas/servo_poses

@@ -139,13 +139,6 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r11_ja_chain/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r11_ja_chain/servo_poses
     train_run: runs/ablation/r11_ja_chain
     servo_run: runs/ablation/r11_ja_chain/servo_poses
-  - name: kinematic chain
-    change: "each link's pose predicted relative to the one before (--kinematic-chain)"
-    commands:
-      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --kinematic-chain --out runs/ablation/r12_chain
-      - python scripts/servo.py --checkpoint runs/ablation/r12_chain/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r12_chain/servo_poses
-    train_run: runs/ablation/r12_chain
-    servo_run: runs/ablation/r12_chain/servo_poses
   - name: baseline, 9000 iterations
     change: "the baseline's run resumed to 9000 iterations (the sharpening schedule kept at 4500 iterations a stretch)"
     commands:
@@ -186,3 +179,10 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r13_consistency_into_deltas/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r13_consistency_into_deltas/servo_poses
     train_run: runs/ablation/r13_consistency_into_deltas
     servo_run: runs/ablation/r13_consistency_into_deltas/servo_poses
+  - name: weaker consistency, into the deltas
+    change: "the weaker consistency (the authors' 1) and its gradient into the deltas (two changes; the two rows above are its references)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --consistency-into-deltas --consistency-weight 0.0417 --out runs/ablation/r14_weak_into_deltas
+      - python scripts/servo.py --checkpoint runs/ablation/r14_weak_into_deltas/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r14_weak_into_deltas/servo_poses
+    train_run: runs/ablation/r14_weak_into_deltas
+    servo_run: runs/ablation/r14_weak_into_deltas/servo_poses

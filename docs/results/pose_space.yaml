@@ -13,6 +13,30 @@ intro: |
   pose space that follows the links has w0/s0 and w1/s0 well above the 0.25 aimed at.
   Success: all six joints within 2.5°.
 notes: |
+  ## What the table shows
+
+  No row servoes: Gauss-Newton reaches 0/11 in every one, and w0 and w1 move the learned
+  poses by at most a sixth of what s0 moves them (the true link poses: 0.62 and 0.51).
+  - The encoder's view of the wrist is not what limits it. Given the joint angles
+    (+JA), the poses follow w0 and w1 no better (0.05 / 0.04 of s0), nor with each link's
+    pose chained on the one before; the tasks drawn in view, data whose sequences keep
+    the wrist in view, the authors' kernels and wrist-biased data move the ratios by
+    ±0.04 at most.
+  - The wrist's motion is learned as flow but not as pose: the link-relative loss brings
+    every link's flow error well under its motion, yet the poses follow the wrist as
+    little as before. The transition finds the wrist's motion from the other links' poses
+    and the control.
+  - The consistency term sets a trade-off. Weakened 24× (the authors' weight) and 240×,
+    w1/s0 rises from 0.05 to 0.06 and 0.15 (0.16 with its gradient also into the deltas),
+    while the transition's predicted change stops agreeing with the encoded one (cosines
+    near 0) and Gauss-Newton diverges; at our weight the two agree for the shoulders and
+    the elbow (cosines 0.6-0.99) and the wrist is left out. Letting the full-weight
+    consistency train the deltas shrinks every pose's motion (s0 0.115 against 0.228).
+  - Training longer moves the wrist in slowly: w0/s0 and w1/s0 are 0.04 / 0.05 after
+    4500 iterations, 0.04 / 0.06 after 9000 and 13,500 (the rows "baseline, N
+    iterations"), a gain of about 0.005 in w1/s0 per 4500 iterations, against the 0.25
+    aimed at; the thesis trained 100K iterations at 240×320 on 800K frames.
+
   The validation flow MSE is on 512 pairs of the data set's own validation split (the
   best checkpoint's, which the servo runs use). The controller and the benchmark are
   sound: with the true link poses and the arm's kinematics in place of the network

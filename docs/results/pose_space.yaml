@@ -32,10 +32,12 @@ notes: |
     near 0) and Gauss-Newton diverges; at our weight the two agree for the shoulders and
     the elbow (cosines 0.6-0.99) and the wrist is left out. Letting the full-weight
     consistency train the deltas shrinks every pose's motion (s0 0.115 against 0.228).
-  - Training longer moves the wrist in slowly: w0/s0 and w1/s0 are 0.04 / 0.05 after
-    4500 iterations, 0.04 / 0.06 after 9000 and 13,500 (the rows "baseline, N
-    iterations"), a gain of about 0.005 in w1/s0 per 4500 iterations, against the 0.25
-    aimed at; the thesis trained 100K iterations at 240×320 on 800K frames.
+  - Training longer moves the wrist in slowly (the rows "baseline, N iterations"): w1/s0
+    is 0.049, 0.060, 0.066 and 0.072 after 4500, 9000, 13,500 and 18,000 iterations, and
+    w0/s0 0.035, 0.038, 0.042 and 0.040, while Gauss-Newton stays at 0/11 (8.9°, 7.8°,
+    9.6° and 8.1°). At w1's rate, about 0.008 per 4500 iterations, it would reach the 0.25
+    aimed at after some 120K iterations, w0 not at all at its own; the thesis trained 100K
+    iterations at 240×320 on 800K frames.
 
   The validation flow MSE is on 512 pairs of the data set's own validation split (the
   best checkpoint's, which the servo runs use). The controller and the benchmark are
@@ -57,8 +59,9 @@ notes: |
   | the scenario's, ±0.4 rad | 68% | 32% | 0% | 1681 |
   | at (1.753, 0.956, 1.565) m looking at (0.45, −0.65, 1.2), ±0.8 rad | 91% | 1% | 8% | 485 |
 
-  The last was the best of 60 placements tried (distances 1.4-2.1 m from three aim points,
-  azimuths 0-40°, elevations 10-60°): no placement reaches 95%, because at any distance
+  The last was the best of 138 placements tried on 100 configurations each (distances
+  1.4-2.1 m from six aim points, azimuths 0-40° from the scenario's, elevations 10-60°;
+  92% there): no placement reaches 95%, because at any distance
   where the arm stays off the border the hand is hidden behind the arm, or too small, in
   7-14% of the configurations, and narrowing the box keeps too little of it for the
   benchmark's 25° offsets. The benchmark's starts are in view in 4, 3 and 3 of 11 tasks
@@ -188,14 +191,6 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r0_long/checkpoints/last.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_long.it18000/servo_poses
     train_run: runs/ablation/r0_long.it18000
     servo_run: runs/ablation/r0_long.it18000/servo_poses
-  - name: baseline, 22500 iterations
-    change: "the baseline's run resumed to 22500 iterations (the sharpening schedule kept at 4500 iterations a stretch)"
-    commands:
-      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --iterations 22500 --schedule-iterations 4500 --resume --out runs/ablation/r0_long
-      - cp -r runs/ablation/r0_long runs/ablation/r0_long.it22500
-      - python scripts/servo.py --checkpoint runs/ablation/r0_long/checkpoints/last.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r0_long.it22500/servo_poses
-    train_run: runs/ablation/r0_long.it22500
-    servo_run: runs/ablation/r0_long.it22500/servo_poses
   - name: consistency into the deltas
     change: "the pose-consistency gradient also trains the transition's deltas (the authors' code's default; the thesis stops it)"
     commands:

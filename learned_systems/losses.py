@@ -107,13 +107,28 @@ def residual_fit_loss(
     return (weights * errors(candidate)).sum(1).mean()
 
 
-def pose_consistency_loss(poses, deltas, encoded_next, into_deltas: bool = False) -> torch.Tensor:
+RELATIVE_CONSISTENCY_FLOOR = 1e-3
+"""‖Δp − I‖² below which `pose_consistency_loss(relative=True)` stops raising a still
+part's weight (a 1.3° turn or a 2.2 cm step)."""
+
+
+def pose_consistency_loss(
+    poses, deltas, encoded_next, into_deltas: bool = False, relative: bool = False
+) -> torch.Tensor:
     """L_p = ‖(p_t ⊕ Δp_t) − h_enc(x_{t+1})‖² (summed over the 3x4 entries, mean over
     parts and batch), with no gradient into Δp (thesis 3.3.4); `into_deltas`: the
     gradient reaches Δp too, so that the transition also learns the encoder's pose
-    changes (the authors' code's default, which `--no-consis-delta-grads` turns off)."""
+    changes (the authors' code's default, which `--no-consis-delta-grads` turns off).
+    `relative` (ours): each part's error divided by its own predicted motion ‖Δp − I‖²
+    (no gradient; at least `RELATIVE_CONSISTENCY_FLOOR`), so that a wrist turning a few
+    degrees must be followed by its pose as closely as the shoulders moving the arm."""
     predicted = compose(deltas if into_deltas else deltas.detach(), poses)
-    return (predicted - encoded_next).pow(2).sum((-1, -2)).mean()
+    error = (predicted - encoded_next).pow(2).sum((-1, -2))
+    if relative:
+        identity = torch.eye(3, 4, device=deltas.device, dtype=deltas.dtype)
+        motion = (deltas.detach() - identity).pow(2).sum((-1, -2))
+        error = error / motion.clamp_min(RELATIVE_CONSISTENCY_FLOOR)
+    return error.mean()
 
 
 def check_labels_have_masks(labels: torch.Tensor, num_masks: int) -> None:
@@ -153,6 +168,7 @@ def training_loss(
     grid_stride: int = 1,
     link_flow_weight: float = 0.0,
     consistency_into_deltas: bool = False,
+    relative_consistency: bool = False,
 ) -> dict:
     """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only) + mask_weight · `mask_label_loss`
     (models with masks) + link_flow_weight · `link_relative_flow_loss` (batch["labels"]
@@ -172,7 +188,11 @@ def training_loss(
     total = terms["flow_loss"]
     if "encoded_next_poses" in out:
         terms["pose_loss"] = pose_consistency_loss(
-            out["poses"], out["transforms"], out["encoded_next_poses"], consistency_into_deltas
+            out["poses"],
+            out["transforms"],
+            out["encoded_next_poses"],
+            consistency_into_deltas,
+            relative_consistency,
         )
         total = total + consistency_weight * terms["pose_loss"]
     if mask_weight > 0:

@@ -148,6 +148,9 @@ class TrainConfig:
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
     mask k for label k) in the training loss; 0: the thesis's unsupervised masks. Models
     with masks only (SE3-Nets, SE3-Pose-Nets); the labels are used in training only."""
+    relative_consistency: bool = False
+    """Each part's pose-consistency error relative to its own predicted motion
+    (`losses.pose_consistency_loss(relative=True)`; ours, beyond the thesis)."""
     consistency_into_deltas: bool = False
     """The pose-consistency gradient also reaches the transition's deltas (the authors'
     code's default); False: the thesis's, no gradient into Δp."""
@@ -701,6 +704,7 @@ def train(
                 mcfg.input_fold,
                 config.link_flow_weight,
                 config.consistency_into_deltas,
+                config.relative_consistency,
             )
             lr = learning_rate_at(config, iteration)
             if optimizer:

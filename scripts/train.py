@@ -81,6 +81,12 @@ def main(argv=None) -> int:
         "(0: the thesis's unsupervised masks; see TrainConfig)",
     )
     parser.add_argument(
+        "--relative-consistency",
+        action="store_true",
+        help="each part's pose-consistency error divided by its own predicted motion (ours; "
+        "see losses.pose_consistency_loss)",
+    )
+    parser.add_argument(
         "--consistency-into-deltas",
         action="store_true",
         help="the pose-consistency gradient also trains the transition's deltas (the "
@@ -187,6 +193,8 @@ def main(argv=None) -> int:
         changes["kinematic_chain"] = True
     if args.consistency_into_deltas:
         changes["consistency_into_deltas"] = True
+    if args.relative_consistency:
+        changes["relative_consistency"] = True
     if args.resolution is not None:
         changes["resolution"] = tuple(args.resolution)
     if args.kernel_sizes is not None:

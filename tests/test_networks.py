@@ -414,6 +414,23 @@ def test_pose_consistency_by_hand_and_where_its_gradient_goes(into_deltas):
     assert (deltas.grad is not None and deltas.grad.abs().sum() > 0) == into_deltas
 
 
+def test_relative_consistency_divides_each_parts_error_by_its_own_motion():
+    """Part 0 still (Δp = I) and 1 cm off; part 1 stepped 10 cm and 1 cm off: plain, both
+    weigh 1e-4; relative, part 0 over the floor and part 1 over its 0.1² motion."""
+    from learned_systems.losses import RELATIVE_CONSISTENCY_FLOOR
+
+    poses = torch.eye(3, 4).repeat(1, 2, 1, 1)
+    deltas = poses.clone()
+    deltas[0, 1, 0, 3] = 0.1
+    encoded_next = deltas.clone()
+    encoded_next[0, :, 1, 3] += 0.01
+    plain = pose_consistency_loss(poses, deltas, encoded_next)
+    assert plain.item() == pytest.approx(1e-4)
+    relative = pose_consistency_loss(poses, deltas, encoded_next, relative=True)
+    expected = (1e-4 / RELATIVE_CONSISTENCY_FLOOR + 1e-4 / 0.1**2) / 2
+    assert relative.item() == pytest.approx(expected)
+
+
 def test_residual_fit_loss_weights_what_the_reference_misses():
     """Two moving points, a (cart) moving 1 cm in x and b (pole) moving 1 cm in y, and a
     static one: the reference moves like a, so the weights fall on b alone; a candidate

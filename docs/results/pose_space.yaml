@@ -205,3 +205,10 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r14_weak_into_deltas/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r14_weak_into_deltas/servo_poses
     train_run: runs/ablation/r14_weak_into_deltas
     servo_run: runs/ablation/r14_weak_into_deltas/servo_poses
+  - name: link-relative flow, relative consistency
+    change: "the link-relative flow loss and each part's consistency error divided by its own predicted motion, weight 0.1 (ours; the link-relative row is its reference)"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --link-flow-weight 0.1 --relative-consistency --consistency-weight 0.1 --out runs/ablation/r15_link_relcons
+      - python scripts/servo.py --checkpoint runs/ablation/r15_link_relcons/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --log runs/ablation/r15_link_relcons/servo_poses
+    train_run: runs/ablation/r15_link_relcons
+    servo_run: runs/ablation/r15_link_relcons/servo_poses

@@ -24,8 +24,9 @@ notes: |
     ±0.04 at most.
   - The wrist's motion is learned as flow but not as pose: the link-relative loss brings
     every link's flow error well under its motion, yet the poses follow the wrist as
-    little as before. The transition finds the wrist's motion from the other links' poses
-    and the control.
+    little as before, also when each part's consistency error is taken relative to its
+    own motion. The transition finds the wrist's motion from the other links' poses and
+    the control.
   - The consistency term sets a trade-off. Weakened 24× (the authors' weight) and 240×,
     w1/s0 rises from 0.05 to 0.06 and 0.15 (0.16 with its gradient also into the deltas),
     while the transition's predicted change stops agreeing with the encoded one (cosines

@@ -104,6 +104,9 @@ POSE_SPACE_HEADER = [
 
 
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    """The table, without the columns that no row measured ("–" throughout)."""
+    kept = [i for i in range(len(header)) if not rows or any(r[i] != "–" for r in rows)]
+    header, rows = [header[i] for i in kept], [[r[i] for i in kept] for r in rows]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cells) + " |" for cells in rows]
     return "\n".join(lines)

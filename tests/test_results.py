@@ -65,6 +65,7 @@ def test_the_document_tabulates_measured_rows_and_lists_the_missing(tmp_path):
     # GN: one task within 2.5 deg on every joint, one not; mean of the per-task means
     assert cells[6].startswith("1/2, 0.26 ± 0.16")
     assert "Not run yet (no run folder): b." in text
+    assert "encoder bound" not in text  # no row measured it: the column is left out
     assert "python scripts/train.py --out runs/a" in text
 
 

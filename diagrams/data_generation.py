@@ -58,6 +58,7 @@ from diagrams.station import (
     assign_render_labels,
     body_link_labels,
     camera_info,
+    camera_looking_at,
     make_station,
     moved_camera_pose,
 )
@@ -671,15 +672,10 @@ def box_camera_config() -> CameraConfig:
     config.focal = CameraConfig.FocalLength(x=c["fx"], y=c["fy"])
     config.label, config.depth, config.rgb = True, True, False
     config.z_far = 5.0
-    position, target = np.array([0.55, 0.0, 0.5]), np.zeros(3)
-    forward = (target - position) / np.linalg.norm(target - position)
-    right = np.cross(forward, [0, 0, 1])
-    right /= np.linalg.norm(right)
-    down = np.cross(forward, right)
-    rotation = RotationMatrix(np.column_stack([right, down, forward]))
+    X_WC = camera_looking_at([0.55, 0.0, 0.5], np.zeros(3))
     config.X_PB.base_frame = "world"
-    config.X_PB.translation = position
-    config.X_PB.rotation = Rotation(rotation)
+    config.X_PB.translation = X_WC.translation()
+    config.X_PB.rotation = Rotation(X_WC.rotation())
     return config
 
 

@@ -42,7 +42,7 @@ from pydrake.geometry import (
     RoleAssign,
     SceneGraph,
 )
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import (
@@ -326,6 +326,23 @@ def moved_camera_pose(
     return RigidTransform(
         R @ X_PC.rotation(), X_PC.translation() + np.asarray(translation) + advance * forward
     )
+
+
+def camera_looking_at(position, aim) -> RigidTransform:
+    """A camera pose (x right, y down, z its optical axis, as Drake's camera frames) at
+    `position` looking at `aim` (m, in its parent frame), its image upright (the parent's
+    z up); ValueError where that is not defined."""
+    position, aim = np.asarray(position, float), np.asarray(aim, float)
+    forward = aim - position
+    if np.linalg.norm(forward) == 0:
+        raise ValueError("the camera cannot stand at the point it looks at")
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    if np.linalg.norm(right) < 1e-9:
+        raise ValueError("the camera cannot look straight up or down")
+    right /= np.linalg.norm(right)
+    rotation = RotationMatrix(np.column_stack([right, np.cross(forward, right), forward]))
+    return RigidTransform(rotation, position)
 
 
 def _vtk_params(config: CameraConfig) -> RenderEngineVtkParams:

@@ -20,7 +20,6 @@ import json
 import sys
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
 from tqdm import tqdm
 
 from diagrams.cli import positive_float, positive_int
@@ -30,23 +29,7 @@ from diagrams.data_generation import (
     BaxterGenerator,
     DatasetConfig,
 )
-
-
-def looking_at(position, aim) -> RigidTransform:
-    """A camera pose (x right, y down, z forward) at `position` looking at `aim` (world,
-    m), its image upright (the world's z up)."""
-    position, aim = np.asarray(position, float), np.asarray(aim, float)
-    forward = aim - position
-    if np.linalg.norm(forward) == 0:
-        raise ValueError("the camera cannot stand at the point it looks at")
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    if np.linalg.norm(right) < 1e-9:
-        raise ValueError("the camera cannot look straight up or down")
-    right /= np.linalg.norm(right)
-    return RigidTransform(
-        RotationMatrix(np.column_stack([right, np.cross(forward, right), forward])), position
-    )
+from diagrams.station import camera_looking_at
 
 
 def view_counts(generator: BaxterGenerator, configurations: np.ndarray) -> dict:
@@ -87,7 +70,7 @@ def main(argv=None) -> int:
     generator = BaxterGenerator(DatasetConfig(motion=ArmMotionConfig(joint_range=args.joint_range)))
     if args.camera is not None:
         try:
-            generator.scene.place_camera(looking_at(args.camera, args.aim))
+            generator.scene.place_camera(camera_looking_at(args.camera, args.aim))
         except ValueError as error:
             parser.error(f"--camera/--aim: {error}")
     rng = np.random.default_rng(args.seed)

@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from diagrams.station import camera_looking_at
+
 BAXTER_RIGHT_ARM = [
     "right_s0",
     "right_s1",
@@ -142,3 +144,16 @@ def test_every_actuator_is_pd_controlled_with_the_scenario_gains(baxter_station)
     gains = {a.joint().name(): a.get_controller_gains() for a in actuators}
     assert (gains["right_s1"].p, gains["right_s1"].d) == (3000.0, 150.0)
     assert (gains["right_w2"].p, gains["right_w2"].d) == (300.0, 20.0)
+
+
+def test_a_camera_looking_at_a_point_has_it_on_its_optical_axis_and_its_image_upright():
+    X = camera_looking_at([2.0, 1.0, 2.0], [0.0, 0.0, 1.0])
+    aim_in_camera = X.inverse() @ np.array([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(aim_in_camera[:2], 0.0, atol=1e-12)  # straight ahead (+z)
+    assert aim_in_camera[2] == pytest.approx(np.sqrt(6.0))  # its distance
+    R = X.rotation().matrix()
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert R[2, 0] == pytest.approx(0.0)  # image x (right) is horizontal
+    assert R[2, 1] < 0  # image y (down) points down in the world
+    with pytest.raises(ValueError, match="straight up or down"):
+        camera_looking_at([0.0, 0.0, 2.0], [0.0, 0.0, 1.0])

@@ -310,11 +310,10 @@ class ArmMotion:
             self._time_left = c.max_target_time
             return
         count = 1 if c.kind == "thesis" else rng.integers(1, c.max_joints + 1)
-        if c.joint_weights is None or c.kind != "thesis":
-            joints = rng.choice(n, size=count, replace=False)
-        else:
-            weights = np.asarray(c.joint_weights, float)
-            joints = rng.choice(n, size=count, replace=False, p=weights / weights.sum())
+        p = None  # every joint alike
+        if c.joint_weights is not None and c.kind == "thesis":
+            p = np.asarray(c.joint_weights, float) / sum(c.joint_weights)
+        joints = rng.choice(n, size=count, replace=False, p=p)
         self._velocity = np.zeros(n)
         self._velocity[joints] = rng.uniform(*c.speed_range, size=count) * rng.choice(
             [-1, 1], count

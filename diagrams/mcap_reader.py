@@ -93,8 +93,8 @@ class LogReader:
         if topic not in self.topics():
             return self._derived_point_clouds(camera)
         if shape is None:
-            _, info = next(self.messages(f"{camera}/camera_info"))
-            shape = (info.height, info.width)
+            info = self.camera_info(camera)
+            shape = (info.height(), info.width())
         times, points, labels = [], [], []
         for t, cloud in self.messages(topic):
             if cloud.point_stride != POINT_STRIDE:

@@ -394,26 +394,34 @@ def fold_first_conv(weight: torch.Tensor, fold: int) -> torch.Tensor:
     return folded
 
 
+EXPORTABLE_FIELDS = ("input_fold", "mask_stride")
+"""Model fields `export_checkpoint` can change; the others a resume must keep."""
+
+
 def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) -> None:
     """ValueError, naming the option to pass, when the model config `saved` of the
-    checkpoint a run resumes from has another input fold, mask stride or encoder kernel
-    sizes than the run's."""
+    checkpoint a run resumes from has another input fold, mask stride, encoder kernel
+    sizes or kinematic chain than the run's."""
     defaults = ModelConfig()
-    for field in ("input_fold", "mask_stride", "kernel_sizes", "kinematic_chain"):
+    for field in (*EXPORTABLE_FIELDS, "kernel_sizes", "kinematic_chain"):
         had, has = saved.get(field, getattr(defaults, field)), getattr(mcfg, field)
         if isinstance(has, tuple):
             had, has = tuple(had), tuple(has)
-        if had != has:
-            shown = " ".join(map(str, had)) if isinstance(had, tuple) else had
-            raise ValueError(
-                f"{checkpoint_path} has {field} {shown}, this run {has}: resume it with "
-                f"--{field.replace('_', '-')} {shown}"
-                + (
-                    ", or export it at the new value first (training.export_checkpoint)"
-                    if field != "kernel_sizes"
-                    else ""
-                )
-            )
+        if had == has:
+            continue
+        flag = f"--{field.replace('_', '-')}"
+        if isinstance(had, bool):
+            option = f"{'with' if had else 'without'} {flag}"
+        else:
+            option = f"with {flag} {' '.join(map(str, had)) if isinstance(had, tuple) else had}"
+        export = (
+            ", or export it at the new value first (training.export_checkpoint)"
+            if field in EXPORTABLE_FIELDS
+            else ""
+        )
+        raise ValueError(
+            f"{checkpoint_path} has {field} {had}, this run {has}: resume it {option}{export}"
+        )
 
 
 def batch_keys(config: TrainConfig) -> tuple[str, ...]:

@@ -173,6 +173,20 @@ def test_a_kinematic_chain_composes_each_links_pose_on_the_one_before():
     torch.testing.assert_close(angle, torch.tensor([0.1, 0.1, 0.2, 0.3]), atol=1e-6, rtol=0)
 
 
+def test_a_resume_names_the_architecture_option_the_checkpoint_needs():
+    from learned_systems.training import check_architecture
+
+    chained = dc.replace(SMALL, kinematic_chain=True)
+    with pytest.raises(ValueError, match="resume it with --kinematic-chain$"):
+        check_architecture("c.pt", dc.asdict(chained), SMALL)
+    with pytest.raises(ValueError, match="resume it without --kinematic-chain$"):
+        check_architecture("c.pt", dc.asdict(SMALL), chained)
+    authors = dc.asdict(dc.replace(SMALL, kernel_sizes=(9, 7, 5, 3, 3)))
+    with pytest.raises(ValueError, match="resume it with --kernel-sizes 9 7 5 3 3$"):
+        check_architecture("c.pt", authors, SMALL)
+    check_architecture("c.pt", {}, SMALL)  # a checkpoint from before the fields: defaults
+
+
 @pytest.mark.parametrize("name", ["se3posenet", "se3net", "flow"])
 def test_the_authors_encoder_kernels_keep_every_stage_the_size_it_was(name):
     """Kernels 9, 7, 5, 3, 3 (the authors' pose encoder) pad to the same maps as 3s do,

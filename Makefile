@@ -14,14 +14,15 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --no-deps robosuite==1.5.2
 	touch $(STAMP)
 
-# The shipped SE3-Pose-Net servos the right arm 25 degrees on 6 joints back to a goal it
-# sees only as a depth image (benchmark task 0 in the joint box of the model's training
-# data), commanding those six as the thesis does, with Gauss-Newton steps in the space of
-# its masks' centroids (README: "Visuomotor control"), live in Meshcat, logged to runs/demo.
+# The shipped pose-space SE3-Pose-Net servos the right arm 25 degrees on 6 joints back to a
+# goal it sees only as a depth image (benchmark task 0 in the joint box of the model's
+# training data), commanding those six as the thesis does, by the thesis's Algorithm 2:
+# Gauss-Newton steps in the network's own pose space (README: "Visuomotor control"), live
+# in Meshcat, logged to runs/demo.
 demo: $(STAMP)
 	$(PY) scripts/servo.py --start-q 0.54,-0.28,0.10,1.33,0.66,1.57,0.08 \
 	  --goal-q 0.10,-0.72,-0.33,0.89,0.23,1.13,0.08 --controlled-joints 6 \
-	  --space centroids --speed step --meshcat --realtime 1 --out runs/demo
+	  --space poses --speed step --meshcat --realtime 1 --out runs/demo
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .

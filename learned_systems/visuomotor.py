@@ -66,9 +66,9 @@ from learned_systems.training import load_checkpoint
 
 CONTROLLERS = ("gn", "bp", "obs", "oracle")
 SHIPPED_CHECKPOINT = MODELS_DIR / "checkpoints" / "se3posenet_cpu.pt"
+"""The SE3-Pose-Net servoing in its masks' centroid space (models/checkpoints/README.md)."""
 SHIPPED_POSE_SPACE_CHECKPOINT = MODELS_DIR / "checkpoints" / "se3posenet_posespace_cpu.pt"
-"""The SE3-Pose-Net that servoes best in its own pose space (models/checkpoints/README.md)."""
-"""The default SE3-Pose-Net (its recipe: models/checkpoints/README.md)."""
+"""The SE3-Pose-Net servoing in its own pose space, Algorithm 2 (models/checkpoints/README.md)."""
 CAMERA = "camera0"
 SUCCESS_DEG = 2.5
 """A task succeeds when every joint ends within this many degrees of the goal."""

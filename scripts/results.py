@@ -216,15 +216,24 @@ def learning_curves(manifest: dict, root: Path, path: Path) -> Path | None:
 
 
 def render(manifest: dict, root: Path, curves: Path | None = None) -> str:
-    """The document: title, introduction, the table of the rows measured (and `curves`, a
-    figure beside the document), the rows not run, and each row's commands."""
+    """The document: title, introduction, the tables of the rows measured (one per `group`
+    of rows, in the order the groups first appear, each under its heading; rows without a
+    group come first, without one) and `curves`, a figure beside the document; the rows
+    not run, and each row's commands."""
     row_cells, header, _ = TABLES[manifest["table"]]
-    rows, missing = [], []
+    groups, missing = {}, []
     for row in manifest["rows"]:
         cells = row_cells(row, root)
-        (rows.append(cells) if cells else missing.append(row["name"]))
+        if cells:
+            groups.setdefault(row.get("group", ""), []).append(cells)
+        else:
+            missing.append(row["name"])
     parts = [f"# {manifest['title']}", "", manifest.get("intro", "").strip(), ""]
-    parts += [markdown_table(header, rows), ""]
+    for group in sorted(groups, key=bool):  # stable: the ungrouped rows first
+        parts += [f"### {group}", ""] if group else []
+        parts += [markdown_table(header, groups[group]), ""]
+    if not groups:
+        parts += [markdown_table(header, []), ""]
     if curves is not None:
         parts += [f"![learning curves]({curves.name})", ""]
     if missing:

@@ -52,6 +52,7 @@ from learned_systems.visuomotor import (
     CONTROLLERS,
     PERTURBATIONS,
     SHIPPED_CHECKPOINT,
+    SHIPPED_POSE_SPACE_CHECKPOINT,
     SUCCESS_DEG,
     ServoLoop,
     ServoTask,
@@ -92,7 +93,10 @@ JOINT_VECTORS = ("--start-q", "--goal-q")
 def parse_args(argv=None) -> argparse.Namespace:
     parser = script_parser(__doc__)
     parser.add_argument(
-        "--checkpoint", type=existing_file, default=SHIPPED_CHECKPOINT, help="SE3-Pose-Net (gn, bp)"
+        "--checkpoint",
+        type=existing_file,
+        help="SE3-Pose-Net (gn, bp); default: the shipped model of the --space, "
+        "models/checkpoints/se3posenet_posespace_cpu.pt (poses) or se3posenet_cpu.pt (centroids)",
     )
     parser.add_argument(
         "--se3net-checkpoint", type=existing_file, help="SE3-Net for --controller obs"
@@ -202,6 +206,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(with_negative_values(argv, JOINT_VECTORS))
+    if args.checkpoint is None:
+        args.checkpoint = (
+            SHIPPED_POSE_SPACE_CHECKPOINT if args.space == "poses" else SHIPPED_CHECKPOINT
+        )
     if args.tasks is None and (args.start_q is None or args.goal_q is None):
         parser.error("give --start-q and --goal-q, or --tasks N")
     if args.controlled_joints > 7:

@@ -88,6 +88,17 @@ def test_the_document_tabulates_measured_rows_and_lists_the_missing(tmp_path):
     assert cells[8].startswith("1/1, 0.00") and cells[9] == "–"
 
 
+def test_grouped_rows_get_their_own_table_under_their_heading(tmp_path):
+    grouped = {**write_row(tmp_path, "g"), "group": "Another controller"}
+    manifest = {"title": "T", "table": "pose_space", "rows": [grouped, write_row(tmp_path, "a")]}
+    lines = results.render(manifest, tmp_path).splitlines()
+    heading = lines.index("### Another controller")
+    rows = [i for i, line in enumerate(lines) if line.startswith(("| a |", "| g |"))]
+    assert [lines[i][:5] for i in rows] == ["| a |", "| g |"]  # the ungrouped table first
+    assert rows[0] < heading < rows[1]
+    assert sum(line.startswith("| row |") for line in lines) == 2  # one header per table
+
+
 @pytest.mark.parametrize(
     "content, message",
     [("rows: 3", "a list 'rows'"), ("[1, 2]", "a list 'rows'"), ("rows: [{name: x}]", "lacks")],

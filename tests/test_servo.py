@@ -50,6 +50,7 @@ from learned_systems.visuomotor import (
     CAMERA,
     PERTURBATIONS,
     SHIPPED_CHECKPOINT,
+    SHIPPED_POSE_SPACE_CHECKPOINT,
     SUCCESS_DEG,
     ServoLoop,
     ServoTask,
@@ -675,6 +676,19 @@ def test_shipped_se3posenet_brings_the_demo_task_home_in_the_centroid_space(chec
     result = ServoLoop("gn", checkpoint, config=config).run(task, steps=200)
     assert np.abs(result.errors_deg[0][:6]).max() == pytest.approx(25.0)
     assert result.success and not result.diverged  # success: every joint within SUCCESS_DEG
+
+
+@pytest.mark.slow
+def test_shipped_pose_space_se3posenet_brings_the_demo_task_home_by_algorithm_2():
+    """`make demo`: the shipped pose-space model (120×160, poses on their masks' mean
+    points), Gauss-Newton on its own poses (the thesis's Algorithm 2) commanding its own
+    step, ends every joint of the demo task within 2.5° without diverging."""
+    data = load_checkpoint(SHIPPED_POSE_SPACE_CHECKPOINT)[1].get("data_generator")
+    (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(data))
+    config = ServoConfig(space="poses", speed="step", controlled_joints=6)
+    result = ServoLoop("gn", SHIPPED_POSE_SPACE_CHECKPOINT, config=config).run(task, steps=200)
+    assert np.abs(result.errors_deg[0][:6]).max() == pytest.approx(25.0)
+    assert result.success and not result.diverged
 
 
 def test_oracle_at_the_goal_commands_nothing(oracle_loop):

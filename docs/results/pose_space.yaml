@@ -5,7 +5,8 @@ intro: |
   width 12, 4500 iterations of batch 16, masks also fitted to the link labels, deltas in
   each pose's frame) on the same 20,010-frame data set and seed, with the one change its
   second column names. Each is measured on the 11 benchmark tasks of seed 0 (25° off on
-  six joints, 200 steps, the thesis's decaying speed) by Gauss-Newton and backprop in pose
+  six joints, 200 steps, u_max = 1 rad/s along the direction, the speed decaying once the
+  residual is below a quarter of its initial value) by Gauss-Newton and backprop in pose
   space, and by `--sensitivity`: how far 0.1 rad of each joint moves the encoded poses
   (‖Δp‖ over the K 3×4 poses, median over the 11 goals) and the cosine between the
   transition's predicted change and the encoded one. The true link poses move by 0.394
@@ -13,47 +14,68 @@ intro: |
   pose space that follows the links has w0/s0 and w1/s0 well above the 0.25 aimed at.
   Success: all six joints within 2.5°.
 notes: |
-  ## What the table shows
+  ## What the tables show
 
-  Gauss-Newton in pose space first servoes once each pose's translation is its mask's
+  Gauss-Newton in the network's own pose space (Algorithm 2) servoes the benchmark once
+  two things hold, each measured as one change: each pose's translation is its mask's
   mean point (the rows "poses on their masks' mean points", the authors' `pose_center`
-  option): 3/11 tasks within 2.5° on all six joints at 60×80, the mean final error
-  1.6-1.8° against the baseline's 8.9°, w1 brought in on most tasks; w0 is what is left
-  (5.8-6.3° on average). The same recipe at 120×160 (four times the points, the one
-  change) servoes 5/11 (1.49°, w1 1.1°; one more task fails by 0.05° on w0), and 1/11
-  and 5/11 on the tasks of seeds 1 and 2 (11 of 33, against 4 of 33 at 60×80):
-  resolution is the lever that moved it. Backprop still fails (0/11, the wrist hardly moves). No row
-  reaches the 9/11 aimed at.
-  - Why the baseline's wrist is left out (the columns "share of a joint's turn in the
-    deltas" and "pose centre to its link's points", `evaluate_flow.py --pose-geometry`):
-    its learned poses of the lower forearm and hand sit 1.6 and 1.3 m from their points,
-    and its transition's deltas hold 57% of a shoulder turn (median over the links it
-    turns) but 7% of a w0 turn and 3% of a w1 turn: the wrist's motion is fitted as a
-    translation of a delta whose rotation is nearly the identity, and the poses, which
-    follow the deltas by the consistency loss, do not turn with the wrist.
-  - Centring the poses on their parts' points gives the pose space each part's centroid
-    (the signal our centroid space servoes on), and that is what improves: with the
-    centres exactly on the parts (within 1.4 cm; row "exactly") the deltas still hold
-    only 6-8% of the wrist's turns. Where the pivot sits was not what kept the wrist's
-    rotation unlearned.
-  - The camera sees little of the wrist's turns: over the data's single-joint pairs, a
-    radian of w0 or w1 moves the visible points (Σ‖flow‖ over the 60×80 image) by 0.049
-    and 0.043 of what a radian of s0 moves them (`pose_geometry`'s visible motion), while
-    the learned pose spaces already give the wrist 0.06-0.10 of s0's pose change. A
-    quarter of s0 would be five times the wrist's share of what the camera sees.
-  - Neither training the mask-mean model twice as long (9000 iterations: 2/11, one task
-    diverging on w0) nor wrist-biased data (3/11) moves the wrist further; nor, without
-    mask-mean centres, did any of the earlier rows: joint angles into the encoder (+JA),
-    the per-pair or link-relative flow losses, the authors' kernels, in-view data and
-    tasks, the consistency weight (a trade-off: weakened, the wrist's share rises to
-    0.15 and the transition stops agreeing with the encoder), the consistency's gradient
-    into the deltas, or 18,000 iterations of the baseline (w1/s0 0.049 → 0.072).
+  option), and the controller commands the Gauss-Newton step's own length, at most
+  u_max (`--speed step`), instead of u_max along the direction with the speed decaying
+  with the residual. The shipped model (`se3posenet_posespace_cpu.pt`, the exact-centre
+  recipe at 120×160) then servoes **9/11, 9/11 and 8/11** tasks of seeds 0-2 (mean final
+  errors 0.43-0.53°, none diverged), against 5/11, 1/11 and 5/11 with the decaying speed.
+  Neither change alone servoes: the baseline and +JA with the step rule 0/11.
+  - Why the decaying speed left the wrist out (`metrics.csv` of the 120×160 run): w0 was
+    still converging when the 200 steps ended (task 1: −10.7° at step 100, −4.4° at
+    200; task 3: 41.9° → 20.1°). The decay scales the command with the residual once it
+    is below a quarter of its initial value; the residual is mostly the shoulders' (their
+    parts are large and move most), so once they arrive the command is a few hundredths
+    of u_max while the wrist is still degrees off. The Gauss-Newton step's own length is
+    each joint's remaining angle over the prediction horizon, the wrist's included.
+  - u_max along the direction throughout (the authors' code's rule, decaying by 0.999 a
+    step only once the pose loss is small): 0/11, the arm chattering (s0 up to 17° off):
+    near the goal the direction is mostly the encoder's noise.
+  - The recipe's other parts, measured with the step rule on seed 0: at 60×80 the exact
+    centres servo 2/11, 5/11, 4/11 on seeds 0-2 and the centres with predicted offsets
+    8/11, 5/11, 5/11 (resolution is the lever that moved the exact centres from 11 to 26
+    of 33 tasks); twice the training (9000 iterations): 0/11; wrist-biased data: 7/11.
+  - Table 3.2's perturbations in pose space (the shipped model, step rule, seed 0):
+    depth noise 10/11, camera 10 cm forward 7/11, turned 10° left 4/11 and right 1/11, a
+    distractor 3/11, an occluding block 0/11. The model was trained on the plain scene;
+    the centroid-space model, trained with clutter and moved cameras, keeps 11/11 beside
+    a distractor ([visuomotor.md](visuomotor.md)).
+  - **Backprop** fails in pose space whatever its speed (0/11 with the decay starting at
+    0.25, 0.05 or 0.01 of the initial residual; the wrist ends 21° and 19° off of 25°),
+    and it fails on the encoder's poses themselves: servoed kinematically on the
+    encoder's own rendered Jacobian (`--encoder-bound`, a perfect transition), backprop
+    reaches 0/11 (w0 20.8°, w1 13.8° left). Its gradient Jᵀr weighs each joint by the
+    square of how far it moves the poses, and the learned poses move for w0 and w1 by
+    0.07 and 0.10 of s0 (weights 0.005 and 0.01), where the true link poses move by 0.62
+    and 0.51 of s0. Gauss-Newton's (JᵀJ + λI)⁻¹ gives every joint its share.
+  - The wrist's share of the pose space is what remains short of the quarter of s0 aimed
+    at (w0/s0 0.07, w1/s0 0.10 on the shipped model). The deltas hold 5-9% of a w0 or w1
+    turn at 60×80 and at 120×160 alike (`evaluate_flow.py --pose-geometry`): the wrist's
+    motion is fitted as a translation of its centroid, its rotation not learned. The
+    camera sees little of it: over the data's single-joint pairs a radian of w0 or w1
+    moves the visible points (Σ‖flow‖) by 0.047 and 0.042 of what a radian of s0 does, at
+    both resolutions; a rotation of the hand about its own centroid moves its points by
+    about 3 mm a pair, below the models' flow error (0.24-0.33 cm² per point).
+  - Why the baseline's wrist was left out (the columns "share of a joint's turn in the
+    deltas" and "pose centre to its link's points"): its learned poses of the lower
+    forearm and hand sat 1.6 and 1.3 m from their points, and its deltas held 57% of a
+    shoulder turn but 7% of a w0 turn and 3% of a w1 turn; the poses, tied to the deltas
+    by the consistency loss, did not turn with the wrist. None of the rows without
+    mask-mean centres moved it: joint angles into the encoder (+JA), the per-pair or
+    link-relative flow losses, the authors' kernels, in-view data and tasks, the
+    consistency weight (weakened, the wrist's share rises to 0.15 and the transition
+    stops agreeing with the encoder), the consistency's gradient into the deltas, or
+    18,000 iterations of the baseline.
 
   The validation flow MSE is on 512 pairs of the data set's own validation split (the
   best checkpoint's, which the servo runs use). The controller and the benchmark are
   sound: with the true link poses and the arm's kinematics in place of the network
   (`python scripts/servo.py --tasks 11 --seed 0 --controller oracle --controlled-joints 6`)
-  Gauss-Newton with the thesis's decaying speed servoes 11/11 to 0.00°.
+  Gauss-Newton with the decaying speed servoes 11/11 to 0.00°.
 
   ## The camera and the wrist (measured 2026-12-24, 2-core CPU machine)
 
@@ -138,18 +160,6 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r6_inview/checkpoints/best.pt --tasks 11 --seed 0 --in-view-tasks --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r6_inview/servo_poses_inview
     train_run: runs/ablation/r6_inview
     servo_run: runs/ablation/r6_inview/servo_poses_inview
-  - name: baseline, step rule
-    change: "none in training; Gauss-Newton commands its own step (--speed step), not the thesis's decaying speed"
-    commands:
-      - python scripts/servo.py --checkpoint runs/ablation/r0_baseline/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --speed step --controlled-joints 6 --out runs/ablation/r0_baseline/servo_poses_step
-    train_run: runs/ablation/r0_baseline
-    servo_run: runs/ablation/r0_baseline/servo_poses_step
-  - name: +JA, step rule
-    change: "+JA as above; Gauss-Newton commands its own step (--speed step)"
-    commands:
-      - python scripts/servo.py --checkpoint runs/ablation/r1_ja/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --speed step --controlled-joints 6 --out runs/ablation/r1_ja/servo_poses_step
-    train_run: runs/ablation/r1_ja
-    servo_run: runs/ablation/r1_ja/servo_poses_step
   - name: weaker consistency
     change: "pose-consistency weight 10/240 (the authors' 1)"
     commands:
@@ -278,8 +288,10 @@ rows:
     commands:
       - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --mask-mean-centers --no-center-offsets --resolution 120 160 --out runs/ablation/r20_mask_mean_exact_120x160
       - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses
+      - python scripts/evaluate_flow.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --data data/baxter_r08_s30 --split val --pairs 64 --pose-geometry --json runs/ablation/r20_mask_mean_exact_120x160/geometry.json
     train_run: runs/ablation/r20_mask_mean_exact_120x160
     servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses
+    geometry: runs/ablation/r20_mask_mean_exact_120x160/geometry.json
   - name: "poses exactly on their masks' mean points: camera 10 cm forward"
     change: "Table 3.2's perturbation camera_forward (seed 0), the same model"
     commands:
@@ -334,3 +346,163 @@ rows:
       - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 2 --controller gn bp --space poses --controlled-joints 6 --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_seed2
     train_run: runs/ablation/r20_mask_mean_exact_120x160
     servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_seed2
+  - name: baseline, step rule
+    change: the baseline (the cpu_servo recipe), seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r0_baseline/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r0_baseline/servo_poses_step
+    train_run: runs/ablation/r0_baseline
+    servo_run: runs/ablation/r0_baseline/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: +JA, step rule
+    change: +JA, seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r1_ja/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r1_ja/servo_poses_step
+    train_run: runs/ablation/r1_ja
+    servo_run: runs/ablation/r1_ja/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses on their masks' mean points, step rule, seed 0
+    change: mask-mean centres with offsets (60×80), tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r16_mask_mean_centers/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r16_mask_mean_centers/servo_poses_step
+    train_run: runs/ablation/r16_mask_mean_centers
+    servo_run: runs/ablation/r16_mask_mean_centers/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses on their masks' mean points, step rule, seed 1
+    change: mask-mean centres with offsets (60×80), tasks of seed 1
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r16_mask_mean_centers/checkpoints/best.pt --tasks 11 --seed 1 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r16_mask_mean_centers/servo_poses_step_seed1
+    train_run: runs/ablation/r16_mask_mean_centers
+    servo_run: runs/ablation/r16_mask_mean_centers/servo_poses_step_seed1
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses on their masks' mean points, step rule, seed 2
+    change: mask-mean centres with offsets (60×80), tasks of seed 2
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r16_mask_mean_centers/checkpoints/best.pt --tasks 11 --seed 2 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r16_mask_mean_centers/servo_poses_step_seed2
+    train_run: runs/ablation/r16_mask_mean_centers
+    servo_run: runs/ablation/r16_mask_mean_centers/servo_poses_step_seed2
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses on their masks' mean points, 9000 iterations, step rule
+    change: the row above trained twice as long, seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r17_mask_mean_long/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r17_mask_mean_long/servo_poses_step
+    train_run: runs/ablation/r17_mask_mean_long
+    servo_run: runs/ablation/r17_mask_mean_long/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses on their masks' mean points, wrist-biased data, step rule
+    change: mask-mean centres on the wrist-biased data, seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r18_mask_mean_wrist_data/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r18_mask_mean_wrist_data/servo_poses_step
+    train_run: runs/ablation/r18_mask_mean_wrist_data
+    servo_run: runs/ablation/r18_mask_mean_wrist_data/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, step rule, seed 0
+    change: exact mask-mean centres (60×80), tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r19_mask_mean_exact/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r19_mask_mean_exact/servo_poses_step
+    train_run: runs/ablation/r19_mask_mean_exact
+    servo_run: runs/ablation/r19_mask_mean_exact/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, step rule, seed 1
+    change: exact mask-mean centres (60×80), tasks of seed 1
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r19_mask_mean_exact/checkpoints/best.pt --tasks 11 --seed 1 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r19_mask_mean_exact/servo_poses_step_seed1
+    train_run: runs/ablation/r19_mask_mean_exact
+    servo_run: runs/ablation/r19_mask_mean_exact/servo_poses_step_seed1
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, step rule, seed 2
+    change: exact mask-mean centres (60×80), tasks of seed 2
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r19_mask_mean_exact/checkpoints/best.pt --tasks 11 --seed 2 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r19_mask_mean_exact/servo_poses_step_seed2
+    train_run: runs/ablation/r19_mask_mean_exact
+    servo_run: runs/ablation/r19_mask_mean_exact/servo_poses_step_seed2
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, step rule, seed 0
+    change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, step rule, seed 1
+    change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 1
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 1 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_seed1
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_seed1
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, step rule, seed 2
+    change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 2
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 2 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_seed2
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_seed2
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: '120×160, step rule: camera 10 cm forward'
+    change: Table 3.2's perturbation camera_forward (seed 0), the shipped pose-space model
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --perturbation camera_forward camera_left camera_right --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_a
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_a
+    group: 'Table 3.2''s perturbations in pose space: the shipped model, Gauss-Newton with --speed step'
+    perturbation: camera_forward
+  - name: '120×160, step rule: camera turned 10° left'
+    change: Table 3.2's perturbation camera_left (seed 0), the shipped pose-space model
+    commands:
+    - (the command of the camera-forward row of this table)
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_a
+    group: 'Table 3.2''s perturbations in pose space: the shipped model, Gauss-Newton with --speed step'
+    perturbation: camera_left
+  - name: '120×160, step rule: camera turned 10° right'
+    change: Table 3.2's perturbation camera_right (seed 0), the shipped pose-space model
+    commands:
+    - (the command of the camera-forward row of this table)
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_a
+    group: 'Table 3.2''s perturbations in pose space: the shipped model, Gauss-Newton with --speed step'
+    perturbation: camera_right
+  - name: '120×160, step rule: an occluding block'
+    change: Table 3.2's perturbation occlusion (seed 0), the shipped pose-space model
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --perturbation occlusion distractor depth_noise --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_b
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_b
+    group: 'Table 3.2''s perturbations in pose space: the shipped model, Gauss-Newton with --speed step'
+    perturbation: occlusion
+  - name: '120×160, step rule: a distractor object'
+    change: Table 3.2's perturbation distractor (seed 0), the shipped pose-space model
+    commands:
+    - (the command of the occlusion row of this table)
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_b
+    group: 'Table 3.2''s perturbations in pose space: the shipped model, Gauss-Newton with --speed step'
+    perturbation: distractor
+  - name: '120×160, step rule: depth noise'
+    change: Table 3.2's perturbation depth_noise (seed 0), the shipped pose-space model
+    commands:
+    - (the command of the occlusion row of this table)
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step_perturbed_b
+    group: 'Table 3.2''s perturbations in pose space: the shipped model, Gauss-Newton with --speed step'
+    perturbation: depth_noise
+  - name: 120×160, constant speed
+    change: 'u_max along the direction throughout (--decay-fraction 1e-6: the decay never starts), seed 0'
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --decay-fraction 1e-6 --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_const
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_const
+    group: The speed rule on the shipped model (seed 0)
+  - name: 120×160, backprop, decay below 0.05
+    change: backprop's speed decaying only once the residual is below 0.05 of its initial (default 0.25), seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller bp --space poses --controlled-joints 6 --decay-fraction 0.05 --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_bp_decay05
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_bp_decay05
+    group: The speed rule on the shipped model (seed 0)
+  - name: 120×160, backprop, decay below 0.01
+    change: backprop's speed decaying only once the residual is below 0.01 of its initial (default 0.25), seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller bp --space poses --controlled-joints 6 --decay-fraction 0.01 --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_bp_decay01
+    train_run: runs/ablation/r20_mask_mean_exact_120x160
+    servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_bp_decay01
+    group: The speed rule on the shipped model (seed 0)

@@ -296,6 +296,9 @@ def test_gymnasium_make_builds_the_registered_env_with_the_episode_length():
     assert env.spec.max_episode_steps == 200
     check_env(env.unwrapped, skip_render_check=True)
     env.close()
+    plain = gymnasium.make("structdyn/Tabletop-v0", state_only=True)  # registered by now
+    assert plain.spec.id == "structdyn/Tabletop-v0"
+    plain.close()
 
 
 @pytest.mark.slow

@@ -37,12 +37,21 @@ import torch
 import torch.multiprocessing as mp
 from tqdm import tqdm
 
+from learned_systems.checkpoints import (
+    AGENT,
+    AGENT_VERSION,
+    REPLAY,
+    REPLAY_VERSION,
+    make_agent,
+    read_agent_checkpoint,
+    read_tagged,
+    save_tagged,
+)
 from learned_systems.ivg import IVGConfig, IVGModel, losses
-from learned_systems.mpo import MPODuals, MPOModel
+from learned_systems.mpo import MPODuals
 from learned_systems.mpo import losses as mpo_losses
 from learned_systems.training import CsvLog, read_csv
 
-CHECKPOINT_FORMAT = "structdyn-ivg"
 TRANSFERRED = ("encoder.", "transition.", "decoder.")
 """The parts of a trained agent a new task starts from (thesis 4.5.7)."""
 
@@ -232,7 +241,7 @@ def actor_process(
     the actor."""
     torch.set_num_threads(1)
     env = make_env(spec.task, spec.config, spec.episode_steps)
-    model = make_model(spec.config)
+    model = make_agent(spec.config)
     acting = Acting(model, seed=spec.seed * 1000 + index)
     rng = np.random.default_rng([spec.seed, index, stream])
     count, errors = 0, 0
@@ -260,11 +269,6 @@ MAX_ACTOR_ERRORS = 10
 # ---------------------------------------------------------------------------- learning
 
 
-def make_model(config: IVGConfig) -> IVGModel | MPOModel:
-    """The agent's networks: IVG's model (IVG(N), SVG(0)) or MPO's (`IVGConfig.agent`)."""
-    return MPOModel(config) if config.agent == "mpo" else IVGModel(config)
-
-
 class Learner:
     """The online and target networks, an Adam optimiser per loss with the parameters it
     trains (IVG: "model", everything but the policy, and "policy"; MPO: "critic", the
@@ -273,8 +277,8 @@ class Learner:
 
     def __init__(self, config: IVGConfig, device="cpu"):
         self.config, self.device = config, torch.device(device)
-        self.model = make_model(config).to(self.device)
-        self.target = make_model(config).to(self.device)
+        self.model = make_agent(config).to(self.device)
+        self.target = make_agent(config).to(self.device)
         self.target.load_state_dict(self.model.state_dict())
         self.target.requires_grad_(False)
         policy = list(self.model.policy.parameters())
@@ -340,7 +344,7 @@ class Learner:
         """Starts from the encoder, transition and decoder of another run's checkpoint
         (thesis 4.5.7; an MPO agent has only the encoder); returns the names of the copied
         tensors."""
-        source = load_checkpoint(checkpoint_path)["learner"]["model"]
+        source = read_agent_checkpoint(checkpoint_path)["learner"]["model"]
         own = self.model.state_dict()
         copied = [k for k in source if k.startswith(TRANSFERRED) and k in own]
         for k in copied:
@@ -362,18 +366,15 @@ def save_checkpoint(
     replay: ReplayBuffer | None = None,
     random: dict | None = None,
 ) -> None:
-    """The checkpoint at `path` and, with `replay`, the replay beside it (`REPLAY_FILE`);
-    `random`: the run's random number generators' states, for an exact resume."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    saved = {"format": CHECKPOINT_FORMAT, "config": dc.asdict(spec.config), "task": spec.task}
-    saved.update(learner=learner.state(), counters=counters, random=random)
-    files = [(path, saved)]
+    """The agent checkpoint at `path` and, with `replay`, the replay beside it
+    (`REPLAY_FILE`); `random`: the run's random number generators' states, for an exact
+    resume. The replay is written first: a checkpoint never outruns it."""
     if replay is not None:
-        files.insert(0, (path.parent / REPLAY_FILE, {"updates": learner.updates, **replay.state()}))
-    for target, content in files:  # the replay first: a checkpoint never outruns it
-        temporary = target.with_suffix(".tmp")
-        torch.save(content, temporary)
-        temporary.replace(target)
+        state = {"updates": learner.updates, **replay.state()}
+        save_tagged(path.parent / REPLAY_FILE, REPLAY, REPLAY_VERSION, state)
+    saved = {"config": dc.asdict(spec.config), "task": spec.task, "learner": learner.state()}
+    saved.update(counters=counters, random=random)
+    save_tagged(path, AGENT, AGENT_VERSION, saved)
 
 
 REPLAY_FILE = "replay.pt"
@@ -386,29 +387,11 @@ def load_replay(replay: ReplayBuffer, path: Path, updates: int) -> bool:
     (replay left empty) when there is none or it belongs to another checkpoint."""
     if not path.is_file():
         return False
-    saved = torch.load(path, map_location="cpu", weights_only=False)
+    saved = read_tagged(path, REPLAY, REPLAY_VERSION, "IVG replay")
     if saved.get("updates") != updates:
         return False
     replay.load_state(saved)
     return True
-
-
-def load_checkpoint(path: str | Path) -> dict:
-    try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as error:  # torch raises many kinds for a bad file
-        raise ValueError(f"cannot read checkpoint {str(path)!r}: {error}") from error
-    if not isinstance(checkpoint, dict) or checkpoint.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{str(path)!r} is not a structdyn IVG checkpoint")
-    return checkpoint
-
-
-def load_agent(path: str | Path) -> tuple[IVGModel | MPOModel, dict]:
-    """(trained model in eval mode, checkpoint) from a run's checkpoint file."""
-    checkpoint = load_checkpoint(path)
-    model = make_model(IVGConfig(**checkpoint["config"]))
-    model.load_state_dict(checkpoint["learner"]["model"])
-    return model.eval(), checkpoint
 
 
 EPISODE_FIELDS = [
@@ -466,7 +449,7 @@ def train(
     counters = {"env_steps": 0, "episodes": 0, "wall_time": 0.0}
     config_path, random = run / "config.json", None
     if resume and checkpoint_path.exists():
-        checkpoint = load_checkpoint(checkpoint_path)
+        checkpoint = read_agent_checkpoint(checkpoint_path)
         if checkpoint["config"] != dc.asdict(spec.config) or checkpoint["task"] != spec.task:
             raise ValueError(
                 f"{run} was trained on {checkpoint['task']} with {checkpoint['config']}; "
@@ -586,7 +569,7 @@ def train(
             receive({**result, "actor": 0, "version": learner.updates})
     else:
         ctx = mp.get_context("spawn")
-        shared = make_model(spec.config)
+        shared = make_agent(spec.config)
         shared.load_state_dict(learner.model.state_dict())
         shared.share_memory()
         version, lock = ctx.Value("l", learner.updates), ctx.Lock()

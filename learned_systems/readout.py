@@ -20,19 +20,12 @@ import torch
 from tqdm import tqdm
 
 from diagrams.data_format import read_meta
+from learned_systems.checkpoints import READOUT, READOUT_VERSION, read_tagged, save_tagged
 from learned_systems.datasets import FlowPairs
 from learned_systems.networks import JointReadout
-from learned_systems.training import (
-    BatchStream,
-    preload_pairs,
-    read_csv,
-    read_tagged,
-    resolve_device,
-)
+from learned_systems.training import BatchStream, preload_pairs, read_csv, resolve_device
 
 KEYS = ("cloud", "joint_angles")
-READOUT_FORMAT = "structdyn.joint-readout"
-READOUT_VERSION = 1
 
 
 @dc.dataclass
@@ -87,18 +80,15 @@ class ReadoutProbe:
         return np.degrees(error.pow(2).mean(0).sqrt().numpy())
 
     def save(self, path: Path, config: ReadoutConfig) -> None:
-        torch.save(
-            {"format": READOUT_FORMAT, "format_version": READOUT_VERSION,
-             "model_state": self.model.state_dict(), "mean": self.mean, "std": self.std,
-             "config": dc.asdict(config), "joint_names": self.joint_names},
-            path,
-        )  # fmt: skip
+        saved = {"model_state": self.model.state_dict(), "mean": self.mean, "std": self.std}
+        saved.update(config=dc.asdict(config), joint_names=self.joint_names)
+        save_tagged(path, READOUT, READOUT_VERSION, saved)
 
 
 def load_readout(path: str | Path, device: str = "cpu") -> ReadoutProbe:
     """The probe saved by `train_joint_readout` (readout.pt); CheckpointError on a file of
     another kind or format version."""
-    saved = read_tagged(path, READOUT_FORMAT, READOUT_VERSION, "joint-readout probe", device)
+    saved = read_tagged(path, READOUT, READOUT_VERSION, "joint-readout probe", device)
     config = saved["config"]
     model = JointReadout(config["width"], config["fc_width"], len(saved["joint_names"]))
     model.load_state_dict(saved["model_state"])

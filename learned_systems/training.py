@@ -1,9 +1,10 @@
-"""Training of the flow models: configs, checkpoints (with resume), metrics and plots.
+"""Training of the flow models: configs, the loop (with exact resume), metrics and plots.
 
 A run folder holds `config.json`, `metrics.csv` (one row per logged step), `val.csv`,
 `checkpoints/last.pt` (model, optimizer, sharpening schedule, RNG state, configs, format
-version) and `loss.png`. Resuming continues bit-identically on the CPU: batches are drawn
-from per-epoch permutations seeded by (seed, epoch), and the torch RNG is restored.
+version: `checkpoints.save_flow_model`) and `loss.png`. Resuming continues
+bit-identically on the CPU: batches are drawn from per-epoch permutations seeded by
+(seed, epoch), and the torch RNG is restored.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from torch import nn
 from tqdm import tqdm
 
 from diagrams.data_format import read_meta
+from learned_systems.checkpoints import EXPORTABLE_FIELDS, load_flow_model, save_flow_model
 from learned_systems.datasets import FlowPairs
 from learned_systems.losses import FLOW_BALANCES, flow_errors, training_loss
 from learned_systems.networks import (
@@ -35,8 +37,6 @@ from learned_systems.networks import (
     mask_decoder,
 )
 
-CHECKPOINT_FORMAT = "structdyn.flow-model"
-CHECKPOINT_VERSION = 1
 TRAINED_PARTS = {"all": None, "mask_decoder": mask_decoder, "input_conv": input_conv}
 """`TrainConfig.trained`: the part of the model trained, everything else frozen."""
 TRAINING_KEYS = (
@@ -145,7 +145,7 @@ class TrainConfig:
     the masks' decoder, a fine-tune that adapts the masks (to a new `mask_stride`, say)
     and keeps the poses and their transition as they were; "input_conv", the encoder's
     first conv (`networks.input_conv`), a fine-tune that teaches a folded export
-    (`export_checkpoint(input_fold=...)`) the pixels its fold added and changes nothing
+    (`checkpoints.export_flow_model(input_fold=...)`) the pixels its fold added and changes nothing
     downstream of them."""
     consistency_weight: float = 10.0
     mask_supervision: float = 0.0
@@ -267,143 +267,6 @@ def warn_schedule_change(saved: dict, mcfg: ModelConfig, iteration: int) -> None
     )
 
 
-def save_checkpoint(
-    path: Path,
-    model,
-    optimizer,
-    iteration: int,
-    config: TrainConfig,
-    mcfg: ModelConfig,
-    data_generator: dict | None = None,
-):
-    """data_generator: the training data's generator configuration (its meta.json's
-    `generator`), kept so that users of the model know what it saw
-    (`visuomotor.data_joint_box`)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_suffix(".tmp")
-    torch.save(
-        {
-            "format": CHECKPOINT_FORMAT,
-            "format_version": CHECKPOINT_VERSION,
-            "model_name": config.model,
-            "model_config": dc.asdict(mcfg),
-            "train_config": dc.asdict(config),
-            "data_generator": data_generator,
-            "iteration": iteration,
-            "model_state": model.state_dict(),
-            "optimizer_state": optimizer.state_dict() if optimizer else None,
-            "torch_rng": torch.get_rng_state(),
-        },
-        temporary,
-    )
-    temporary.replace(path)
-
-
-class CheckpointError(ValueError):
-    """A checkpoint of another kind, model or format version."""
-
-
-def read_tagged(path: str | Path, kind: str, version: int, what: str, device="cpu") -> dict:
-    """The dict torch saved at `path` with "format" `kind` and "format_version" `version`;
-    CheckpointError (naming `what`) on an unreadable file, another format or version."""
-    try:
-        saved = torch.load(path, map_location=device, weights_only=False)
-    except Exception as error:  # torch raises many kinds for a bad file
-        raise CheckpointError(f"cannot read checkpoint {str(path)!r}: {error}") from error
-    if not isinstance(saved, dict) or saved.get("format") != kind:
-        raise CheckpointError(f"{str(path)!r} is not a structdyn {what}")
-    if saved.get("format_version") != version:
-        raise CheckpointError(
-            f"{str(path)!r} has format version {saved.get('format_version')}, "
-            f"this code reads {version}"
-        )
-    return saved
-
-
-def load_checkpoint(
-    path: str | Path, model_name: str | tuple[str, ...] | None = None, device="cpu"
-):
-    """(model in eval mode, checkpoint dict); CheckpointError on a wrong file, or on a
-    model other than `model_name` (one name, or a tuple of the names accepted)."""
-    checkpoint = read_tagged(
-        path, CHECKPOINT_FORMAT, CHECKPOINT_VERSION, "flow-model checkpoint", device
-    )
-    accepted = (model_name,) if isinstance(model_name, str) else model_name
-    if accepted is not None and checkpoint["model_name"] not in accepted:
-        raise CheckpointError(
-            f"{str(path)!r} holds a {checkpoint['model_name']}, not a {' or '.join(accepted)}"
-        )
-    model = make_model(checkpoint["model_name"], ModelConfig(**checkpoint["model_config"]))
-    model.load_state_dict(checkpoint["model_state"])
-    return model.to(device).eval(), checkpoint
-
-
-def export_checkpoint(
-    source: str | Path,
-    target: str | Path,
-    mask_stride: int | None = None,
-    input_fold: int | None = None,
-) -> Path:
-    """Writes `source` without its optimizer state: a deployable, smaller checkpoint that
-    loads as the original; a run resumed from it (a fine-tune) starts Adam afresh.
-    `mask_stride`: the model rebuilt with that `ModelConfig.mask_stride`, keeping every
-    weight it still has (a stride 2 drops the mask decoder's last stage; the 1x1 head
-    keeps its weights when the channels match, as for the cpu presets' width): the start
-    of a fine-tune at that stride. `input_fold` f (from an unfolded source): the model
-    rebuilt to take clouds at f times its training resolution, folded
-    (`ModelConfig.input_fold`), its first conv reading only the pixel of each f × f
-    block that subsampling by f keeps (`fold_first_conv`): it computes on such a cloud
-    exactly what the source computed on the cloud subsampled, the start of a fine-tune
-    at full resolution that teaches it the other pixels."""
-    model, checkpoint = load_checkpoint(source)
-    resolution = tuple(checkpoint["train_config"]["resolution"])
-    changes = {} if mask_stride is None else {"mask_stride": mask_stride}
-    if input_fold is not None:
-        if checkpoint["model_config"].get("input_fold", 1) != 1:
-            raise ValueError(f"{str(source)!r} is folded already; export an unfolded model")
-        changes["input_fold"] = input_fold
-        resolution = (resolution[0] * input_fold, resolution[1] * input_fold)
-    config = TrainConfig(**{**checkpoint["train_config"], "resolution": resolution, **changes})
-    mcfg = ModelConfig(**{**checkpoint["model_config"], **changes})
-    if changes:
-        weights = model.state_dict()
-        model = make_model(checkpoint["model_name"], mcfg)
-        wanted = model.state_dict()
-        kept = {}
-        for name, value in weights.items():
-            if name not in wanted:
-                continue
-            if wanted[name].shape == value.shape:
-                kept[name] = value
-            elif input_fold and name.endswith("encoder.stages.0.0.weight"):  # first conv
-                kept[name] = fold_first_conv(value, input_fold)
-        model.load_state_dict(kept, strict=False)
-    save_checkpoint(
-        Path(target),
-        model,
-        None,
-        checkpoint["iteration"],
-        config,
-        mcfg,
-        checkpoint.get("data_generator"),
-    )
-    return Path(target)
-
-
-def fold_first_conv(weight: torch.Tensor, fold: int) -> torch.Tensor:
-    """The weights (out, c·f², kh, kw) of a first conv on input folded by f
-    (`networks.ConvEncoder`) that compute from the pixel (0, 0) of each block, channel
-    c·f², what `weight` (out, c, kh, kw) computed from the input subsampled by f."""
-    out, channels = weight.shape[:2]
-    folded = weight.new_zeros(out, channels * fold * fold, *weight.shape[2:])
-    folded[:, :: fold * fold] = weight
-    return folded
-
-
-EXPORTABLE_FIELDS = ("input_fold", "mask_stride")
-"""Model fields `export_checkpoint` can change; the others a resume must keep."""
-
-
 def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) -> None:
     """ValueError, naming the option to pass, when the model config `saved` of the
     checkpoint a run resumes from has another input fold, mask stride, encoder kernel
@@ -422,7 +285,7 @@ def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) ->
         else:
             option = f"with {flag} {' '.join(map(str, had)) if isinstance(had, tuple) else had}"
         export = (
-            ", or export it at the new value first (training.export_checkpoint)"
+            ", or export it at the new value first (checkpoints.export_flow_model)"
             if field in EXPORTABLE_FIELDS
             else ""
         )
@@ -630,7 +493,7 @@ def train(
     device = resolve_device(config.device)
     checkpoint = None
     if resume and checkpoint_path.exists():  # checked before config.json is written
-        _, checkpoint = load_checkpoint(checkpoint_path, config.model, device)
+        _, checkpoint = load_flow_model(checkpoint_path, config.model, device)
         check_architecture(checkpoint_path, checkpoint["model_config"], mcfg)
         saved_trained = checkpoint["train_config"].get("trained", "all")
         if checkpoint["optimizer_state"] and saved_trained != config.trained:
@@ -759,9 +622,9 @@ def train(
                 )
                 if result["flow_mse_cm2"] < best_mse:
                     best_mse = result["flow_mse_cm2"]
-                    save_checkpoint(best_path, model, optimizer, done, config, mcfg, meta.generator)
+                    save_flow_model(best_path, model, optimizer, done, config, mcfg, meta.generator)
             if done % config.checkpoint_every == 0 or done == config.iterations:
-                save_checkpoint(
+                save_flow_model(
                     checkpoint_path, model, optimizer, done, config, mcfg, meta.generator
                 )
             bar.update(1)

@@ -52,6 +52,7 @@ from diagrams.scenarios import Scenario, load_scenario, with_model
 from diagrams.sensors import DepthNoise, OrganizedPointCloud, subsampled_camera
 from diagrams.station import make_station, moved_camera_pose
 from diagrams.tasks import JointGoalError
+from learned_systems.checkpoints import load_flow_model
 from learned_systems.servo import ServoConfig, linear_predictor, servo_command
 from learned_systems.systems import (
     KinematicPoseModel,
@@ -62,7 +63,6 @@ from learned_systems.systems import (
     PoseEstimate,
     PoseSpaceServo,
 )
-from learned_systems.training import load_checkpoint
 
 CONTROLLERS = ("gn", "bp", "obs", "oracle")
 SHIPPED_CHECKPOINT = MODELS_DIR / "checkpoints" / "se3posenet_cpu.pt"
@@ -437,7 +437,7 @@ class ServoLoop:
         model = loaded = None
         if controller != "oracle":
             expected = ("se3net",) if controller == "obs" else ("se3posenet", "se3posenet_ja")
-            model, loaded = load_checkpoint(checkpoint, expected, device)
+            model, loaded = load_flow_model(checkpoint, expected, device)
         base = load_scenario(scenario) if isinstance(scenario, str) else scenario
         if isinstance(scenario, str) and loaded is not None:
             base.visual_variant = data_visual_variant(loaded.get("data_generator"))

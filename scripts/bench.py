@@ -156,11 +156,11 @@ def inference_times(rounds: int, calls: int) -> dict[str, list[float]]:
     the systems' copy (`networks.for_inference`); the four take turns within each round."""
     import torch
 
+    from learned_systems.checkpoints import load_flow_model
     from learned_systems.networks import for_inference
-    from learned_systems.training import load_checkpoint
     from learned_systems.visuomotor import SHIPPED_CHECKPOINT
 
-    model, shipped = load_checkpoint(SHIPPED_CHECKPOINT, "se3posenet")
+    model, shipped = load_flow_model(SHIPPED_CHECKPOINT, "se3posenet")
     size = tuple(shipped["train_config"]["resolution"])
     fold = shipped["model_config"].get("input_fold", 1)
     se3net = untrained_network("se3net", "cpu", size, input_fold=fold)[0].eval()
@@ -220,8 +220,8 @@ def servo_rates(
 
     import torch
 
+    from learned_systems.checkpoints import load_flow_model, save_flow_model
     from learned_systems.servo import ServoConfig
-    from learned_systems.training import load_checkpoint, save_checkpoint
     from learned_systems.visuomotor import (
         SHIPPED_CHECKPOINT,
         ServoLoop,
@@ -229,14 +229,14 @@ def servo_rates(
         data_joint_box,
     )
 
-    shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
+    shipped = load_flow_model(SHIPPED_CHECKPOINT)[1]
     size = resolution or tuple(shipped["train_config"]["resolution"])
 
     def untrained(model: str, preset: str, **changes) -> Path:
         """A checkpoint of `untrained_network`'s weights."""
         network, config, network_config = untrained_network(model, preset, size, **changes)
         path = work / f"{model}_{preset}_{size[0]}x{size[1]}_untrained.pt"
-        save_checkpoint(path, network, None, 0, config, network_config)
+        save_flow_model(path, network, None, 0, config, network_config)
         return path
 
     if resolution is None:
@@ -356,10 +356,10 @@ def mppi_rates(repeats: int) -> dict[str, float]:
         ExactCartPole,
         SimulatorRollouts,
     )
+    from learned_systems.checkpoints import load_dynamics_net
     from learned_systems.dynamics_nets import (
         SHIPPED_DYNAMICS_NET,
         SHIPPED_RECURRENT_DYNAMICS_NET,
-        load_dynamics_net,
         make_transition,
         pose_space_rollout,
     )
@@ -581,10 +581,10 @@ def servo_section(args) -> None:
         f"{args.servo_steps} control steps of 1/30 s, "
         f"median (min-max) of {rounds} interleaved rounds"
     )
-    from learned_systems.training import load_checkpoint
+    from learned_systems.checkpoints import load_flow_model
     from learned_systems.visuomotor import SHIPPED_CHECKPOINT
 
-    shipped = load_checkpoint(SHIPPED_CHECKPOINT)[1]
+    shipped = load_flow_model(SHIPPED_CHECKPOINT)[1]
     h, w = shipped["train_config"]["resolution"]
     fold = shipped["model_config"].get("input_fold", 1)
     size = f"{h}x{w}" + (f", folded by {fold}" if fold > 1 else "")

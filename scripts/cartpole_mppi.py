@@ -56,11 +56,11 @@ from learned_systems.cartpole_control import (
     ground_truth_controller,
     learned_controller,
 )
+from learned_systems.checkpoints import load_dynamics_net
 from learned_systems.dynamics_nets import (
     SHIPPED_DYNAMICS_NET,
     SHIPPED_RECURRENT_DYNAMICS_NET,
     DynamicsNet,
-    load_dynamics_net,
 )
 
 MODELS = ("ground_truth", "exact", "linear", "recurrent")

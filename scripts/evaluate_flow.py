@@ -28,6 +28,7 @@ from diagrams.cli import (
     writable_file,
 )
 from diagrams.data_format import read_meta
+from learned_systems.checkpoints import CheckpointError, load_flow_model
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import (
     flow_table,
@@ -42,7 +43,6 @@ from learned_systems.evaluation import (
     pose_geometry,
     rollout_errors,
 )
-from learned_systems.training import CheckpointError, load_checkpoint
 
 
 def main(argv=None) -> int:
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     loaded = []
     try:
         for path in args.checkpoint:
-            loaded.append((path, *load_checkpoint(path)))
+            loaded.append((path, *load_flow_model(path)))
     except CheckpointError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -29,8 +29,8 @@ from diagrams.cli import (
     script_parser,
 )
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from learned_systems.checkpoints import load_agent
 from learned_systems.ivg_system import evaluate_agent
-from learned_systems.ivg_training import load_agent
 
 
 def parse_args(argv=None) -> argparse.Namespace:

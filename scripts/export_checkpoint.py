@@ -7,9 +7,9 @@ take clouds at `--input-fold` times its training resolution, or with another
 Dynamics-Net's checkpoint is written as `dynamics_nets.save_dynamics_net` writes it.
 
 Examples:
-  python scripts/export_checkpoint.py runs/se3posenet/checkpoints/best.pt \\
+  python scripts/export_flow_model.py runs/se3posenet/checkpoints/best.pt \\
       models/checkpoints/se3posenet_cpu.pt
-  python scripts/export_checkpoint.py models/checkpoints/se3posenet_120x160_cpu.pt \\
+  python scripts/export_flow_model.py models/checkpoints/se3posenet_120x160_cpu.pt \\
       runs/ft_fold2/checkpoints/last.pt --input-fold 2
 """
 
@@ -21,8 +21,13 @@ from pathlib import Path
 import torch
 
 from diagrams.cli import positive_int, script_parser
-from learned_systems.dynamics_nets import load_dynamics_net, save_dynamics_net
-from learned_systems.training import CheckpointError, export_checkpoint
+from learned_systems.checkpoints import (
+    DYNAMICS_NET,
+    CheckpointError,
+    export_flow_model,
+    load_dynamics_net,
+    save_dynamics_net,
+)
 
 
 def main(argv=None) -> int:
@@ -44,14 +49,14 @@ def main(argv=None) -> int:
         print(f"error: cannot read {args.source}: {error}", file=sys.stderr)
         return 2
     try:
-        if isinstance(payload, dict) and payload.get("kind") == "dynamics_net":
+        if isinstance(payload, dict) and payload.get("format") == DYNAMICS_NET:
             if args.input_fold or args.mask_stride:
                 parser.error("--input-fold and --mask-stride apply to flow models")
             args.target.parent.mkdir(parents=True, exist_ok=True)
             save_dynamics_net(args.target, load_dynamics_net(args.source), payload["iteration"])
         else:
             args.target.parent.mkdir(parents=True, exist_ok=True)
-            export_checkpoint(args.source, args.target, args.mask_stride, args.input_fold)
+            export_flow_model(args.source, args.target, args.mask_stride, args.input_fold)
     except (CheckpointError, ValueError, OSError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

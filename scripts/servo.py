@@ -41,13 +41,9 @@ from diagrams.cli import (
     writable_file,
 )
 from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from learned_systems.checkpoints import CheckpointError, load_flow_model
 from learned_systems.servo import SPACES, SPEED_RULES, ServoConfig
-from learned_systems.training import (
-    CheckpointError,
-    device_argument,
-    load_checkpoint,
-    resolve_device,
-)
+from learned_systems.training import device_argument, resolve_device
 from learned_systems.visuomotor import (
     CONTROLLERS,
     PERTURBATIONS,
@@ -359,7 +355,7 @@ def run(args: argparse.Namespace) -> int:
     trained = None
     if args.tasks is not None or args.sensitivity or args.encoder_bound:
         try:
-            _, trained = load_checkpoint(args.checkpoint)
+            _, trained = load_flow_model(args.checkpoint)
         except CheckpointError as error:
             print(f"error: {error}", file=sys.stderr)
             return 2

@@ -42,20 +42,19 @@ from diagrams.cli import (
     script_parser,
 )
 from diagrams.data_format import DatasetError
+from learned_systems.checkpoints import load_dynamics_net, save_dynamics_net
 from learned_systems.datasets import Sequences
 from learned_systems.dynamics_nets import (
     TRANSITIONS,
     DynamicsNet,
     DynamicsNetConfig,
     checked_window,
-    load_dynamics_net,
     mask_weights_by_label,
     multi_step_error,
     open_loop,
     pose_prediction_loss,
     pose_space_fit,
     random_windows,
-    save_dynamics_net,
 )
 from learned_systems.se3 import PARAMETER_SIZES
 from learned_systems.training import CsvLog

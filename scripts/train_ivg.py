@@ -38,8 +38,9 @@ from diagrams.cli import (
 )
 from diagrams.tabletop_env import FEATURES_PER_OBJECT
 from diagrams.tabletop_tasks import TASKS, get_task
+from learned_systems.checkpoints import read_agent_checkpoint
 from learned_systems.ivg import CONFIGS, make_config
-from learned_systems.ivg_training import TrainSpec, load_checkpoint, train
+from learned_systems.ivg_training import TrainSpec, train
 from learned_systems.training import device_argument
 
 AGENTS = {
@@ -118,7 +119,7 @@ def main(argv=None) -> int:
     if args.policy_horizon is not None:
         overrides["policy_horizon"] = args.policy_horizon
     if args.transfer:
-        load_checkpoint(args.transfer)  # a bad file fails before any process starts
+        read_agent_checkpoint(args.transfer)  # a bad file fails before any process starts
     spec = TrainSpec(
         task=args.task,
         config=make_config(args.config, **overrides),

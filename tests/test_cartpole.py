@@ -543,12 +543,9 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
     0.999-1.000 on data seeds 0-2), another the cosine of the pole angle and another its
     sine (|r| > 0.95; 0.992-0.999 and 0.996-0.998; an earlier model whose pole had no mask
     of its own: 0.3-0.6)."""
+    from learned_systems.checkpoints import load_dynamics_net
     from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import (
-        SHIPPED_DYNAMICS_NET,
-        load_dynamics_net,
-        pose_space_fit,
-    )
+    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET, pose_space_fit
 
     model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
     fit = pose_space_fit(model, Sequences(cartpole_data, "all"))
@@ -560,11 +557,11 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
 def test_shipped_recurrent_dynamics_net_is_the_linear_ones_encoder_with_a_gru():
     """The shipped Recurrent Dynamics-Net was trained on the Linear one's encoder held
     fixed (models/checkpoints/README.md), so it shares its pose space (Fig. 3.12 above)."""
+    from learned_systems.checkpoints import load_dynamics_net
     from learned_systems.dynamics_nets import (
         SHIPPED_DYNAMICS_NET,
         SHIPPED_RECURRENT_DYNAMICS_NET,
         RecurrentTransition,
-        load_dynamics_net,
     )
 
     linear = load_dynamics_net(SHIPPED_DYNAMICS_NET)
@@ -585,7 +582,8 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(rate_gain)
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
     from learned_systems.cartpole_control import PoseStateEstimator, encode_goal
-    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET, load_dynamics_net
+    from learned_systems.checkpoints import load_dynamics_net
+    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET
 
     class Recorder(LeafSystem):
         """What a controller updating every DT sees: the estimate and the true state."""
@@ -702,7 +700,7 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     import subprocess
     import sys
 
-    from learned_systems.dynamics_nets import load_dynamics_net
+    from learned_systems.checkpoints import load_dynamics_net
 
     script = [sys.executable, str(Path(__file__).parents[1] / "scripts" / "train_dynamics.py")]
     out = tmp_path / "run"
@@ -777,12 +775,8 @@ def test_dynamics_net_checkpoints_refuse_other_formats(tmp_path):
     the pose rate) and an unknown format are refused with the version named. A checkpoint
     from before `acceleration_scale` loads with eq. 3.11's c = 1, which it was trained
     with."""
-    from learned_systems.dynamics_nets import (
-        DynamicsNet,
-        DynamicsNetConfig,
-        load_dynamics_net,
-        save_dynamics_net,
-    )
+    from learned_systems.checkpoints import load_dynamics_net, save_dynamics_net
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
 
     for kind, version, loads in (
         ("linear", 2, True),

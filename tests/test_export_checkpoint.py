@@ -5,8 +5,8 @@ from pathlib import Path
 
 import torch
 
-from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET, load_dynamics_net
-from learned_systems.training import load_checkpoint
+from learned_systems.checkpoints import load_dynamics_net, load_flow_model
+from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET
 from learned_systems.visuomotor import SHIPPED_CHECKPOINT
 
 SCRIPT = Path(__file__).parents[1] / "scripts" / "export_checkpoint.py"
@@ -19,7 +19,7 @@ def test_both_kinds_export_to_the_same_weights_without_optimizer_state(tmp_path)
     flow, dynamics = tmp_path / "a" / "flow.pt", tmp_path / "dyn.pt"
     assert export.main([str(SHIPPED_CHECKPOINT), str(flow)]) == 0
     assert export.main([str(SHIPPED_DYNAMICS_NET), str(dynamics)]) == 0
-    (original, _), (exported, saved) = load_checkpoint(SHIPPED_CHECKPOINT), load_checkpoint(flow)
+    (original, _), (exported, saved) = load_flow_model(SHIPPED_CHECKPOINT), load_flow_model(flow)
     assert saved["optimizer_state"] is None
     for a, b in zip(original.state_dict().values(), exported.state_dict().values(), strict=True):
         torch.testing.assert_close(a, b)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 
+from learned_systems.checkpoints import load_agent, read_agent_checkpoint
 from learned_systems.ivg import (
     IVGModel,
     imagined_value,
@@ -28,8 +29,6 @@ from learned_systems.ivg_training import (
     Learner,
     ReplayBuffer,
     TrainSpec,
-    load_agent,
-    load_checkpoint,
     save_checkpoint,
     train,
 )
@@ -307,7 +306,7 @@ def short_spec(**overrides) -> TrainSpec:
 @pytest.mark.slow
 def test_a_resumed_run_continues(tmp_path):
     run = train(short_spec(), tmp_path / "run", progress=False)
-    first = load_checkpoint(run / "checkpoints" / "latest.pt")
+    first = read_agent_checkpoint(run / "checkpoints" / "latest.pt")
     assert first["counters"]["env_steps"] == 40 and first["counters"]["updates"] > 0
     with pytest.raises(FileExistsError):
         train(short_spec(), run, progress=False)
@@ -315,7 +314,7 @@ def test_a_resumed_run_continues(tmp_path):
         train(short_spec(env_steps=80, config=tiny_config(policy_horizon=0)), run, resume=True)
     train(short_spec(env_steps=80), run, resume=True, progress=False)
     assert (run / "config.json").exists() and (run / "config.resumed_at_40.json").exists()
-    second = load_checkpoint(run / "checkpoints" / "latest.pt")
+    second = read_agent_checkpoint(run / "checkpoints" / "latest.pt")
     assert second["counters"]["env_steps"] == 80
     assert second["counters"]["updates"] > first["counters"]["updates"]
     episodes = list(csv.DictReader(open(run / "episodes.csv")))
@@ -335,8 +334,8 @@ def test_a_run_stopped_and_resumed_ends_where_one_run_straight_through_does(tmp_
     stopped = train(spec, tmp_path / "stopped", progress=False)
     assert (stopped / "checkpoints" / "replay.pt").is_file()
     train(dc.replace(spec, env_steps=80), stopped, resume=True, progress=False)
-    a = load_checkpoint(straight / "checkpoints" / "latest.pt")
-    b = load_checkpoint(stopped / "checkpoints" / "latest.pt")
+    a = read_agent_checkpoint(straight / "checkpoints" / "latest.pt")
+    b = read_agent_checkpoint(stopped / "checkpoints" / "latest.pt")
     for key in ("env_steps", "episodes", "updates"):
         assert a["counters"][key] == b["counters"][key]
     assert a["counters"]["updates"] > 40  # it learned after the resume too
@@ -374,7 +373,7 @@ def test_transfer_copies_the_model_not_the_policy(tmp_path):
     assert not model.training
     with pytest.raises(ValueError, match="not a structdyn IVG checkpoint"):
         torch.save({"x": 1}, tmp_path / "bad.pt")
-        load_checkpoint(tmp_path / "bad.pt")
+        read_agent_checkpoint(tmp_path / "bad.pt")
 
 
 # ---------------------------------------------------------------------------- in the diagram

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).parents[1]
-PURE_TORCH = ["se3", "networks", "losses", "servo", "mppi", "ivg", "mpo"]
+PURE_TORCH = ["se3", "networks", "losses", "servo", "mppi", "ivg", "mpo", "checkpoints"]
 
 
 def imported_roots(path: Path) -> set[str]:

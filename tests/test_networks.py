@@ -12,6 +12,12 @@ import torch
 
 from diagrams.data_format import read_meta
 from diagrams.data_generation import DatasetConfig, generate_dataset
+from learned_systems.checkpoints import (
+    CheckpointError,
+    export_flow_model,
+    load_flow_model,
+    save_flow_model,
+)
 from learned_systems.datasets import FlowPairs
 from learned_systems.evaluation import (
     link_flow_ratios,
@@ -38,18 +44,7 @@ from learned_systems.networks import (
     max_pool_2x2,
 )
 from learned_systems.se3 import blend_transforms, compose, se3_from_params, transform_points
-from learned_systems.training import (
-    PRESETS,
-    CheckpointError,
-    CsvLog,
-    PreloadedPairs,
-    export_checkpoint,
-    load_checkpoint,
-    preload_pairs,
-    read_csv,
-    save_checkpoint,
-    train,
-)
+from learned_systems.training import PRESETS, CsvLog, PreloadedPairs, preload_pairs, read_csv, train
 
 SMALL = ModelConfig(
     num_masks=3, width=4, fc_width=32, control_dim=12, joint_dim=2, gamma_every=20, sigma_every=40
@@ -214,7 +209,7 @@ def test_mask_mean_centres_put_each_pose_on_its_masks_points():
 def test_the_shipped_pose_space_model_puts_its_poses_on_its_masks_points(tiny_data):
     from learned_systems.visuomotor import SHIPPED_POSE_SPACE_CHECKPOINT
 
-    model, checkpoint = load_checkpoint(SHIPPED_POSE_SPACE_CHECKPOINT, "se3posenet")
+    model, checkpoint = load_flow_model(SHIPPED_POSE_SPACE_CHECKPOINT, "se3posenet")
     assert checkpoint["model_config"]["mask_mean_centers"]
     cloud = FlowPairs(tiny_data, "all", resolution=(120, 160))[0]["cloud"][None]
     with torch.no_grad():
@@ -674,7 +669,7 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
         torch.load(straight / "checkpoints" / "last.pt", weights_only=False)["data_generator"]
         == generator
     )
-    exported = export_checkpoint(straight / "checkpoints" / "last.pt", tmp_path / "small.pt")
+    exported = export_flow_model(straight / "checkpoints" / "last.pt", tmp_path / "small.pt")
     assert torch.load(exported, weights_only=False)["data_generator"] == generator
     # a fine-tune: a run folder holding the exported checkpoint, resumed for 6 more steps
     tuned = tmp_path / "tuned"
@@ -727,16 +722,16 @@ def test_best_checkpoint_holds_the_lowest_validation_error_across_a_resume(
 def test_a_folded_export_computes_on_the_full_cloud_what_its_source_did_subsampled(
     name, tiny_data, tmp_path
 ):
-    """`export_checkpoint(input_fold=2)` of a 60x80 model: at 120x160 its first conv reads
+    """`export_flow_model(input_fold=2)` of a 60x80 model: at 120x160 its first conv reads
     the pixel of each 2x2 block that subsampling keeps, so its outputs are the source's on
     the subsampled cloud (masks in 2x2 blocks); a fine-tune at 120x160 then trains the
     weights of the other pixels, which start at zero."""
     run = tmp_path / "run"
     train(tiny_config(model=name, iterations=2), tiny_data, run, progress=False)
-    source, _ = load_checkpoint(run / "checkpoints" / "last.pt")
+    source, _ = load_flow_model(run / "checkpoints" / "last.pt")
     tuned = tmp_path / "tuned" / "checkpoints" / "last.pt"
-    folded, checkpoint = load_checkpoint(
-        export_checkpoint(run / "checkpoints" / "last.pt", tuned, input_fold=2)
+    folded, checkpoint = load_flow_model(
+        export_flow_model(run / "checkpoints" / "last.pt", tuned, input_fold=2)
     )
     assert tuple(checkpoint["train_config"]["resolution"]) == (120, 160)
     assert checkpoint["model_config"]["input_fold"] == 2
@@ -757,7 +752,7 @@ def test_a_folded_export_computes_on_the_full_cloud_what_its_source_did_subsampl
     torch.testing.assert_close(full["transforms"], small["transforms"], atol=1e-5, rtol=0)
     torch.testing.assert_close(full["flow"][..., ::2, ::2], small["flow"], atol=1e-5, rtol=0)
     with pytest.raises(ValueError, match="folded already"):
-        export_checkpoint(tuned, tmp_path / "twice.pt", input_fold=2)
+        export_flow_model(tuned, tmp_path / "twice.pt", input_fold=2)
     with pytest.raises(ValueError, match="resume it with --input-fold 2"):
         train(tiny_config(model=name, iterations=4, resolution=(120, 160)), tiny_data,
               tuned.parent.parent, resume=True, progress=False)  # fmt: skip
@@ -784,8 +779,8 @@ def test_a_fine_tune_of_the_input_conv_changes_that_conv_alone(name, tiny_data, 
     run = tmp_path / "run"
     train(tiny_config(model=name, iterations=2), tiny_data, run, progress=False)
     tuned = tmp_path / "tuned" / "checkpoints" / "last.pt"
-    folded, before = load_checkpoint(
-        export_checkpoint(run / "checkpoints" / "last.pt", tuned, input_fold=2)
+    folded, before = load_flow_model(
+        export_flow_model(run / "checkpoints" / "last.pt", tuned, input_fold=2)
     )
     conv = input_conv(folded)
     assert isinstance(conv, torch.nn.Conv2d) and conv.in_channels == 3 * 2 * 2
@@ -812,8 +807,8 @@ def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_tunes_its_
     train(tiny_config(model="se3posenet", iterations=2), tiny_data, run, progress=False)
     source = torch.load(run / "checkpoints" / "last.pt", weights_only=False)["model_state"]
     tuned = tmp_path / "tuned" / "checkpoints" / "last.pt"
-    export_checkpoint(run / "checkpoints" / "last.pt", tuned, mask_stride=2)
-    model, checkpoint = load_checkpoint(tuned)
+    export_flow_model(run / "checkpoints" / "last.pt", tuned, mask_stride=2)
+    model, checkpoint = load_flow_model(tuned)
     assert checkpoint["model_config"]["mask_stride"] == 2
     assert checkpoint["train_config"]["mask_stride"] == 2
     derived = model.state_dict()
@@ -984,7 +979,7 @@ def test_train_script_sets_the_resolution_width_local_deltas_and_mask_stride(tin
     assert done.returncode == 0, done.stderr
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["train"]["resolution"] == [120, 160] and config["model"]["width"] == 4
-    model, checkpoint = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.pt")
+    model, checkpoint = load_flow_model(tmp_path / "run" / "checkpoints" / "last.pt")
     assert tuple(checkpoint["train_config"]["resolution"]) == (120, 160)
     assert model.transition.config.local_deltas and config["model"]["local_deltas"]
     assert config["model"]["mask_stride"] == 2 and len(model.encoder.decoder.stages) == 4
@@ -995,19 +990,19 @@ def test_train_script_sets_the_resolution_width_local_deltas_and_mask_stride(tin
 def test_checkpoints_of_another_model_or_version_are_refused(tiny_data, tmp_path):
     model = make_model("flow", SMALL)
     path = tmp_path / "flow.pt"
-    save_checkpoint(path, model, None, 3, tiny_config(model="flow"), SMALL)
-    loaded, checkpoint = load_checkpoint(path, "flow")
+    save_flow_model(path, model, None, 3, tiny_config(model="flow"), SMALL)
+    loaded, checkpoint = load_flow_model(path, "flow")
     assert checkpoint["iteration"] == 3 and not loaded.training
     with pytest.raises(CheckpointError, match="holds a flow, not a se3net"):
-        load_checkpoint(path, "se3net")
+        load_flow_model(path, "se3net")
     data = torch.load(path, weights_only=False)
     data["format_version"] = 0
     torch.save(data, path)
     with pytest.raises(CheckpointError, match="format version 0"):
-        load_checkpoint(path)
+        load_flow_model(path)
     path.write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="cannot read"):
-        load_checkpoint(path)
+        load_flow_model(path)
 
 
 class LabelMasks(torch.nn.Module):
@@ -1108,7 +1103,7 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     (run / "result.json").write_text(json.dumps({"train_seconds": 1.0}))
     still = tmp_path / "still"
     train(tiny_config(model="nomotion", iterations=1), tiny_data, still, progress=False)
-    copy = export_checkpoint(run / "checkpoints" / "last.pt", tmp_path / "copy.pt")
+    copy = export_flow_model(run / "checkpoints" / "last.pt", tmp_path / "copy.pt")
     script = Path(__file__).resolve().parent.parent / "scripts" / "evaluate_flow.py"
     out = tmp_path / "eval"
     result = subprocess.run(
@@ -1249,9 +1244,10 @@ def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data
     assert all(np.isfinite(v) for v in result["rmse_deg"].values())
     assert "right_w0" in done.stdout and "run folder" in done.stdout
     # readout.pt loads back into the probe that gave result.json's figures
+    from learned_systems.checkpoints import CheckpointError
     from learned_systems.datasets import FlowPairs
     from learned_systems.readout import KEYS, load_readout
-    from learned_systems.training import CheckpointError, preload_pairs
+    from learned_systems.training import preload_pairs
 
     probe = load_readout(run / "readout.pt")
     assert probe.joint_names == joints

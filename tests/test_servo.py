@@ -18,6 +18,7 @@ from torch import nn
 
 from diagrams.mcap_reader import LogReader
 from diagrams.station import moved_camera_pose
+from learned_systems.checkpoints import load_flow_model, save_flow_model
 from learned_systems.networks import ModelConfig, PoseTransition, make_model
 from learned_systems.se3 import blend_transforms, compose, se3_from_params
 from learned_systems.servo import (
@@ -45,7 +46,7 @@ from learned_systems.systems import (
     PoseSpaceServo,
     PoseTransitionSystem,
 )
-from learned_systems.training import TrainConfig, load_checkpoint, save_checkpoint
+from learned_systems.training import TrainConfig
 from learned_systems.visuomotor import (
     CAMERA,
     PERTURBATIONS,
@@ -670,7 +671,7 @@ def test_shipped_se3posenet_brings_the_demo_task_home_in_the_centroid_space(chec
     the shipped checkpoint (240×320, folded by 2) and the two others, each with the camera
     rendering at its input size, from the depth image alone, end every joint within the
     benchmark's 2.5° without diverging."""
-    data = load_checkpoint(checkpoint)[1].get("data_generator")
+    data = load_flow_model(checkpoint)[1].get("data_generator")
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(data))
     config = ServoConfig(space="centroids", speed="step", controlled_joints=6)
     result = ServoLoop("gn", checkpoint, config=config).run(task, steps=200)
@@ -683,7 +684,7 @@ def test_shipped_pose_space_se3posenet_brings_the_demo_task_home_by_algorithm_2(
     """`make demo`: the shipped pose-space model (120×160, poses on their masks' mean
     points), Gauss-Newton on its own poses (the thesis's Algorithm 2) commanding its own
     step, ends every joint of the demo task within 2.5° without diverging."""
-    data = load_checkpoint(SHIPPED_POSE_SPACE_CHECKPOINT)[1].get("data_generator")
+    data = load_flow_model(SHIPPED_POSE_SPACE_CHECKPOINT)[1].get("data_generator")
     (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(data))
     config = ServoConfig(space="poses", speed="step", controlled_joints=6)
     result = ServoLoop("gn", SHIPPED_POSE_SPACE_CHECKPOINT, config=config).run(task, steps=200)
@@ -719,7 +720,7 @@ def tiny_checkpoint(path, model: str, moving: bool = False, mask_stride: int = 1
         network = make_model(model, mcfg)
         if moving and model == "se3posenet":
             nn.init.normal_(network.transition.delta.out.weight, std=0.1)
-    save_checkpoint(path, network, None, 0, config, mcfg)
+    save_flow_model(path, network, None, 0, config, mcfg)
     return path
 
 
@@ -830,7 +831,7 @@ def test_the_loop_renders_the_world_its_model_was_trained_on(tmp_path):
     network = make_model("se3posenet", ModelConfig(width=4, fc_width=16))
     config = TrainConfig(model="se3posenet", resolution=(60, 80), width=4, fc_width=16)
     path = tmp_path / "meshes.pt"
-    save_checkpoint(path, network, None, 0, config, network.config, {"visual_variant": "realistic"})
+    save_flow_model(path, network, None, 0, config, network.config, {"visual_variant": "realistic"})
     meshes = ServoLoop("gn", path)
     plain = ServoLoop("gn", tiny_checkpoint(tmp_path / "plain.pt", "se3posenet"))
     assert meshes.scenario.visual_variant == "realistic"
@@ -852,7 +853,7 @@ def seeing_checkpoint(path):
     for head in (network.encoder.poses.out, network.transition.delta.out):
         nn.init.normal_(head.weight, std=0.5)
     config = TrainConfig(model="se3posenet", resolution=(60, 80), width=4, fc_width=16)
-    save_checkpoint(path, network, None, 0, config, network.config)
+    save_flow_model(path, network, None, 0, config, network.config)
     return path
 
 

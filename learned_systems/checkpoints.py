@@ -195,11 +195,14 @@ def fold_first_conv(weight: torch.Tensor, fold: int) -> torch.Tensor:
 # ---- Dynamics-Nets ----
 
 
-def save_dynamics_net(path, model: DynamicsNet, iteration: int, optimizer=None) -> Path:
+def save_dynamics_net(
+    path, model: DynamicsNet, iteration: int, optimizer=None, extra: dict | None = None
+) -> Path:
     """A Dynamics-Net's checkpoint: its config and weights, the iteration and, to resume
-    its training, the optimizer's state."""
+    its training, the optimizer's state and the trainer's `extra` (its sampler and RNG
+    states, `dynamics_training`)."""
     payload = {"config": dc.asdict(model.config), "model": model.state_dict()}
-    payload["iteration"] = iteration
+    payload.update(iteration=iteration, **(extra or {}))
     if optimizer is not None:
         payload["optimizer"] = optimizer.state_dict()
     return save_tagged(path, DYNAMICS_NET, DYNAMICS_NET_VERSION, payload)

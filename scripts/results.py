@@ -4,8 +4,9 @@
 A manifest (`docs/results/NAME.yaml`) lists the rows of one experiment family: for each
 row, what it changes, the commands that made it, and the run folders those commands
 wrote. Its `table` names the kind of rows (`TABLES`): "pose_space" (the default: a
-training run and a servo run per row) or "tabletop" (an agent's training run per row,
-`scripts/train_ivg.py`, whose learning curves are also drawn beside the document). This
+training run and a servo run per row), "tabletop" (an agent's training run per row,
+`scripts/train_ivg.py`, whose learning curves are also drawn beside the document) or
+"flow" (a model's flow error in an `evaluate_flow.py --json` report per row). This
 script reads each run folder's result files and writes the table beside the manifest
 (`docs/results/NAME.md`), so that rerunning the commands and then this script
 regenerates the document. Rows whose run folders are missing are listed as not run.
@@ -197,9 +198,49 @@ TABLETOP_HEADER = [
 ]
 
 
+def flow_row(row: dict, root: Path) -> list[str] | None:
+    """One model of an `evaluate_flow.py --json` report (its key `model`, "name" or
+    "name@run"), beside the thesis's numbers for that model on the report's data set
+    `kind` (default "baxter"), or None when the report or the model is missing."""
+    from learned_systems.evaluation import THESIS, model_name
+
+    report = _json(root / row["report"])
+    if report is None or row["model"] not in report.get("flow", {}):
+        return None
+    found, name = report["flow"][row["model"]], model_name(row["model"])
+    thesis = dict(THESIS.get(row.get("kind", "baxter"), []))
+
+    def cell(label_start: str) -> str:
+        values = next((v for k, v in thesis.items() if k.startswith(label_start)), {})
+        return str(values.get(name, "–"))
+
+    timing = report.get("timing", {}).get(row["model"])
+    return [
+        row["name"],
+        row["change"],
+        f"{found['flow_mse_cm2']:.3f}",
+        f"{found['flow_rmse_cm']:.3f}",
+        cell("thesis Table 2.1"),
+        cell("thesis Table 3.1"),
+        "–" if timing is None else f"{timing['train_seconds'] / 60:.0f}",
+    ]
+
+
+FLOW_HEADER = [
+    "model",
+    "setting",
+    "flow MSE (cm², ours)",
+    "flow RMSE (cm, ours)",
+    "thesis Table 2.1 MSE",
+    "thesis Table 3.1 RMSE (simulated)",
+    "training (min)",
+]
+
+
 TABLES = {
     "pose_space": (pose_space_row, POSE_SPACE_HEADER, ("train_run", "servo_run")),
     "tabletop": (tabletop_row, TABLETOP_HEADER, ("run",)),
+    "flow": (flow_row, FLOW_HEADER, ("report", "model")),
 }
 """Each table kind: (row function, header, the run keys a row must have)."""
 

@@ -1,6 +1,7 @@
 """The cart-pole station and MPPI: physics against hand-derived values, MPPI on a double
 integrator, and the ground-truth MPPI balancing the real plant."""
 
+import csv
 import dataclasses as dc
 import json
 from pathlib import Path
@@ -689,6 +690,36 @@ def test_cartpole_script_runs_ground_truth_and_exact_and_refuses_bad_input(tmp_p
         assert (tmp_path / name).exists(), name
     # the initial state and one message per control step
     assert LogReader(tmp_path / "ground_truth_0.mcap").topics()["/cartpole/state"][1] == 11
+
+
+def test_a_stopped_dynamics_run_resumes_exactly(cartpole_data, tmp_path):
+    """Stopped after 3 iterations (mid-epoch: 2 sequences a batch) and resumed to 7, a run
+    ends with the weights and losses of one that ran 7 straight: the sampler, the
+    optimizer and the RNG continue where they were."""
+    from learned_systems.checkpoints import load_dynamics_net
+    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics_training import DynamicsTrainConfig, train_dynamics
+
+    def run(out, iterations, resume=False):
+        torch.manual_seed(0)  # as the script does before it builds the model
+        model = DynamicsNet(DynamicsNetConfig(width=4, fc_width=16, hidden=8, warmup_iterations=2))
+        config = DynamicsTrainConfig(iterations=iterations, batch_size=2, val_every=3)
+        return train_dynamics(model, cartpole_data, out, config, resume=resume)
+
+    run(tmp_path / "straight", 7)
+    run(tmp_path / "stopped", 3)
+    with pytest.raises(FileExistsError, match="already holds a run"):
+        run(tmp_path / "stopped", 7)
+    run(tmp_path / "stopped", 7, resume=True)
+    straight, stopped = (load_dynamics_net(tmp_path / r / "checkpoints" / "last.pt") for r in
+                         ("straight", "stopped"))  # fmt: skip
+    for name, value in straight.state_dict().items():
+        assert torch.equal(value, stopped.state_dict()[name]), name
+    rows = [
+        list(csv.DictReader(open(tmp_path / r / "metrics.csv"))) for r in ("straight", "stopped")
+    ]
+    assert [r["iteration"] for r in rows[1]] == [str(i) for i in range(1, 8)]
+    assert [r["loss"] for r in rows[0]] == [r["loss"] for r in rows[1]]
 
 
 @pytest.mark.slow

@@ -143,3 +143,24 @@ def test_a_tabletop_document_tabulates_each_agents_run_and_draws_their_curves(tm
     assert cells[2:] == ["12,000", "11,975", "60", "35.5", "300.0 ± 10.0", "1/2"]
     assert "Not run yet (no run folder): IVG(5)." in text
     assert "![learning curves](m.png)" in text and (tmp_path / "m.png").stat().st_size > 0
+
+
+def test_a_flow_document_puts_each_model_beside_the_thesis(tmp_path):
+    report = {
+        "flow": {"se3net_ja": {"flow_mse_cm2": 0.5, "flow_rmse_cm": 0.7}},
+        "timing": {"se3net_ja": {"train_seconds": 600.0}},
+    }
+    (tmp_path / "eval.json").write_text(json.dumps(report))
+    rows = [
+        {"name": "SE3-Nets +JA", "change": "c", "commands": ["x"], "report": "eval.json"},
+        {"name": "Flow", "change": "c", "commands": ["y"], "report": "eval.json"},
+    ]
+    rows[0]["model"], rows[1]["model"] = "se3net_ja", "flow"
+    manifest = {"title": "T", "table": "flow", "rows": rows}
+    text = results.render(manifest, tmp_path)
+    line = next(line for line in text.splitlines() if line.startswith("| SE3-Nets +JA |"))
+    # ours, the thesis's Table 3.1 (0.012) and the minutes; Table 2.1 has no +JA row, and
+    # a column no row fills is left out
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[2:] == ["0.500", "0.700", "0.012", "10"] and "Table 2.1" not in text
+    assert "Not run yet (no run folder): Flow." in text  # the report lacks that model

@@ -218,12 +218,15 @@ def train_dynamics(
         optimizer.load_state_dict(saved["optimizer"])
         start, wall_before = saved["iteration"], saved["wall_s"]
         stream.load_state(saved["sampler"])
-        earlier = [r for r in read_csv(out / "metrics.csv") if int(r["iteration"]) <= start]
-        rows = [_metric_row(r) for r in earlier]
         torch.set_rng_state(saved["torch_rng"])  # last: loading data draws from it
-    metrics = CsvLog(out / "metrics.csv", METRIC_FIELDS, restart=True)
-    for row in earlier if saved is not None else []:  # a crash's later rows are dropped
-        metrics.write(row)
+    metrics = CsvLog(
+        out / "metrics.csv",
+        METRIC_FIELDS,
+        restart=saved is None,
+        keep=lambda row: int(row["iteration"]) <= start,  # a crash's later rows are dropped
+    )
+    if saved is not None:
+        rows = [_metric_row(r) for r in read_csv(out / "metrics.csv")]
     clock = time.perf_counter()
     bar = tqdm(
         range(start, config.iterations),

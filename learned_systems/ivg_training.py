@@ -470,8 +470,12 @@ def train(
             default=str,
         )
     )
-    episodes_log = CsvLog(run / "episodes.csv", EPISODE_FIELDS)
-    metrics_log = CsvLog(run / "metrics.csv", METRIC_FIELDS)
+
+    def logged_before(row: dict) -> bool:  # a crash's rows past the checkpoint are dropped
+        return int(row["env_steps"]) <= counters["env_steps"]
+
+    episodes_log = CsvLog(run / "episodes.csv", EPISODE_FIELDS, keep=logged_before)
+    metrics_log = CsvLog(run / "metrics.csv", METRIC_FIELDS, keep=logged_before)
     start = time.monotonic() - counters["wall_time"]
     bar = tqdm(
         total=spec.env_steps,

@@ -82,16 +82,19 @@ class CsvLog:
     `fields` (a run resumed by a newer version) is first rewritten under `fields` followed
     by the columns only it has, its rows' values kept, so every row matches the header (a
     row longer than the old header, appended by a version that logged more columns without
-    rewriting it, has its extra values put under the new columns, in order)."""
+    rewriting it, has its extra values put under the new columns, in order). `keep`: the
+    file is rewritten with only the rows it accepts (a resumed run drops those written
+    after the checkpoint it resumes from)."""
 
-    def __init__(self, path: Path, fields: list[str], restart: bool = False):
+    def __init__(self, path: Path, fields: list[str], restart: bool = False, keep=None):
         fields, rows, append = list(fields), [], False
         if path.exists() and not restart:
             with open(path, newline="") as f:
                 reader = csv.DictReader(f)
                 old = reader.fieldnames or []
-                append = old == fields
+                append = old == fields and keep is None
                 rows = [] if append else list(reader)  # read only to be rewritten
+            rows = [row for row in rows if keep is None or keep(row)]
             added = [name for name in fields if name not in old]
             for row in rows:
                 row.update(zip(added, row.pop(None, None) or [], strict=False))
@@ -101,6 +104,7 @@ class CsvLog:
         if not append:  # a new file, or one rewritten under the new header
             self.writer.writeheader()
             self.writer.writerows(rows)
+            self.file.flush()
 
     def write(self, row: dict) -> None:
         self.writer.writerow(row)
@@ -556,9 +560,13 @@ def train(
     stream = BatchStream(size, config.batch_size, config.seed)
     if rng_state is not None:  # restored last: loading data draws from the torch RNG
         torch.set_rng_state(rng_state.cpu())
-    metrics = CsvLog(out / "metrics.csv", METRIC_COLUMNS, restart=start == 0)
+
+    def logged_before(row: dict) -> bool:
+        return int(row["iteration"]) <= start
+
+    metrics = CsvLog(out / "metrics.csv", METRIC_COLUMNS, restart=start == 0, keep=logged_before)
     val_file = out / "val.csv"  # a resumed run that lost its val.csv starts a new one
-    validation = CsvLog(val_file, VALIDATION_COLUMNS, restart=start == 0)
+    validation = CsvLog(val_file, VALIDATION_COLUMNS, restart=start == 0, keep=logged_before)
     best_path = checkpoint_path.with_name("best.pt")
     best_mse = lowest_validation_error(val_file) if best_path.exists() else math.inf
     sharpener = getattr(model, "sharpener", None)

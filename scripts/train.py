@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+import torch
+
 from diagrams.cli import (
     nonnegative_float,
     nonnegative_int,
@@ -172,8 +174,16 @@ def main(argv=None) -> int:
         default="auto",
         help="auto (CUDA if available), cpu or cuda",
     )
+    parser.add_argument(
+        "--threads",
+        type=positive_int,
+        help="torch CPU threads (default: torch's; give 1 to each of several runs sharing "
+        "the cores, as two threads each spin-wait for one another)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
     if args.resume and not (args.out / "checkpoints" / "last.pt").is_file():
         parser.error(f"--resume: {args.out} holds no checkpoints/last.pt to resume")
     changes = {

@@ -51,6 +51,7 @@ TRAIN = [
     ),
     (["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--width", "-4"], "--width"),
     (["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--device", "cuda"], "--device"),
+    (["--model", "se3posenet", "--data", "DATA", "--out", "RUN", "--threads", "0"], "--threads"),
 ]
 GENERATE = [
     (["--frames", "10", "--camera-fraction", "2", "--out", "RUN"], "--camera-fraction: must be"),
@@ -96,6 +97,7 @@ TRAIN_DYNAMICS = [
     (["--data", "DATA", "--out", "RUN", "--mask-supervision", "nan"], "--mask-supervision: "),
     (["--data", "DATA", "--out", "RUN", "--encoder-from", "missing.pt"], "--encoder-from: no such"),
     (["--data", "DATA", "--out", "README_FILE"], "--out: "),
+    (["--data", "DATA", "--out", "RUN", "--resume"], "--resume: "),
 ]
 PROBE_JOINT_READOUT = [
     (["--data", "DATA", "--out", "RUN", "--iterations", "0"], "--iterations: must be 1 or more"),

@@ -623,6 +623,13 @@ def test_a_csv_log_resumed_under_new_columns_keeps_every_value_under_its_header(
     log.write({"iteration": 4, "loss": 0.2})
     log.close()
     assert list(csv.reader(path.read_text().splitlines())) == [["iteration", "loss"], ["4", "0.2"]]
+    log = CsvLog(path, ["iteration", "loss"])
+    log.write({"iteration": 8, "loss": 0.1})  # logged, then the run crashed before a checkpoint
+    log.close()
+    log = CsvLog(path, ["iteration", "loss"], keep=lambda row: int(row["iteration"]) <= 4)
+    log.write({"iteration": 8, "loss": 0.15})  # resumed from the checkpoint at 4
+    log.close()
+    assert path.read_text().splitlines() == ["iteration,loss", "4,0.2", "8,0.15"]
 
 
 @pytest.mark.slow

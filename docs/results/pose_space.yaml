@@ -43,7 +43,9 @@ notes: |
     depth noise 10/11, camera 10 cm forward 7/11, turned 10° left 4/11 and right 1/11, a
     distractor 3/11, an occluding block 0/11. The model was trained on the plain scene;
     the centroid-space model, trained with clutter and moved cameras, keeps 11/11 beside
-    a distractor ([visuomotor.md](visuomotor.md)).
+    a distractor ([visuomotor.md](visuomotor.md)). The same pose-space recipe trained on
+    that clutter and moved-camera set (row "clutter data") does not servo at all: 0/11,
+    every task diverging (its validation flow error 2.66 cm² at best, 4.98 at the end).
   - **Backprop** fails in pose space whatever its speed (0/11 with the decay starting at
     0.25, 0.05 or 0.01 of the initial residual; the wrist ends 21° and 19° off of 25°),
     and it fails on the encoder's poses themselves: servoed kinematically on the
@@ -53,9 +55,14 @@ notes: |
     0.07 and 0.10 of s0 (weights 0.005 and 0.01), where the true link poses move by 0.62
     and 0.51 of s0. Gauss-Newton's (JᵀJ + λI)⁻¹ gives every joint its share.
   - The wrist's share of the pose space is what remains short of the quarter of s0 aimed
-    at (w0/s0 0.07, w1/s0 0.10 on the shipped model). The deltas hold 5-9% of a w0 or w1
-    turn at 60×80 and at 120×160 alike (`evaluate_flow.py --pose-geometry`): the wrist's
-    motion is fitted as a translation of its centroid, its rotation not learned. The
+    at (w0/s0 0.07, w1/s0 0.10 on the shipped model), and resolution does not move it:
+    w0/s0 0.07, 0.07 and 0.06, w1/s0 0.09, 0.10 and 0.10 at 60×80, 120×160 and 240×320
+    (the 120×160 model folded to take the thesis's 240×320 and fine-tuned there on 3000
+    pairs, row "240×320": it servoes 5/11, 5/11 and 6/11 with the step rule, fewer than at
+    120×160). The deltas hold a median 7% and 6% of a w0 and a w1 turn at 120×160, 8% and
+    12% at 240×320 (`evaluate_flow.py --pose-geometry`; a shoulder turn: 39-57%): the
+    wrist's motion is fitted as a translation of its centroid, its rotation barely
+    learned. The
     camera sees little of it: over the data's single-joint pairs a radian of w0 or w1
     moves the visible points (Σ‖flow‖) by 0.047 and 0.042 of what a radian of s0 does, at
     both resolutions; a rotation of the hand about its own centroid moves its points by
@@ -506,3 +513,43 @@ rows:
     train_run: runs/ablation/r20_mask_mean_exact_120x160
     servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_bp_decay01
     group: The speed rule on the shipped model (seed 0)
+  - name: poses exactly on their masks' mean points, 240×320
+    change: 'the 120×160 model folded by 2 to take 240×320 clouds (its first conv reading the pixel of each 2×2 block that subsampling keeps), then fine-tuned at 240×320 on 3000 training pairs to 6750 iterations (lr 3e-4): the thesis''s resolution (one change against the 120×160 row)'
+    commands:
+    - python scripts/export_checkpoint.py runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt runs/ablation/r21_mask_mean_exact_240x320_fold2/checkpoints/last.pt --input-fold 2
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --mask-mean-centers --no-center-offsets --resolution 240 320 --input-fold 2 --iterations 6750 --schedule-iterations 6750 --anneal-iterations 450 --learning-rate 3e-4 --train-pairs 3000 --resume --out runs/ablation/r21_mask_mean_exact_240x320_fold2
+    - python scripts/servo.py --checkpoint runs/ablation/r21_mask_mean_exact_240x320_fold2/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses
+    - python scripts/evaluate_flow.py --checkpoint runs/ablation/r21_mask_mean_exact_240x320_fold2/checkpoints/best.pt --data data/baxter_r08_s30 --split val --pairs 64 --pose-geometry --json runs/ablation/r21_mask_mean_exact_240x320_fold2/geometry.json
+    train_run: runs/ablation/r21_mask_mean_exact_240x320_fold2
+    servo_run: runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses
+    geometry: runs/ablation/r21_mask_mean_exact_240x320_fold2/geometry.json
+  - name: poses exactly on their masks' mean points, 240×320, step rule, seed 0
+    change: the 240×320 fine-tune, tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r21_mask_mean_exact_240x320_fold2/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses_step
+    train_run: runs/ablation/r21_mask_mean_exact_240x320_fold2
+    servo_run: runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 240×320, step rule, seed 1
+    change: the 240×320 fine-tune, tasks of seed 1
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r21_mask_mean_exact_240x320_fold2/checkpoints/best.pt --tasks 11 --seed 1 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses_step_seed1
+    train_run: runs/ablation/r21_mask_mean_exact_240x320_fold2
+    servo_run: runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses_step_seed1
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 240×320, step rule, seed 2
+    change: the 240×320 fine-tune, tasks of seed 2
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r21_mask_mean_exact_240x320_fold2/checkpoints/best.pt --tasks 11 --seed 2 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses_step_seed2
+    train_run: runs/ablation/r21_mask_mean_exact_240x320_fold2
+    servo_run: runs/ablation/r21_mask_mean_exact_240x320_fold2/servo_poses_step_seed2
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, clutter data, step rule, seed 0
+    change: 'the 120×160 recipe on the clutter and moved-camera data set (3 static objects, half the sequences from a camera moved by up to 5 cm and 5°: the shipped centroid model''s data), tasks of seed 0'
+    commands:
+    - python scripts/generate_data.py --scenario baxter --frames 20000 --joint-range 0.8 --sequence-frames 30 --seed 0 --workers 2 --clutter 3 --camera-shift 0.05 --camera-turn 5 --camera-fraction 0.5 --out data/baxter_r08_s30_c3_cam5_half
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30_c3_cam5_half --config cpu_servo --mask-mean-centers --no-center-offsets --resolution 120 160 --out runs/ablation/r22_mask_mean_exact_120x160_clutter
+    - python scripts/servo.py --checkpoint runs/ablation/r22_mask_mean_exact_120x160_clutter/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --sensitivity --out runs/ablation/r22_mask_mean_exact_120x160_clutter/servo_poses_step
+    train_run: runs/ablation/r22_mask_mean_exact_120x160_clutter
+    servo_run: runs/ablation/r22_mask_mean_exact_120x160_clutter/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above

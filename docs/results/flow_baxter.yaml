@@ -18,11 +18,14 @@ notes: |
     RMSE), but not the Flow baseline here (1.018 → 1.252), where the thesis has them help
     it too (0.037 → 0.021). One seed each: the Flow +JA gap is not yet a claim.
   - At this budget the SE3-Net (1.299) is above the Flow baseline (1.018), the thesis's
-    ordering inverted. The same command on the same test split (No-Motion 6.266 then and
-    now, so the same data) gave the SE3-Net 0.736 and Flow 1.183 in
-    [flow.md](flow.md)'s table of 2026-12-16: today's code trains a worse SE3-Net from
-    the same recipe. Which change since then did it (or whether it is the seed) is not
-    yet found.
+    ordering inverted, where [flow.md](flow.md)'s run of 2026-12-16 gave the SE3-Net
+    0.736 on the same test split (No-Motion 6.266 then and now). It is not the code: the
+    code of that day (commit 28fb5bf) trains the bit-identical SE3-Net on this data
+    (validation flow 1.97585 cm² at 3000 iterations in both). The SE3-Net's training is
+    unstable at this budget: its validation error jumps between checkpoints (1.22 at 2500
+    iterations, 1.98 at 3000), and on the test split seed 0's best.pt (the lowest
+    validation error) gives 0.933, seed 1's last.pt 5.715 and its best.pt 1.393. One
+    seed's ordering says nothing; Table 2.1 needs several seeds.
 rows:
   - name: SE3-Nets
     change: "the cpu preset"

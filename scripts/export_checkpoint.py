@@ -3,13 +3,13 @@
 
 A flow model's checkpoint (SE3-Net, SE3-Pose-Net, flow baseline) can also be rebuilt to
 take clouds at `--input-fold` times its training resolution, or with another
-`--mask-stride`: the start of a fine-tune (`training.export_checkpoint`). A cart-pole
-Dynamics-Net's checkpoint is written as `dynamics_nets.save_dynamics_net` writes it.
+`--mask-stride`: the start of a fine-tune (`checkpoints.export_flow_model`). A cart-pole
+Dynamics-Net's checkpoint is written as `checkpoints.save_dynamics_net` writes it.
 
 Examples:
-  python scripts/export_flow_model.py runs/se3posenet/checkpoints/best.pt \\
+  python scripts/export_checkpoint.py runs/se3posenet/checkpoints/best.pt \\
       models/checkpoints/se3posenet_cpu.pt
-  python scripts/export_flow_model.py models/checkpoints/se3posenet_120x160_cpu.pt \\
+  python scripts/export_checkpoint.py models/checkpoints/se3posenet_120x160_cpu.pt \\
       runs/ft_fold2/checkpoints/last.pt --input-fold 2
 """
 

@@ -63,3 +63,46 @@ rows:
       - (the commands of the SE3-Nets row)
     report: runs/table31/eval.json
     model: nomotion
+  - name: SE3-Nets, seed 0
+    change: "the cpu preset, --seed 0"
+    commands:
+      - (the SE3-Nets row's)
+    report: runs/table31/eval_seeds.json
+    model: se3net@se3net
+    group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
+  - name: SE3-Nets, seed 1
+    change: "the cpu preset, --seed 1"
+    commands:
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 1 --out runs/table31/se3net_seed1
+    report: runs/table31/eval_seeds.json
+    model: se3net@se3net_seed1
+    group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
+  - name: SE3-Nets, seed 2
+    change: "the cpu preset, --seed 2"
+    commands:
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 2 --out runs/table31/se3net_seed2
+    report: runs/table31/eval_seeds.json
+    model: se3net@se3net_seed2
+    group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
+  - name: Flow, seed 0
+    change: "the cpu preset, --seed 0"
+    commands:
+      - (the SE3-Nets row's)
+    report: runs/table31/eval_seeds.json
+    model: flow@flow
+    group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
+  - name: Flow, seed 1
+    change: "the cpu preset, --seed 1"
+    commands:
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 1 --out runs/table31/flow_seed1
+    report: runs/table31/eval_seeds.json
+    model: flow@flow_seed1
+    group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
+  - name: Flow, seed 2
+    change: "the cpu preset, --seed 2"
+    commands:
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 2 --out runs/table31/flow_seed2
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net/checkpoints/last.pt runs/table31/se3net_seed1/checkpoints/last.pt runs/table31/se3net_seed2/checkpoints/last.pt runs/table31/flow/checkpoints/last.pt runs/table31/flow_seed1/checkpoints/last.pt runs/table31/flow_seed2/checkpoints/last.pt --data data/baxter_r08 --json runs/table31/eval_seeds.json
+    report: runs/table31/eval_seeds.json
+    model: flow@flow_seed2
+    group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"

@@ -17,15 +17,20 @@ notes: |
   - Joint angles help the SE3-Net (1.299 → 0.972 cm²) as in the thesis (0.022 → 0.012
     RMSE), but not the Flow baseline here (1.018 → 1.252), where the thesis has them help
     it too (0.037 → 0.021). One seed each: the Flow +JA gap is not yet a claim.
-  - At this budget the SE3-Net (1.299) is above the Flow baseline (1.018), the thesis's
-    ordering inverted, where [flow.md](flow.md)'s run of 2026-12-16 gave the SE3-Net
-    0.736 on the same test split (No-Motion 6.266 then and now). It is not the code: the
-    code of that day (commit 28fb5bf) trains the bit-identical SE3-Net on this data
-    (validation flow 1.97585 cm² at 3000 iterations in both). The SE3-Net's training is
-    unstable at this budget: its validation error jumps between checkpoints (1.22 at 2500
-    iterations, 1.98 at 3000), and on the test split seed 0's best.pt (the lowest
-    validation error) gives 0.933, seed 1's last.pt 5.715 and its best.pt 1.393. One
-    seed's ordering says nothing; Table 2.1 needs several seeds.
+  - At this budget the SE3-Net's training collapses: its validation error falls to 1.1-2.3
+    cm² by 1500-2500 iterations, then jumps back to No-Motion's level for two of three
+    seeds (seed 1: 2.32 at 1500, 7.68 at 2000; seed 2: 1.08 at 2500, 8.00 at 3000; No-Motion
+    about 8.2 on the validation split), so the last checkpoints of seeds 1 and 2 score
+    5.7 and 6.1 cm² on the test split, against Flow's 1.0-1.4 (which trains smoothly).
+    With each run's best checkpoint (its lowest validation error; last table) SE3-Nets
+    average 1.04 cm² (0.79-1.39) and Flow 1.18 (1.02-1.31): the thesis's ordering on
+    average, SE3-Nets ahead on two seeds of three. The collapse comes after the sharpening exponent γ reaches its maximum
+    (the schedule is stretched to 3000 iterations: γ +1 every 15), at 10× the thesis's
+    learning rate; neither is isolated yet.
+  - [flow.md](flow.md)'s SE3-Net of 2026-12-16 (0.736) is inside that spread; the code of
+    that day (commit 28fb5bf) trains the bit-identical seed-0 model on this data
+    (validation 1.97585 cm² at 3000 iterations in both), so no change since then caused
+    the difference.
 rows:
   - name: SE3-Nets
     change: "the cpu preset"
@@ -106,3 +111,45 @@ rows:
     report: runs/table31/eval_seeds.json
     model: flow@flow_seed2
     group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
+  - name: SE3-Nets, seed 0, best.pt
+    change: "the cpu preset, --seed 0, the checkpoint of the lowest validation error"
+    commands:
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net/checkpoints/best.pt --data data/baxter_r08 --json runs/table31/eval_best_se3net.json
+    report: runs/table31/eval_best_se3net.json
+    model: se3net
+    group: "Seeds 0-2, each run's best.pt (its lowest validation error)"
+  - name: SE3-Nets, seed 1, best.pt
+    change: "the cpu preset, --seed 1, the checkpoint of the lowest validation error"
+    commands:
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net_seed1/checkpoints/best.pt --data data/baxter_r08 --json runs/table31/eval_best_se3net_seed1.json
+    report: runs/table31/eval_best_se3net_seed1.json
+    model: se3net
+    group: "Seeds 0-2, each run's best.pt (its lowest validation error)"
+  - name: SE3-Nets, seed 2, best.pt
+    change: "the cpu preset, --seed 2, the checkpoint of the lowest validation error"
+    commands:
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net_seed2/checkpoints/best.pt --data data/baxter_r08 --json runs/table31/eval_best_se3net_seed2.json
+    report: runs/table31/eval_best_se3net_seed2.json
+    model: se3net
+    group: "Seeds 0-2, each run's best.pt (its lowest validation error)"
+  - name: Flow, seed 0, best.pt
+    change: "the cpu preset, --seed 0, the checkpoint of the lowest validation error"
+    commands:
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/flow/checkpoints/best.pt --data data/baxter_r08 --json runs/table31/eval_best_flow.json
+    report: runs/table31/eval_best_flow.json
+    model: flow
+    group: "Seeds 0-2, each run's best.pt (its lowest validation error)"
+  - name: Flow, seed 1, best.pt
+    change: "the cpu preset, --seed 1, the checkpoint of the lowest validation error"
+    commands:
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/flow_seed1/checkpoints/best.pt --data data/baxter_r08 --json runs/table31/eval_best_flow_seed1.json
+    report: runs/table31/eval_best_flow_seed1.json
+    model: flow
+    group: "Seeds 0-2, each run's best.pt (its lowest validation error)"
+  - name: Flow, seed 2, best.pt
+    change: "the cpu preset, --seed 2, the checkpoint of the lowest validation error"
+    commands:
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/flow_seed2/checkpoints/best.pt --data data/baxter_r08 --json runs/table31/eval_best_flow_seed2.json
+    report: runs/table31/eval_best_flow_seed2.json
+    model: flow
+    group: "Seeds 0-2, each run's best.pt (its lowest validation error)"

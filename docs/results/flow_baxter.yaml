@@ -22,11 +22,14 @@ notes: |
     seeds (seed 1: 2.32 at 1500, 7.68 at 2000; seed 2: 1.08 at 2500, 8.00 at 3000; No-Motion
     about 8.2 on the validation split), so the last checkpoints of seeds 1 and 2 score
     5.7 and 6.1 cm² on the test split, against Flow's 1.0-1.4 (which trains smoothly).
-    With each run's best checkpoint (its lowest validation error; last table) SE3-Nets
-    average 1.04 cm² (0.79-1.39) and Flow 1.18 (1.02-1.31): the thesis's ordering on
-    average, SE3-Nets ahead on two seeds of three. The collapse comes after the sharpening exponent γ reaches its maximum
-    (the schedule is stretched to 3000 iterations: γ +1 every 15), at 10× the thesis's
-    learning rate; neither is isolated yet.
+    With each run's best checkpoint (its lowest validation error) SE3-Nets average 1.04
+    cm² (0.79-1.39) and Flow 1.18 (1.02-1.31): the thesis's ordering on average, SE3-Nets
+    ahead on two seeds of three.
+  - The collapse is the learning rate (last table, seed 1, one change each): at 3e-4 the
+    SE3-Net trains smoothly to 0.89 cm² validation and 0.779 on the test split, the best
+    SE3-Net here; a sharpening 17× slower (γ 13 at the end instead of 100 by 1500)
+    still collapses (1.13 at 2500, 7.97 at 3000). The `cpu` preset's 1e-3 is 10× the
+    thesis's lr; the flow table's SE3-Net rows want the lower one.
   - [flow.md](flow.md)'s SE3-Net of 2026-12-16 (0.736) is inside that spread; the code of
     that day (commit 28fb5bf) trains the bit-identical seed-0 model on this data
     (validation 1.97585 cm² at 3000 iterations in both), so no change since then caused
@@ -153,3 +156,19 @@ rows:
     report: runs/table31/eval_best_flow_seed2.json
     model: flow
     group: "Seeds 0-2, each run's best.pt (its lowest validation error)"
+  - name: SE3-Nets, seed 1, lr 3e-4
+    change: "learning rate 3e-4 instead of 1e-3"
+    commands:
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 1 --learning-rate 3e-4 --out runs/table31/se3net_seed1_lr3e-4
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net_seed1_lr3e-4/checkpoints/last.pt --data data/baxter_r08 --json runs/table31/eval_last_se3net_seed1_lr3e-4.json
+    report: runs/table31/eval_last_se3net_seed1_lr3e-4.json
+    model: se3net
+    group: "The SE3-Net's collapse, seed 1: one change each (each run's last.pt)"
+  - name: SE3-Nets, seed 1, slower sharpening
+    change: "the sharpening 17× slower (--schedule-iterations 6000: γ +1 every 250 iterations, 13 at the end, instead of every 15, at its maximum 100 by 1500)"
+    commands:
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 1 --schedule-iterations 6000 --out runs/table31/se3net_seed1_slow_sharpening
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net_seed1_slow_sharpening/checkpoints/last.pt --data data/baxter_r08 --json runs/table31/eval_last_se3net_seed1_slow_sharpening.json
+    report: runs/table31/eval_last_se3net_seed1_slow_sharpening.json
+    model: se3net
+    group: "The SE3-Net's collapse, seed 1: one change each (each run's last.pt)"

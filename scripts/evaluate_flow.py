@@ -78,13 +78,18 @@ def main(argv=None) -> int:
     except CheckpointError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    # A model's key is its name, or name@run when several checkpoints hold that model.
+    # A model's key is its name, or, when several checkpoints hold that model, name@RUN
+    # for a run's last.pt, name@RUN-best for its best.pt, name@FILE for any other file.
     count = Counter(checkpoint["model_name"] for _, _, checkpoint in loaded)
     models, runs, paths = {}, {}, {}
     for path, model, checkpoint in loaded:
         key = checkpoint["model_name"]
         if count[key] > 1:
-            key += "@" + (path.parent.parent.name if path.stem == "last" else path.stem)
+            run = path.parent.parent.name
+            if path.parent.name != "checkpoints":
+                key += "@" + path.stem
+            else:
+                key += "@" + (run if path.stem == "last" else f"{run}-{path.stem}")
         if key in models:
             print(f"error: two checkpoints are both {key}", file=sys.stderr)
             return 2

@@ -1121,6 +1121,7 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
             str(run / "checkpoints" / "last.pt"),
             str(still / "checkpoints" / "last.pt"),
             str(copy),  # a second SE3-Pose-Net: both are named by their runs
+            str(run / "checkpoints" / "best.pt"),  # a third: the run's best, named apart
             "--data",
             str(tiny_data),
             "--split",
@@ -1148,6 +1149,7 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
     # the same weights, the same figures: to float32 rounding, since two copies of the
     # weights in memory may take different kernels' summation orders (seen once in CI, a
     # relative difference of 1e-7)
+    assert "se3posenet@run-best" in report["flow"]
     run_flow, copy_flow = report["flow"]["se3posenet@run"], report["flow"]["se3posenet@copy"]
     assert run_flow["moving_points"] == copy_flow["moving_points"]
     assert run_flow == pytest.approx(copy_flow, rel=1e-6)

@@ -211,13 +211,14 @@ def train_dynamics(
     stream = LoaderStream(train, config.batch_size, generator)
     val_batch = next(iter(torch.utils.data.DataLoader(val, 32)))
     no_motion = no_motion_loss(val_batch)
-    encoded = encode_split(model, train) if config.pose_only else None
     start, wall_before, rows = 0, 0.0, []
     if saved is not None:
         model.load_state_dict(saved["model"])
         optimizer.load_state_dict(saved["optimizer"])
         start, wall_before = saved["iteration"], saved["wall_s"]
         stream.load_state(saved["sampler"])
+    encoded = encode_split(model, train) if config.pose_only else None  # the run's weights
+    if saved is not None:
         torch.set_rng_state(saved["torch_rng"])  # last: loading data draws from it
     metrics = CsvLog(
         out / "metrics.csv",

@@ -84,12 +84,11 @@ def main(argv=None) -> int:
     models, runs, paths = {}, {}, {}
     for path, model, checkpoint in loaded:
         key = checkpoint["model_name"]
-        if count[key] > 1:
+        if count[key] > 1 and path.parent.name != "checkpoints":
+            key += f"@{path.stem}"
+        elif count[key] > 1:
             run = path.parent.parent.name
-            if path.parent.name != "checkpoints":
-                key += "@" + path.stem
-            else:
-                key += "@" + (run if path.stem == "last" else f"{run}-{path.stem}")
+            key += f"@{run}" if path.stem == "last" else f"@{run}-{path.stem}"
         if key in models:
             print(f"error: two checkpoints are both {key}", file=sys.stderr)
             return 2

@@ -270,11 +270,9 @@ def render(manifest: dict, root: Path, curves: Path | None = None) -> str:
         else:
             missing.append(row["name"])
     parts = [f"# {manifest['title']}", "", manifest.get("intro", "").strip(), ""]
-    for group in sorted(groups, key=bool):  # stable: the ungrouped rows first
+    for group in sorted(groups, key=bool) or [""]:  # stable: the ungrouped rows first
         parts += [f"### {group}", ""] if group else []
-        parts += [markdown_table(header, groups[group]), ""]
-    if not groups:
-        parts += [markdown_table(header, []), ""]
+        parts += [markdown_table(header, groups.get(group, [])), ""]
     if curves is not None:
         parts += [f"![learning curves]({curves.name})", ""]
     if missing:

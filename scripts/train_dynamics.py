@@ -23,6 +23,7 @@ command continues a stopped run exactly from its last.pt.
 from __future__ import annotations
 
 import argparse
+import dataclasses as dc
 import json
 import sys
 from pathlib import Path
@@ -140,9 +141,16 @@ weights are 0 or more (`positive_int` where a field says so in its extra keyword
 def parse_args(argv=None) -> argparse.Namespace:
     parser = script_parser(__doc__)
     parser.add_argument("--data", type=Path, required=True)
-    parser.add_argument("--iterations", type=positive_int, default=1500)
-    parser.add_argument("--batch-size", type=positive_int, default=8, help="sequences per step")
-    parser.add_argument("--lr", type=positive_float, default=1e-3)
+    parser.add_argument("--iterations", type=positive_int, default=DynamicsTrainConfig.iterations)
+    parser.add_argument(
+        "--batch-size",
+        type=positive_int,
+        default=DynamicsTrainConfig.batch_size,
+        help="sequences per step",
+    )
+    parser.add_argument(
+        "--lr", dest="learning_rate", type=positive_float, default=DynamicsTrainConfig.learning_rate
+    )
     for flag, field, help_text, extra in MODEL_OPTIONS:
         default = getattr(DynamicsNetConfig, field)
         if isinstance(default, bool):
@@ -175,7 +183,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="with --pose-only: train on runs of W consecutive frames from random starts "
         "(W - 2 predicted steps; MPPI's horizon + 2) instead of whole sequences",
     )
-    parser.add_argument("--val-every", type=positive_int, default=250)
+    parser.add_argument("--val-every", type=positive_int, default=DynamicsTrainConfig.val_every)
     parser.add_argument("--seed", type=nonnegative_int, default=0)
     parser.add_argument("--threads", type=positive_int, default=2, help="torch CPU threads")
     parser.add_argument("--out", type=output_folder, required=True)
@@ -226,14 +234,7 @@ def main(argv=None) -> int:
         print(f"error: --encoder-from: {error}", file=sys.stderr)
         return 2
     config = DynamicsTrainConfig(
-        iterations=args.iterations,
-        batch_size=args.batch_size,
-        learning_rate=args.lr,
-        val_every=args.val_every,
-        seed=args.seed,
-        freeze_encoder=args.freeze_encoder,
-        pose_only=args.pose_only,
-        window=args.window,
+        **{field.name: getattr(args, field.name) for field in dc.fields(DynamicsTrainConfig)}
     )
     command = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
     try:

@@ -1,4 +1,5 @@
-"""Everything Drake in structdyn: scenarios, stations, sensors, drivers and Meshcat.
+"""Everything Drake in structdyn, one sub-package per concern: `sim` (scenarios, stations,
+sensors, drivers, Meshcat), `logs` (MCAP), `data` (data sets), `cartpole` and `tabletop`.
 
 This package never imports torch or `learned_systems`.
 """

@@ -22,13 +22,9 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.cli import finite_float, nonnegative_int, positive_float, positive_int, script_parser
-from diagrams.data_generation import (
-    MIN_HAND_FRACTION,
-    ArmMotionConfig,
-    BaxterGenerator,
-    DatasetConfig,
-)
-from diagrams.station import camera_looking_at
+from diagrams.data.baxter import MIN_HAND_FRACTION, BaxterGenerator
+from diagrams.data.common import ArmMotionConfig, DatasetConfig
+from diagrams.sim.station import camera_looking_at
 
 
 def view_counts(generator: BaxterGenerator, configurations: np.ndarray) -> dict:
@@ -77,7 +73,7 @@ def main(argv=None) -> int:
         generator, rng.uniform(generator.lower, generator.upper, (args.configurations, 7))
     )
     if args.tasks:
-        from learned_systems.visuomotor import benchmark_tasks
+        from learned_systems.visuomotor.tasks import benchmark_tasks
 
         box = (generator.lower, generator.upper)
         tasks = benchmark_tasks(args.tasks, args.seed, box=box)

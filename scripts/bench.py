@@ -32,11 +32,12 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.sensors import ImageDepth32F, ImageLabel16I
 
 from diagrams.cli import positive_float, positive_int, script_parser
-from diagrams.data_generation import DatasetConfig, generate_dataset
-from diagrams.mcap_logging import add_mcap_logger
-from diagrams.motions import SinusoidalJointVelocity
-from diagrams.scenarios import load_scenario
-from diagrams.station import make_station
+from diagrams.data.common import DatasetConfig
+from diagrams.data.generation import generate_dataset
+from diagrams.logs.mcap_logging import add_mcap_logger
+from diagrams.sim.motions import SinusoidalJointVelocity
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.station import make_station
 
 MODES = {
     "plain": "no camera, no logging",
@@ -136,8 +137,8 @@ def untrained_network(model: str, preset: str, size: tuple[int, int], **changes)
 
     import torch
 
-    from learned_systems.networks import make_model
-    from learned_systems.training import PRESETS, model_config
+    from learned_systems.flow.networks import make_model
+    from learned_systems.flow.training import PRESETS, model_config
 
     names = [f"joint{i}" for i in range(7)]
     meta = SimpleNamespace(control_names=names, joint_names=names)
@@ -156,9 +157,9 @@ def inference_times(rounds: int, calls: int) -> dict[str, list[float]]:
     the systems' copy (`networks.for_inference`); the four take turns within each round."""
     import torch
 
-    from learned_systems.checkpoints import load_flow_model
-    from learned_systems.networks import for_inference
-    from learned_systems.visuomotor import SHIPPED_CHECKPOINT
+    from learned_systems.common.checkpoints import load_flow_model
+    from learned_systems.flow.networks import for_inference
+    from learned_systems.visuomotor.loop import SHIPPED_CHECKPOINT
 
     model, shipped = load_flow_model(SHIPPED_CHECKPOINT, "se3posenet")
     size = tuple(shipped["train_config"]["resolution"])
@@ -220,14 +221,10 @@ def servo_rates(
 
     import torch
 
-    from learned_systems.checkpoints import load_flow_model, save_flow_model
-    from learned_systems.servo import ServoConfig
-    from learned_systems.visuomotor import (
-        SHIPPED_CHECKPOINT,
-        ServoLoop,
-        benchmark_tasks,
-        data_joint_box,
-    )
+    from learned_systems.common.checkpoints import load_flow_model, save_flow_model
+    from learned_systems.visuomotor.loop import SHIPPED_CHECKPOINT, ServoLoop
+    from learned_systems.visuomotor.servo import ServoConfig
+    from learned_systems.visuomotor.tasks import benchmark_tasks, data_joint_box
 
     shipped = load_flow_model(SHIPPED_CHECKPOINT)[1]
     size = resolution or tuple(shipped["train_config"]["resolution"])
@@ -290,9 +287,9 @@ def calls_per_second(call, repeats: int) -> float:
 def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
     """Environment steps (50 ms of simulated time each) per wall second on Lift-R, each
     configuration measured `repeats` times, interleaved (these machines drift by ±30%)."""
-    from diagrams.tabletop_env import TabletopEnv
-    from diagrams.tabletop_gym import make_vector_env
-    from diagrams.tabletop_policies import RandomPolicy, ScriptedPolicy
+    from diagrams.tabletop.env import TabletopEnv
+    from diagrams.tabletop.gym import make_vector_env
+    from diagrams.tabletop.policies import RandomPolicy, ScriptedPolicy
 
     def single(env, policy) -> float:
         env.reset(seed=0)
@@ -348,7 +345,8 @@ def mppi_rates(repeats: int) -> dict[str, float]:
 
     import torch
 
-    from learned_systems.cartpole_control import (
+    from learned_systems.common.checkpoints import load_dynamics_net
+    from learned_systems.dynamics.cartpole_control import (
         EXACT_MPPI,
         GROUND_TRUTH_MPPI,
         LEARNED_MPPI,
@@ -356,14 +354,13 @@ def mppi_rates(repeats: int) -> dict[str, float]:
         ExactCartPole,
         SimulatorRollouts,
     )
-    from learned_systems.checkpoints import load_dynamics_net
-    from learned_systems.dynamics_nets import (
+    from learned_systems.dynamics.mppi import MPPI, batched_rollout
+    from learned_systems.dynamics.networks import (
         SHIPPED_DYNAMICS_NET,
         SHIPPED_RECURRENT_DYNAMICS_NET,
         make_transition,
         pose_space_rollout,
     )
-    from learned_systems.mppi import MPPI, batched_rollout
 
     commands = {}
     simulator = SimulatorRollouts(CartPoleCost())
@@ -413,8 +410,8 @@ def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, flo
     depend on the data) for the paper and cpu configurations and the steps between them,
     and actor environment steps per second (policy + environment) against the
     environment alone with random actions."""
-    from learned_systems.ivg import make_config, random_batch
-    from learned_systems.ivg_training import Acting, Learner, make_env
+    from learned_systems.ivg.model import make_config, random_batch
+    from learned_systems.ivg.training import Acting, Learner, make_env
 
     variants = {
         "paper (64x64, widths 32-64, B 32, 6 frames decoded)": make_config("paper"),
@@ -581,8 +578,8 @@ def servo_section(args) -> None:
         f"{args.servo_steps} control steps of 1/30 s, "
         f"median (min-max) of {rounds} interleaved rounds"
     )
-    from learned_systems.checkpoints import load_flow_model
-    from learned_systems.visuomotor import SHIPPED_CHECKPOINT
+    from learned_systems.common.checkpoints import load_flow_model
+    from learned_systems.visuomotor.loop import SHIPPED_CHECKPOINT
 
     shipped = load_flow_model(SHIPPED_CHECKPOINT)[1]
     h, w = shipped["train_config"]["resolution"]

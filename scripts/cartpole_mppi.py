@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from diagrams.cartpole import DT, angle_from_upright, upright_state
+from diagrams.cartpole.scene import DT, angle_from_upright, upright_state
 from diagrams.cli import (
     existing_file,
     finite_float,
@@ -43,8 +43,9 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
-from learned_systems.cartpole_control import (
+from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from learned_systems.common.checkpoints import load_dynamics_net
+from learned_systems.dynamics.cartpole_control import (
     BALANCE_DEG,
     EXACT_MPPI,
     GROUND_TRUTH_MPPI,
@@ -56,8 +57,7 @@ from learned_systems.cartpole_control import (
     ground_truth_controller,
     learned_controller,
 )
-from learned_systems.checkpoints import load_dynamics_net
-from learned_systems.dynamics_nets import (
+from learned_systems.dynamics.networks import (
     SHIPPED_DYNAMICS_NET,
     SHIPPED_RECURRENT_DYNAMICS_NET,
     DynamicsNet,

@@ -27,10 +27,10 @@ from diagrams.cli import (
     script_parser,
     writable_file,
 )
-from diagrams.data_format import read_meta
-from learned_systems.checkpoints import CheckpointError, load_flow_model
-from learned_systems.datasets import FlowPairs
-from learned_systems.evaluation import (
+from diagrams.data.format import read_meta
+from learned_systems.common.checkpoints import CheckpointError, load_flow_model
+from learned_systems.flow.datasets import FlowPairs
+from learned_systems.flow.evaluation import (
     flow_table,
     link_flow_ratios,
     markdown_table,

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Evaluate a trained IVG agent: its policy runs as a LeafSystem in the Sawyer tabletop
-diagram (learned_systems.ivg_system), greedy (the Gaussian's mean).
+diagram (learned_systems.ivg.system), greedy (the Gaussian's mean).
 
 Examples:
-  python scripts/evaluate_policy.py --checkpoint runs/ivg_reach/checkpoints/latest.pt \\
+  python scripts/evaluate_policy.py --checkpoint runs/ivg_reach/checkpoints/last.pt \\
       --episodes 10 --out runs/ivg_reach/eval
   python scripts/evaluate_policy.py --checkpoint ... --episodes 1 --meshcat --realtime 1
 
@@ -28,9 +28,9 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
-from learned_systems.checkpoints import load_agent
-from learned_systems.ivg_system import evaluate_agent
+from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from learned_systems.common.checkpoints import load_agent
+from learned_systems.ivg.system import evaluate_agent
 
 
 def parse_args(argv=None) -> argparse.Namespace:

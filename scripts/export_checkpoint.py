@@ -21,7 +21,7 @@ from pathlib import Path
 import torch
 
 from diagrams.cli import positive_int, script_parser
-from learned_systems.checkpoints import (
+from learned_systems.common.checkpoints import (
     DYNAMICS_NET,
     CheckpointError,
     export_flow_model,

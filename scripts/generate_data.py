@@ -28,14 +28,10 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.data_format import DatasetError, read_meta
-from diagrams.data_generation import (
-    DATA_SCENARIOS,
-    ArmMotionConfig,
-    DatasetConfig,
-    generate_dataset,
-)
-from diagrams.scenarios import VISUAL_VARIANTS
+from diagrams.data.common import DATA_SCENARIOS, ArmMotionConfig, DatasetConfig
+from diagrams.data.format import DatasetError, read_meta
+from diagrams.data.generation import generate_dataset
+from diagrams.sim.scenarios import VISUAL_VARIANTS
 
 
 def parse_args(argv=None):
@@ -158,7 +154,7 @@ def parse_args(argv=None):
 
 def motion_statistics(directory: Path, pairs: int, seed: int = 0) -> dict:
     """Mean flow of moving points (> 1 mm) and fraction of moving pixels over sampled pairs."""
-    from learned_systems.datasets import FlowPairs
+    from learned_systems.flow.datasets import FlowPairs
 
     data = FlowPairs(directory, "all")
     rng = np.random.default_rng(seed)

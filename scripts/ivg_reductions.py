@@ -44,11 +44,18 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.tabletop_env import EpisodeRecorder
-from diagrams.tabletop_policies import ScriptedPolicy
-from diagrams.tabletop_tasks import TASKS, get_task
-from learned_systems.ivg import CONFIGS, IVGConfig, make_config, pool_images, prediction_errors
-from learned_systems.ivg_training import (
+from diagrams.tabletop.env import EpisodeRecorder
+from diagrams.tabletop.policies import ScriptedPolicy
+from diagrams.tabletop.tasks import TASKS, get_task
+from learned_systems.common.run_folder import CsvLog
+from learned_systems.ivg.model import (
+    CONFIGS,
+    IVGConfig,
+    make_config,
+    pool_images,
+    prediction_errors,
+)
+from learned_systems.ivg.training import (
     Learner,
     ReplayBuffer,
     TrainSpec,
@@ -56,7 +63,6 @@ from learned_systems.ivg_training import (
     run_episode,
     save_checkpoint,
 )
-from learned_systems.training import CsvLog
 
 WIDTHS = (
     "conv_width",
@@ -108,7 +114,7 @@ def variants(full_size: int) -> dict[str, dict]:
 
 
 class NoisyBehaviour:
-    """A tabletop policy (called with the environment, as diagrams.tabletop_policies's) plus
+    """A tabletop policy (called with the environment, as diagrams.tabletop.policies's) plus
     Gaussian noise of std `noise`: a behaviour with known log-probabilities, in
     run_episode's acting interface."""
 

@@ -9,7 +9,7 @@ Example:
 import sys
 
 from diagrams.cli import existing_file, script_parser, writable_file
-from diagrams.mcap_logging import LoggingError, recover_log
+from diagrams.logs.mcap_file import LoggingError, recover_log
 
 
 def main(argv=None) -> int:

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from diagrams.cli import positive_int, script_parser, writable_file
-from learned_systems.ivg_training import plot_learning_curves
+from learned_systems.ivg.training import plot_learning_curves
 
 
 def main(argv=None) -> int:

@@ -15,8 +15,8 @@ import sys
 from pathlib import Path
 
 from diagrams.cli import nonnegative_int, output_folder, positive_int, script_parser
-from learned_systems.readout import ReadoutConfig, train_joint_readout
-from learned_systems.training import device_argument
+from learned_systems.flow.readout import ReadoutConfig, train_joint_readout
+from learned_systems.flow.training import device_argument
 
 
 def main(argv=None) -> int:

@@ -25,7 +25,7 @@ import numpy as np
 import yaml
 
 from diagrams.cli import script_parser
-from learned_systems.training import read_csv
+from learned_systems.common.run_folder import read_csv
 
 JOINTS = ["s0", "s1", "e0", "e1", "w0", "w1", "w2"]
 
@@ -202,7 +202,7 @@ def flow_row(row: dict, root: Path) -> list[str] | None:
     """One model of an `evaluate_flow.py --json` report (its key `model`, "name" or
     "name@run"), beside the thesis's numbers for that model on the report's data set
     `kind` (default "baxter"), or None when the report or the model is missing."""
-    from learned_systems.evaluation import THESIS, model_name
+    from learned_systems.flow.evaluation import THESIS, model_name
 
     report = _json(root / row["report"])
     if report is None or row["model"] not in report.get("flow", {}):
@@ -251,7 +251,7 @@ def learning_curves(manifest: dict, root: Path, path: Path) -> Path | None:
     runs = [run for run in runs if (run / "episodes.csv").is_file()]
     if not runs:
         return None
-    from learned_systems.ivg_training import plot_learning_curves
+    from learned_systems.ivg.training import plot_learning_curves
 
     return plot_learning_curves(runs, path)
 

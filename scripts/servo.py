@@ -40,24 +40,25 @@ from diagrams.cli import (
     with_negative_values,
     writable_file,
 )
-from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
-from learned_systems.checkpoints import CheckpointError, load_flow_model
-from learned_systems.servo import SPACES, SPEED_RULES, ServoConfig
-from learned_systems.training import device_argument, resolve_device
-from learned_systems.visuomotor import (
+from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from learned_systems.common.checkpoints import CheckpointError, load_flow_model
+from learned_systems.flow.training import device_argument, resolve_device
+from learned_systems.visuomotor.diagnostics import encoder_bound, pose_sensitivity
+from learned_systems.visuomotor.loop import (
     CONTROLLERS,
-    PERTURBATIONS,
     SHIPPED_CHECKPOINT,
     SHIPPED_POSE_SPACE_CHECKPOINT,
-    SUCCESS_DEG,
     ServoLoop,
+)
+from learned_systems.visuomotor.servo import SPACES, SPEED_RULES, ServoConfig
+from learned_systems.visuomotor.tasks import (
+    PERTURBATIONS,
+    SUCCESS_DEG,
     ServoTask,
     arm_in_view_test,
     baxter_arm_limits,
     benchmark_tasks,
     data_joint_box,
-    encoder_bound,
-    pose_sensitivity,
     prediction_horizon,
 )
 

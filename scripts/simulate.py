@@ -19,11 +19,17 @@ from pydrake.systems.framework import DiagramBuilder
 from tqdm import tqdm
 
 from diagrams.cli import nonnegative_float, output_folder, positive_float, script_parser
-from diagrams.mcap_logging import LoggingError, add_mcap_logger
-from diagrams.meshcat_tools import save_recording, start_meshcat
-from diagrams.motions import SinusoidalJointVelocity
-from diagrams.scenarios import VISUAL_VARIANTS, ScenarioError, available_scenarios, load_scenario
-from diagrams.station import make_station
+from diagrams.logs.mcap_file import LoggingError
+from diagrams.logs.mcap_logging import add_mcap_logger
+from diagrams.sim.meshcat_tools import save_recording, start_meshcat
+from diagrams.sim.motions import SinusoidalJointVelocity
+from diagrams.sim.scenarios import (
+    VISUAL_VARIANTS,
+    ScenarioError,
+    available_scenarios,
+    load_scenario,
+)
+from diagrams.sim.station import make_station
 
 PROGRESS_STEP = 0.1
 """Simulated seconds between progress-bar updates."""

@@ -35,11 +35,11 @@ from diagrams.cli import (
     script_parser,
     writable_file,
 )
-from diagrams.meshcat_tools import recorded_meshcat, save_recording, write_run_config
-from diagrams.tabletop import TabletopConfig
-from diagrams.tabletop_env import EpisodeRecorder, TabletopEnv
-from diagrams.tabletop_policies import POLICIES, make_policy
-from diagrams.tabletop_tasks import TASKS
+from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from diagrams.tabletop.env import EpisodeRecorder, TabletopEnv
+from diagrams.tabletop.policies import POLICIES, make_policy
+from diagrams.tabletop.scene import TabletopConfig
+from diagrams.tabletop.tasks import TASKS
 
 
 def parse_args(argv=None) -> argparse.Namespace:

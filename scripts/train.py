@@ -28,9 +28,10 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from learned_systems.losses import FLOW_BALANCES
-from learned_systems.networks import MODELS
-from learned_systems.training import PRESETS, TRAINED_PARTS, device_argument, train
+from learned_systems.common.run_folder import run_folder_problem
+from learned_systems.flow.losses import FLOW_BALANCES
+from learned_systems.flow.networks import MODELS
+from learned_systems.flow.training import PRESETS, TRAINED_PARTS, device_argument, train
 
 
 def data_folder(text: str) -> Path:
@@ -184,8 +185,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.threads is not None:
         torch.set_num_threads(args.threads)
-    if args.resume and not (args.out / "checkpoints" / "last.pt").is_file():
-        parser.error(f"--resume: {args.out} holds no checkpoints/last.pt to resume")
+    if problem := run_folder_problem(args.out, args.resume):
+        parser.error(problem)
     changes = {
         "model": args.model,
         "seed": args.seed,
@@ -231,7 +232,7 @@ def main(argv=None) -> int:
     start = time.perf_counter()
     try:
         result = train(config, args.data, args.out, resume=args.resume, progress=not args.quiet)
-    except (FileExistsError, ValueError) as error:
+    except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     result["train_seconds"] = time.perf_counter() - start

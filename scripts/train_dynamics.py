@@ -12,7 +12,7 @@ on the encoder's poses of the training split, encoded once):
   python scripts/train_dynamics.py --data data/cartpole --encoder-from \\
       runs/warmup/checkpoints/iteration_001600.pt --freeze-encoder --warmup 0 ...
 
-The run folder (learned_systems.dynamics_training) holds config.json, metrics.csv (losses
+The run folder (learned_systems.dynamics.training) holds config.json, metrics.csv (losses
 per iteration, validation every --val-every, with the masks' split of the true labels),
 loss.png, checkpoints/last.pt and iteration_N.pt at each validation, and, at the end,
 pose_space.png (the learned pose dimensions against the true cart position and pole
@@ -39,17 +39,18 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.data_format import DatasetError
-from learned_systems.checkpoints import load_dynamics_net
-from learned_systems.datasets import Sequences
-from learned_systems.dynamics_nets import (
+from diagrams.data.format import DatasetError
+from learned_systems.common.checkpoints import load_dynamics_net
+from learned_systems.common.run_folder import run_folder_problem
+from learned_systems.common.se3 import PARAMETER_SIZES
+from learned_systems.dynamics.networks import (
     TRANSITIONS,
     DynamicsNet,
     DynamicsNetConfig,
     checked_window,
 )
-from learned_systems.dynamics_training import DynamicsTrainConfig, train_dynamics
-from learned_systems.se3 import PARAMETER_SIZES
+from learned_systems.dynamics.training import DynamicsTrainConfig, train_dynamics
+from learned_systems.flow.datasets import Sequences
 
 ENCODER_FIELDS = ("num_masks", "width", "fc_width", "se3_kind", "static_background", "pose_origin")
 """The DynamicsNetConfig fields --encoder-from takes from its checkpoint."""
@@ -189,14 +190,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--out", type=output_folder, required=True)
     parser.add_argument("--resume", action="store_true", help="continue the run in --out")
     args = parser.parse_args(argv)
-    if args.resume and not (args.out / "checkpoints" / "last.pt").is_file():
-        parser.error(f"--resume: {args.out} holds no checkpoints/last.pt to resume")
     if args.freeze_encoder and (args.encoder_from is None or args.warmup_iterations):
         parser.error("--freeze-encoder needs --encoder-from and --warmup 0")
     if args.pose_only and not args.freeze_encoder:
         parser.error("--pose-only needs --freeze-encoder")
     if args.window is not None and not args.pose_only:
         parser.error("--window needs --pose-only")
+    if problem := run_folder_problem(args.out, args.resume):
+        parser.error(problem)
     return args
 
 
@@ -239,7 +240,7 @@ def main(argv=None) -> int:
     command = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
     try:
         results = train_dynamics(model, args.data, args.out, config, args.resume, command)
-    except (FileExistsError, ValueError) as error:
+    except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(json.dumps(results, indent=2))

@@ -11,11 +11,11 @@ Examples:
       --out runs/mpo_state_lift                          # MPO-State
   python scripts/train_ivg.py --task Stack-R --config paper --actors 8 --device cuda \\
       --out runs/ivg_stack                               # the thesis's set-up, for a GPU
-  python scripts/train_ivg.py --task Lift-R --transfer runs/ivg_stack/checkpoints/latest.pt \\
+  python scripts/train_ivg.py --task Lift-R --transfer runs/ivg_stack/checkpoints/last.pt \\
       --out runs/ivg_lift_transfer                       # thesis 4.5.7
 
-The run folder (see learned_systems.ivg_training) holds config.json, episodes.csv,
-metrics.csv, checkpoints/latest.pt, learning_curves.png and eval/ (greedy episodes of the
+The run folder (see learned_systems.ivg.training) holds config.json, episodes.csv,
+metrics.csv, checkpoints/last.pt, learning_curves.png and eval/ (greedy episodes of the
 final policy); --resume continues a run from its checkpoint and saved replay (exactly,
 with --actors 0).
 Evaluate again with scripts/evaluate_policy.py.
@@ -36,12 +36,13 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.tabletop_env import FEATURES_PER_OBJECT
-from diagrams.tabletop_tasks import TASKS, get_task
-from learned_systems.checkpoints import read_agent_checkpoint
-from learned_systems.ivg import CONFIGS, make_config
-from learned_systems.ivg_training import TrainSpec, train
-from learned_systems.training import device_argument
+from diagrams.tabletop.env import FEATURES_PER_OBJECT
+from diagrams.tabletop.tasks import TASKS, get_task
+from learned_systems.common.checkpoints import read_agent_checkpoint
+from learned_systems.common.run_folder import run_folder_problem
+from learned_systems.flow.training import device_argument
+from learned_systems.ivg.model import CONFIGS, make_config
+from learned_systems.ivg.training import TrainSpec, train
 
 AGENTS = {
     "ivg": {},
@@ -101,8 +102,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     args = p.parse_args(argv)
     if args.agent != "ivg" and args.policy_horizon is not None:
         p.error(f"--policy-horizon: only for --agent ivg, not {args.agent}")
-    if args.resume and not (args.out / "checkpoints" / "latest.pt").is_file():
-        p.error(f"--resume: {args.out} holds no checkpoints/latest.pt to resume")
+    if problem := run_folder_problem(args.out, args.resume):
+        p.error(problem)
     return args
 
 
@@ -135,7 +136,7 @@ def main(argv=None) -> int:
     )
     try:
         run = train(spec, args.out, resume=args.resume, transfer=args.transfer)
-    except (FileExistsError, ValueError) as error:
+    except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(f"run folder: {run}")

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from diagrams.scenarios import load_scenario
-from diagrams.station import make_station
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.station import make_station
 
 
 @pytest.fixture(scope="module")

@@ -11,14 +11,15 @@ import pytest
 import torch
 from pydrake.systems.analysis import Simulator
 
-from diagrams.cartpole import (
+from diagrams.cartpole.scene import (
     DT,
     MAX_FORCE,
     angle_from_upright,
     make_cartpole_station,
     upright_state,
 )
-from learned_systems.cartpole_control import (
+from learned_systems.common.run_folder import RunFolderError
+from learned_systems.dynamics.cartpole_control import (
     EXACT_MPPI,
     CartPoleCost,
     CartPoleLoop,
@@ -26,7 +27,12 @@ from learned_systems.cartpole_control import (
     exact_controller,
     ground_truth_controller,
 )
-from learned_systems.mppi import MPPI, MPPIConfig, batched_rollout, effective_sample_temperature
+from learned_systems.dynamics.mppi import (
+    MPPI,
+    MPPIConfig,
+    batched_rollout,
+    effective_sample_temperature,
+)
 
 CART_MASS, POLE_MASS, POLE_LENGTH, G = 10.0, 1.0, 0.5, 9.81
 
@@ -223,7 +229,8 @@ def test_exact_mppi_keeps_the_pole_up_from_near_upright():
 
 @pytest.fixture(scope="module")
 def cartpole_data(tmp_path_factory):
-    from diagrams.data_generation import DatasetConfig, generate_dataset
+    from diagrams.data.common import DatasetConfig
+    from diagrams.data.generation import generate_dataset
 
     out = tmp_path_factory.mktemp("cartpole_data")
     config = DatasetConfig(scenario="cartpole", frames_per_sequence=5, k=1, fps=50.0)
@@ -235,12 +242,8 @@ def cartpole_data(tmp_path_factory):
 def test_near_upright_sequences_are_balanced_or_left_to_fall(tmp_path):
     """The same seeds start from the same near-upright states; an LQR keeps them up, the
     random forces (held 1-5 steps) let them fall (0.4 s at the 4.6 /s instability)."""
-    from diagrams.data_generation import (
-        DatasetConfig,
-        DatasetError,
-        generate_dataset,
-        make_generator,
-    )
+    from diagrams.data.common import DatasetConfig
+    from diagrams.data.generation import DatasetError, generate_dataset, make_generator
 
     def run(forces):
         config = DatasetConfig(
@@ -283,7 +286,7 @@ def test_near_upright_sequences_are_balanced_or_left_to_fall(tmp_path):
 
 
 def test_cartpole_sequences_carry_exact_multi_step_flow(cartpole_data):
-    from learned_systems.datasets import Sequences
+    from learned_systems.flow.datasets import Sequences
 
     data = Sequences(cartpole_data, "all")
     item = data[0]
@@ -299,8 +302,8 @@ def test_cartpole_sequences_carry_exact_multi_step_flow(cartpole_data):
 
 
 def test_dynamics_net_losses_are_finite_and_train_every_part(cartpole_data):
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
+    from learned_systems.flow.datasets import Sequences
 
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
@@ -321,8 +324,8 @@ def test_encoder_flow_loss_starts_at_no_motion_and_warmup_leaves_the_transition_
     its flow loss is the no-motion loss computed by hand: mean over frames != anchor of
     sum |f|^2 / (0.5 |f| + 1e-3) / (points moving > 1 mm). The warm-up trains the encoder
     alone."""
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
+    from learned_systems.flow.datasets import Sequences
 
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
@@ -346,8 +349,8 @@ def test_encoder_flow_loss_starts_at_no_motion_and_warmup_leaves_the_transition_
 def test_the_residual_part_loss_joins_when_asked_and_trains_the_last_pose(cartpole_data):
     import dataclasses as dc
 
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
+    from learned_systems.flow.datasets import Sequences
 
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
@@ -380,9 +383,13 @@ def test_mask_supervision_adds_the_label_loss_and_teaches_each_part_its_mask(car
     """The mask loss is `mask_label_loss` of the anchor frame's masks and joins the total
     with its weight; trained on it, the cart's and the pole's pixels (labels 1, 2) move to
     masks 1 and 2 and the background's stay on mask 0."""
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig, mask_weights_by_label
-    from learned_systems.losses import mask_label_loss
+    from learned_systems.dynamics.networks import (
+        DynamicsNet,
+        DynamicsNetConfig,
+        mask_weights_by_label,
+    )
+    from learned_systems.flow.datasets import Sequences
+    from learned_systems.flow.losses import mask_label_loss
 
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
@@ -417,10 +424,10 @@ def test_blend_with_labels_moves_the_points_by_the_labels_not_the_masks(cartpole
     """With `blend_with_labels` the encoder flow loss is the normalized 3D loss of the
     anchor's points moved by each label's pose change (one-hot masks), computed here by
     hand; no gradient of it reaches the mask decoder, which it does without the option."""
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
-    from learned_systems.losses import normalized_3d_loss, one_hot_masks
-    from learned_systems.se3 import blend_transforms, compose, inverse
+    from learned_systems.common.se3 import blend_transforms, compose, inverse
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
+    from learned_systems.flow.datasets import Sequences
+    from learned_systems.flow.losses import normalized_3d_loss, one_hot_masks
 
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
@@ -461,7 +468,7 @@ def test_static_background_holds_no_pose_and_never_moves():
     a 90° turn about z, which take (1, 0, 0) to (2, 0, 0) and (0, 1, 0)."""
     import numpy as np
 
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
 
     small = dict(width=4, fc_width=16, hidden=8, se3_kind="axis_angle")
     model = DynamicsNet(DynamicsNetConfig(static_background=True, **small))
@@ -481,9 +488,9 @@ def test_encoded_6d_rotations_are_canonical_and_predictions_train_the_transition
     head's raw output); with the encoder flow and consistency terms at 0 and the anchor
     detached, the open-loop predictions' flow loss reaches the transition and nothing of
     the encoder."""
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
-    from learned_systems.se3 import se3_from_params
+    from learned_systems.common.se3 import se3_from_params
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
+    from learned_systems.flow.datasets import Sequences
 
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
@@ -522,8 +529,8 @@ def test_transition_pose_loss_is_the_consistency_value_with_the_gradient_reverse
 ):
     """The transition's pose loss has the consistency loss's value, ‖prediction −
     encoding‖², but trains the transition and not the encoder."""
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
+    from learned_systems.flow.datasets import Sequences
 
     data = Sequences(cartpole_data, "all")
     batch = torch.utils.data.default_collate([data[0], data[1]])
@@ -544,9 +551,9 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
     0.999-1.000 on data seeds 0-2), another the cosine of the pole angle and another its
     sine (|r| > 0.95; 0.992-0.999 and 0.996-0.998; an earlier model whose pole had no mask
     of its own: 0.3-0.6)."""
-    from learned_systems.checkpoints import load_dynamics_net
-    from learned_systems.datasets import Sequences
-    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET, pose_space_fit
+    from learned_systems.common.checkpoints import load_dynamics_net
+    from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET, pose_space_fit
+    from learned_systems.flow.datasets import Sequences
 
     model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
     fit = pose_space_fit(model, Sequences(cartpole_data, "all"))
@@ -558,8 +565,8 @@ def test_shipped_dynamics_net_pose_space_follows_the_cart_and_the_pole(cartpole_
 def test_shipped_recurrent_dynamics_net_is_the_linear_ones_encoder_with_a_gru():
     """The shipped Recurrent Dynamics-Net was trained on the Linear one's encoder held
     fixed (models/checkpoints/README.md), so it shares its pose space (Fig. 3.12 above)."""
-    from learned_systems.checkpoints import load_dynamics_net
-    from learned_systems.dynamics_nets import (
+    from learned_systems.common.checkpoints import load_dynamics_net
+    from learned_systems.dynamics.networks import (
         SHIPPED_DYNAMICS_NET,
         SHIPPED_RECURRENT_DYNAMICS_NET,
         RecurrentTransition,
@@ -582,9 +589,9 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(rate_gain)
     difference v_k = (1 - g) v_{k-1} + g (p_k - p_{k-1}) / alpha."""
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-    from learned_systems.cartpole_control import PoseStateEstimator, encode_goal
-    from learned_systems.checkpoints import load_dynamics_net
-    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET
+    from learned_systems.common.checkpoints import load_dynamics_net
+    from learned_systems.dynamics.cartpole_control import PoseStateEstimator, encode_goal
+    from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET
 
     class Recorder(LeafSystem):
         """What a controller updating every DT sees: the estimate and the true state."""
@@ -632,8 +639,8 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(rate_gain)
 
 
 def test_learned_mppi_loop_runs_from_the_camera_with_an_untrained_model():
-    from learned_systems.cartpole_control import learned_controller
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics.cartpole_control import learned_controller
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
 
     model = DynamicsNet(DynamicsNetConfig(width=4, fc_width=16, hidden=8)).eval()
     config = MPPIConfig(
@@ -653,8 +660,8 @@ def test_cartpole_script_runs_ground_truth_and_exact_and_refuses_bad_input(tmp_p
     import sys
     from pathlib import Path
 
-    from diagrams.mcap_reader import LogReader
-    from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET
+    from diagrams.logs.mcap_reader import LogReader
+    from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET
 
     script = Path(__file__).resolve().parent.parent / "scripts" / "cartpole_mppi.py"
     (tmp_path / "junk.pt").write_text("not a checkpoint")
@@ -696,9 +703,9 @@ def test_a_stopped_dynamics_run_resumes_exactly(cartpole_data, tmp_path):
     """Stopped after 3 iterations (mid-epoch: 2 sequences a batch) and resumed to 7, a run
     ends with the weights and losses of one that ran 7 straight: the sampler, the
     optimizer and the RNG continue where they were."""
-    from learned_systems.checkpoints import load_dynamics_net
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
-    from learned_systems.dynamics_training import DynamicsTrainConfig, train_dynamics
+    from learned_systems.common.checkpoints import load_dynamics_net
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
+    from learned_systems.dynamics.training import DynamicsTrainConfig, train_dynamics
 
     def run(out, iterations, resume=False):
         torch.manual_seed(0)  # as the script does before it builds the model
@@ -708,7 +715,7 @@ def test_a_stopped_dynamics_run_resumes_exactly(cartpole_data, tmp_path):
 
     run(tmp_path / "straight", 7)
     run(tmp_path / "stopped", 3)
-    with pytest.raises(FileExistsError, match="already holds a run"):
+    with pytest.raises(RunFolderError, match="already holds a run"):
         run(tmp_path / "stopped", 7)
     run(tmp_path / "stopped", 7, resume=True)
     straight, stopped = (load_dynamics_net(tmp_path / r / "checkpoints" / "last.pt") for r in
@@ -731,7 +738,7 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     import subprocess
     import sys
 
-    from learned_systems.checkpoints import load_dynamics_net
+    from learned_systems.common.checkpoints import load_dynamics_net
 
     script = [sys.executable, str(Path(__file__).parents[1] / "scripts" / "train_dynamics.py")]
     out = tmp_path / "run"
@@ -781,9 +788,8 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     errors = json.loads((tmp_path / "pose_only" / "results.json").read_text())
     assert len(errors["val_pose_error_by_step"]) == 3  # 5-frame sequences: 3 predicted steps
-    too_long = subprocess.run(
-        script + pose_only[:-1] + ["6"], capture_output=True, text=True, timeout=600
-    )
+    too_long = stage[:-1] + [str(tmp_path / "too_long"), "--pose-only", "--window", "6"]
+    too_long = subprocess.run(script + too_long, capture_output=True, text=True, timeout=600)
     assert too_long.returncode == 2 and "--window must be 3 .. 5" in too_long.stderr
     with open(tmp_path / "pose_only" / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
@@ -806,8 +812,8 @@ def test_dynamics_net_checkpoints_refuse_other_formats(tmp_path):
     the pose rate) and an unknown format are refused with the version named. A checkpoint
     from before `acceleration_scale` loads with eq. 3.11's c = 1, which it was trained
     with."""
-    from learned_systems.checkpoints import load_dynamics_net, save_dynamics_net
-    from learned_systems.dynamics_nets import DynamicsNet, DynamicsNetConfig
+    from learned_systems.common.checkpoints import load_dynamics_net, save_dynamics_net
+    from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
 
     for kind, version, loads in (
         ("linear", 2, True),

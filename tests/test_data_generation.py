@@ -9,27 +9,20 @@ import torch
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import BodyIndex
 
-from diagrams.data_format import (
+from diagrams.data.baxter import ArmMotion, arm_motion_bounds
+from diagrams.data.common import CLUTTER_OBJECTS, ArmMotionConfig, DatasetConfig, sequence_rng
+from diagrams.data.format import (
     DatasetError,
     depth_from_storage,
     depth_to_storage,
     read_meta,
     read_shard,
 )
-from diagrams.data_generation import (
-    CLUTTER_OBJECTS,
-    ArmMotion,
-    ArmMotionConfig,
-    DatasetConfig,
-    arm_motion_bounds,
-    generate_dataset,
-    make_generator,
-    sequence_rng,
-)
-from diagrams.ground_truth import rigid_flow
-from diagrams.sensors import depth_to_organized_cloud
-from learned_systems.datasets import FlowPairs
-from learned_systems.visuomotor import data_visual_variant
+from diagrams.data.generation import generate_dataset, make_generator
+from diagrams.sim.ground_truth import rigid_flow
+from diagrams.sim.sensors import depth_to_organized_cloud
+from learned_systems.flow.datasets import FlowPairs
+from learned_systems.visuomotor.tasks import data_visual_variant
 
 FRAMES = 12
 
@@ -139,20 +132,20 @@ def test_meta_and_splits_by_sequence(dataset):
 
 @pytest.mark.slow
 def test_resume_after_an_interruption_gives_identical_shards(dataset, tmp_path, monkeypatch):
-    import diagrams.data_generation as generation
+    from diagrams.data.baxter import BaxterGenerator
 
-    original = generation.BaxterGenerator.sequence
+    original = BaxterGenerator.sequence
 
     def crash_at_three(self, index):
         if index == 3:
             raise KeyboardInterrupt
         return original(self, index)
 
-    monkeypatch.setattr(generation.BaxterGenerator, "sequence", crash_at_three)
+    monkeypatch.setattr(BaxterGenerator, "sequence", crash_at_three)
     with pytest.raises(KeyboardInterrupt):
         generate_dataset(baxter_config(), tmp_path, 5 * FRAMES, progress=False)
     assert len(read_meta(tmp_path).sequences) == 3
-    monkeypatch.setattr(generation.BaxterGenerator, "sequence", original)
+    monkeypatch.setattr(BaxterGenerator, "sequence", original)
     generate_dataset(baxter_config(), tmp_path, 5 * FRAMES, workers=2, progress=False)
     for i in range(5):
         name = f"shards/seq_{i:05d}.npz"

@@ -3,7 +3,8 @@
 import pytest
 import torch
 
-from learned_systems.dynamics_nets import (
+from learned_systems.dynamics.mppi import batched_rollout
+from learned_systems.dynamics.networks import (
     LinearTransition,
     RecurrentTransition,
     TransitionConfig,
@@ -14,7 +15,6 @@ from learned_systems.dynamics_nets import (
     random_windows,
     train_sequences,
 )
-from learned_systems.mppi import batched_rollout
 
 
 def test_linear_transition_is_eq_3_11():

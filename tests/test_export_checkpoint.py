@@ -5,9 +5,9 @@ from pathlib import Path
 
 import torch
 
-from learned_systems.checkpoints import load_dynamics_net, load_flow_model
-from learned_systems.dynamics_nets import SHIPPED_DYNAMICS_NET
-from learned_systems.visuomotor import SHIPPED_CHECKPOINT
+from learned_systems.common.checkpoints import load_dynamics_net, load_flow_model
+from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET
+from learned_systems.visuomotor.loop import SHIPPED_CHECKPOINT
 
 SCRIPT = Path(__file__).parents[1] / "scripts" / "export_checkpoint.py"
 spec = importlib.util.spec_from_file_location("export_script", SCRIPT)

@@ -8,16 +8,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo
 
-from diagrams.ground_truth import (
+from diagrams.sim.ground_truth import (
     add_flow_ground_truth,
     add_goal_association,
     rigid_flow,
     visibility,
 )
-from diagrams.motions import SinusoidalJointVelocity
-from diagrams.scenarios import load_scenario
-from diagrams.sensors import depth_to_organized_cloud
-from diagrams.station import link_label_table, make_station
+from diagrams.sim.motions import SinusoidalJointVelocity
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.sensors import depth_to_organized_cloud
+from diagrams.sim.station import link_label_table, make_station
 
 INFO = CameraInfo(8, 6, 10.0, 10.0, 4.0, 3.0)
 

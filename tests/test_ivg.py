@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 import torch
 
-from learned_systems.checkpoints import load_agent, read_agent_checkpoint
-from learned_systems.ivg import (
+from learned_systems.common.checkpoints import load_agent, read_agent_checkpoint
+from learned_systems.common.run_folder import RunFolderError
+from learned_systems.ivg.model import (
     IVGModel,
     imagined_value,
     kl_penalty,
@@ -24,7 +25,7 @@ from learned_systems.ivg import (
     random_batch,
     vtrace_targets,
 )
-from learned_systems.ivg_training import (
+from learned_systems.ivg.training import (
     Acting,
     Learner,
     ReplayBuffer,
@@ -306,15 +307,15 @@ def short_spec(**overrides) -> TrainSpec:
 @pytest.mark.slow
 def test_a_resumed_run_continues(tmp_path):
     run = train(short_spec(), tmp_path / "run", progress=False)
-    first = read_agent_checkpoint(run / "checkpoints" / "latest.pt")
+    first = read_agent_checkpoint(run / "checkpoints" / "last.pt")
     assert first["counters"]["env_steps"] == 40 and first["counters"]["updates"] > 0
-    with pytest.raises(FileExistsError):
+    with pytest.raises(RunFolderError, match="already holds a run"):
         train(short_spec(), run, progress=False)
     with pytest.raises(ValueError, match="same task and agent configuration"):
         train(short_spec(env_steps=80, config=tiny_config(policy_horizon=0)), run, resume=True)
     train(short_spec(env_steps=80), run, resume=True, progress=False)
     assert (run / "config.json").exists() and (run / "config.resumed_at_40.json").exists()
-    second = read_agent_checkpoint(run / "checkpoints" / "latest.pt")
+    second = read_agent_checkpoint(run / "checkpoints" / "last.pt")
     assert second["counters"]["env_steps"] == 80
     assert second["counters"]["updates"] > first["counters"]["updates"]
     episodes = list(csv.DictReader(open(run / "episodes.csv")))
@@ -334,8 +335,8 @@ def test_a_run_stopped_and_resumed_ends_where_one_run_straight_through_does(tmp_
     stopped = train(spec, tmp_path / "stopped", progress=False)
     assert (stopped / "checkpoints" / "replay.pt").is_file()
     train(dc.replace(spec, env_steps=80), stopped, resume=True, progress=False)
-    a = read_agent_checkpoint(straight / "checkpoints" / "latest.pt")
-    b = read_agent_checkpoint(stopped / "checkpoints" / "latest.pt")
+    a = read_agent_checkpoint(straight / "checkpoints" / "last.pt")
+    b = read_agent_checkpoint(stopped / "checkpoints" / "last.pt")
     for key in ("env_steps", "episodes", "updates"):
         assert a["counters"][key] == b["counters"][key]
     assert a["counters"]["updates"] > 40  # it learned after the resume too
@@ -380,7 +381,7 @@ def test_transfer_copies_the_model_not_the_policy(tmp_path):
 
 
 def test_the_policy_system_acts_as_the_actor_does():
-    from learned_systems.ivg_system import policy_env
+    from learned_systems.ivg.system import policy_env
 
     torch.manual_seed(0)
     config = tiny_config()
@@ -434,7 +435,7 @@ def test_train_and_evaluate_scripts(tmp_path):
     evaluate = [
         "scripts/evaluate_policy.py",
         "--checkpoint",
-        str(run / "checkpoints" / "latest.pt"),
+        str(run / "checkpoints" / "last.pt"),
         "--episodes",
         "1",
         "--episode-steps",
@@ -460,7 +461,7 @@ def test_train_and_evaluate_scripts(tmp_path):
 
 
 def test_a_pixel_agent_acts_from_the_cameras_and_shows_its_predictions(tmp_path):
-    from learned_systems.ivg_system import evaluate_agent
+    from learned_systems.ivg.system import evaluate_agent
 
     config = tiny_config(pixels=True, image_size=16, conv_width=4, decoder_width=8)
     model = IVGModel(config)

@@ -9,7 +9,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).parents[1]
-PURE_TORCH = ["se3", "networks", "losses", "servo", "mppi", "ivg", "mpo", "checkpoints"]
+PURE_TORCH = [
+    "common.se3",
+    "common.checkpoints",
+    "flow.networks",
+    "flow.losses",
+    "visuomotor.servo",
+    "dynamics.mppi",
+    "ivg.model",
+    "ivg.mpo",
+]
 
 
 def imported_roots(path: Path) -> set[str]:
@@ -23,7 +32,9 @@ def imported_roots(path: Path) -> set[str]:
     return roots
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "diagrams").rglob("*.py")), ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path", sorted((ROOT / "diagrams").rglob("*.py")), ids=lambda p: str(p.relative_to(ROOT))
+)
 def test_diagrams_imports_neither_torch_nor_learned_systems(path):
     assert not imported_roots(path) & {"torch", "learned_systems"}
 

@@ -15,20 +15,13 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, PortDataType
 from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import CameraInfo
 
-from diagrams.mcap_logging import (
-    NUMBERS,
-    LoggingError,
-    McapFile,
-    add_mcap_logger,
-    encode_camera_calibration,
-    json_message,
-    json_stream,
-    recover_log,
-)
-from diagrams.mcap_reader import LogReader
-from diagrams.motions import SinusoidalJointVelocity
-from diagrams.scenarios import load_scenario
-from diagrams.station import make_station
+from diagrams.logs.encoders import NUMBERS, encode_camera_calibration, json_message
+from diagrams.logs.mcap_file import LoggingError, McapFile, recover_log
+from diagrams.logs.mcap_logging import add_mcap_logger, json_stream
+from diagrams.logs.mcap_reader import LogReader
+from diagrams.sim.motions import SinusoidalJointVelocity
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.station import make_station
 
 PERIOD = 1 / 30
 
@@ -215,9 +208,9 @@ CHILD = r"""
 import sys, numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from diagrams.mcap_logging import add_mcap_logger
-from diagrams.scenarios import load_scenario
-from diagrams.station import make_station
+from diagrams.logs.mcap_logging import add_mcap_logger
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.station import make_station
 scenario = load_scenario("baxter")
 builder = DiagramBuilder()
 station = builder.AddSystem(make_station(scenario))

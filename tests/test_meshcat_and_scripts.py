@@ -9,11 +9,11 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.drivers import gravity_compensation
-from diagrams.meshcat_tools import save_recording, start_meshcat
-from diagrams.motions import SinusoidalJointVelocity
-from diagrams.scenarios import load_scenario
-from diagrams.station import add_plant, make_station
+from diagrams.sim.drivers import gravity_compensation
+from diagrams.sim.meshcat_tools import save_recording, start_meshcat
+from diagrams.sim.motions import SinusoidalJointVelocity
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.station import add_plant, make_station
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -110,7 +110,7 @@ def test_simulate_rejects_an_unknown_scenario():
 
 @pytest.mark.slow
 def test_simulate_log_writes_a_readable_mcap_and_recover_repairs_a_cut(tmp_path):
-    from diagrams.mcap_reader import LogReader
+    from diagrams.logs.mcap_reader import LogReader
 
     result = run_script("--scenario", "baxter", "--duration", "0.5", "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stderr

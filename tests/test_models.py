@@ -11,7 +11,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.model_assets import MODELS_DIR, make_parser
+from diagrams.sim.model_assets import MODELS_DIR, make_parser
 
 PI2 = 1.57079632679
 

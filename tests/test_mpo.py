@@ -1,4 +1,4 @@
-"""MPO (learned_systems.mpo) against hand-computed cases: the E-step's weights, the
+"""MPO (learned_systems.ivg.mpo) against hand-computed cases: the E-step's weights, the
 temperature's dual, the Gaussian KL, Retrace, and a tiny bandit solved by E- and M-steps."""
 
 import math
@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from learned_systems.ivg import make_config, random_batch
-from learned_systems.ivg_training import Acting
-from learned_systems.mpo import (
+from learned_systems.ivg.model import make_config, random_batch
+from learned_systems.ivg.mpo import (
     MPODuals,
     MPOModel,
     decoupled_policy_loss,
@@ -18,6 +17,7 @@ from learned_systems.mpo import (
     retrace_targets,
     temperature_dual,
 )
+from learned_systems.ivg.training import Acting
 
 
 def test_estep_weights_are_a_softmax_of_q_over_the_temperature():

@@ -10,22 +10,25 @@ import numpy as np
 import pytest
 import torch
 
-from diagrams.data_format import read_meta
-from diagrams.data_generation import DatasetConfig, generate_dataset
-from learned_systems.checkpoints import (
+from diagrams.data.common import DatasetConfig
+from diagrams.data.format import read_meta
+from diagrams.data.generation import generate_dataset
+from learned_systems.common.checkpoints import (
     CheckpointError,
     export_flow_model,
     load_flow_model,
     save_flow_model,
 )
-from learned_systems.datasets import FlowPairs
-from learned_systems.evaluation import (
+from learned_systems.common.run_folder import CsvLog, RunFolderError, read_csv
+from learned_systems.common.se3 import blend_transforms, compose, se3_from_params, transform_points
+from learned_systems.flow.datasets import FlowPairs
+from learned_systems.flow.evaluation import (
     link_flow_ratios,
     mask_link_shares,
     moving_parts,
     pose_geometry,
 )
-from learned_systems.losses import (
+from learned_systems.flow.losses import (
     link_relative_flow_loss,
     mask_label_loss,
     normalized_3d_loss,
@@ -34,7 +37,7 @@ from learned_systems.losses import (
     pose_consistency_loss,
     training_loss,
 )
-from learned_systems.networks import (
+from learned_systems.flow.networks import (
     ModelConfig,
     PoseTransition,
     WeightSharpener,
@@ -43,8 +46,7 @@ from learned_systems.networks import (
     make_model,
     max_pool_2x2,
 )
-from learned_systems.se3 import blend_transforms, compose, se3_from_params, transform_points
-from learned_systems.training import PRESETS, CsvLog, PreloadedPairs, preload_pairs, read_csv, train
+from learned_systems.flow.training import PRESETS, PreloadedPairs, preload_pairs, train
 
 SMALL = ModelConfig(
     num_masks=3, width=4, fc_width=32, control_dim=12, joint_dim=2, gamma_every=20, sigma_every=40
@@ -207,7 +209,7 @@ def test_mask_mean_centres_put_each_pose_on_its_masks_points():
 
 
 def test_the_shipped_pose_space_model_puts_its_poses_on_its_masks_points(tiny_data):
-    from learned_systems.visuomotor import SHIPPED_POSE_SPACE_CHECKPOINT
+    from learned_systems.visuomotor.loop import SHIPPED_POSE_SPACE_CHECKPOINT
 
     model, checkpoint = load_flow_model(SHIPPED_POSE_SPACE_CHECKPOINT, "se3posenet")
     assert checkpoint["model_config"]["mask_mean_centers"]
@@ -220,7 +222,7 @@ def test_the_shipped_pose_space_model_puts_its_poses_on_its_masks_points(tiny_da
 
 
 def test_a_resume_names_the_architecture_option_the_checkpoint_needs():
-    from learned_systems.training import check_architecture
+    from learned_systems.flow.training import check_architecture
 
     chained = dc.replace(SMALL, kinematic_chain=True)
     with pytest.raises(ValueError, match="resume it with --kinematic-chain$"):
@@ -477,7 +479,7 @@ def test_pose_consistency_by_hand_and_where_its_gradient_goes(into_deltas):
 def test_relative_consistency_divides_each_parts_error_by_its_own_motion():
     """Part 0 still (Δp = I) and 1 cm off; part 1 stepped 10 cm and 1 cm off: plain, both
     weigh 1e-4; relative, part 0 over the floor and part 1 over its 0.1² motion."""
-    from learned_systems.losses import RELATIVE_CONSISTENCY_FLOOR
+    from learned_systems.flow.losses import RELATIVE_CONSISTENCY_FLOOR
 
     poses = torch.eye(3, 4).repeat(1, 2, 1, 1)
     deltas = poses.clone()
@@ -495,7 +497,7 @@ def test_residual_fit_loss_weights_what_the_reference_misses():
     """Two moving points, a (cart) moving 1 cm in x and b (pole) moving 1 cm in y, and a
     static one: the reference moves like a, so the weights fall on b alone; a candidate
     moving like b scores 0, one moving like a scores b's error under a's motion by hand."""
-    from learned_systems.losses import residual_fit_loss
+    from learned_systems.flow.losses import residual_fit_loss
 
     points = torch.tensor([[[0.0, 1.0, 2.0], [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]])
     target = torch.tensor([[[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.0]]])
@@ -643,7 +645,7 @@ def test_resuming_with_a_restretched_schedule_warns(tiny_data, tmp_path):
 
 @pytest.mark.slow
 def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
-    import learned_systems.training as training
+    import learned_systems.flow.training as training
 
     straight = tmp_path / "straight"
     train(tiny_config(), tiny_data, straight, progress=False)
@@ -692,7 +694,7 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
     assert any(not torch.equal(after["model_state"][key], a[key]) for key in a)
     rows = (tuned / "metrics.csv").read_text().splitlines()
     assert rows[0].startswith("iteration,") and [r.split(",")[0] for r in rows[1:]] == ["16", "18"]
-    with pytest.raises(FileExistsError, match="resume"):
+    with pytest.raises(RunFolderError, match="resume"):
         train(tiny_config(), tiny_data, straight, progress=False)
 
 
@@ -700,7 +702,7 @@ def test_resume_continues_bit_identically(tiny_data, tmp_path, monkeypatch):
 def test_best_checkpoint_holds_the_lowest_validation_error_across_a_resume(
     tiny_data, tmp_path, monkeypatch
 ):
-    import learned_systems.training as training
+    import learned_systems.flow.training as training
 
     evaluate = training.evaluate_pairs
     errors = iter([3.0, 1.0, 2.0, 0.5])  # scripted validation errors, cm²
@@ -851,7 +853,7 @@ def test_a_checkpoint_exported_at_a_mask_stride_keeps_its_weights_and_tunes_its_
 
 
 def test_the_learning_rate_anneals_linearly_over_the_last_iterations():
-    from learned_systems.training import ANNEAL_FLOOR, learning_rate_at
+    from learned_systems.flow.training import ANNEAL_FLOOR, learning_rate_at
 
     config = tiny_config(learning_rate=1e-3, iterations=100, anneal_iterations=40)
     # constant for the first 60 steps, then 1e-3 · (0.01 + 0.99 · remaining / 40)
@@ -1196,7 +1198,7 @@ def bar_clouds(count: int, seed: int, size: int = 32) -> tuple[torch.Tensor, tor
 
 @pytest.mark.slow
 def test_joint_readout_learns_an_angle_that_the_cloud_shows(tmp_path):
-    from learned_systems.readout import ReadoutConfig, fit_readout
+    from learned_systems.flow.readout import ReadoutConfig, fit_readout
 
     train_clouds, train_angles = bar_clouds(256, seed=0)
     val_clouds, val_angles = bar_clouds(64, seed=1)
@@ -1253,10 +1255,10 @@ def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data
     assert all(np.isfinite(v) for v in result["rmse_deg"].values())
     assert "right_w0" in done.stdout and "run folder" in done.stdout
     # readout.pt loads back into the probe that gave result.json's figures
-    from learned_systems.checkpoints import CheckpointError
-    from learned_systems.datasets import FlowPairs
-    from learned_systems.readout import KEYS, load_readout
-    from learned_systems.training import preload_pairs
+    from learned_systems.common.checkpoints import CheckpointError
+    from learned_systems.flow.datasets import FlowPairs
+    from learned_systems.flow.readout import KEYS, load_readout
+    from learned_systems.flow.training import preload_pairs
 
     probe = load_readout(run / "readout.pt")
     assert probe.joint_names == joints

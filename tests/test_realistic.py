@@ -8,9 +8,9 @@ from pydrake.geometry import Mesh, Role
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
-import diagrams.realistic_models as realistic
-from diagrams.scenarios import load_scenario
-from diagrams.station import add_plant
+import diagrams.sim.realistic_models as realistic
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.station import add_plant
 
 
 def plant_for(name: str, variant: str):

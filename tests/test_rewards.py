@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from diagrams import rewards
-from diagrams.rewards import SceneState, linear, tolerance
-from diagrams.tabletop_tasks import MATCH_TARGETS, REWARD_CHANNELS, TASKS, get_task
+from diagrams.tabletop import rewards
+from diagrams.tabletop.rewards import SceneState, linear, tolerance
+from diagrams.tabletop.tasks import MATCH_TARGETS, REWARD_CHANNELS, TASKS, get_task
 
 TABLE = 0.75
 HALF = {"red_cube": 0.025, "blue_cube": 0.025}

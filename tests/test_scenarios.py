@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from diagrams.scenarios import ScenarioError, available_scenarios, load_scenario
-from diagrams.station import make_station
+from diagrams.sim.scenarios import ScenarioError, available_scenarios, load_scenario
+from diagrams.sim.station import make_station
 
 
 def test_shipped_scenarios_load():

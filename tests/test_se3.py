@@ -6,7 +6,7 @@ import torch
 from pydrake.math import RollPitchYaw
 from scipy.spatial.transform import Rotation
 
-from learned_systems import se3
+from learned_systems.common import se3
 
 F64 = torch.float64
 RNG = np.random.default_rng(0)

@@ -12,9 +12,9 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraConfig, CameraInfo, ImageDepth32F
 
-from diagrams.scenarios import load_scenario
-from diagrams.sensors import DepthNoise, depth_to_organized_cloud, pixel_rays, subsampled_camera
-from diagrams.station import add_rgbd_camera, camera_info, link_label_table, make_station
+from diagrams.sim.scenarios import load_scenario
+from diagrams.sim.sensors import DepthNoise, depth_to_organized_cloud, pixel_rays, subsampled_camera
+from diagrams.sim.station import add_rgbd_camera, camera_info, link_label_table, make_station
 
 
 @pytest.fixture(scope="module")

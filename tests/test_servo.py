@@ -16,12 +16,20 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from torch import nn
 
-from diagrams.mcap_reader import LogReader
-from diagrams.station import moved_camera_pose
-from learned_systems.checkpoints import load_flow_model, save_flow_model
-from learned_systems.networks import ModelConfig, PoseTransition, make_model
-from learned_systems.se3 import blend_transforms, compose, se3_from_params
-from learned_systems.servo import (
+from diagrams.logs.mcap_reader import LogReader
+from diagrams.sim.station import moved_camera_pose
+from learned_systems.common.checkpoints import load_flow_model, save_flow_model
+from learned_systems.common.se3 import blend_transforms, compose, se3_from_params
+from learned_systems.flow.networks import ModelConfig, PoseTransition, make_model
+from learned_systems.flow.training import TrainConfig
+from learned_systems.visuomotor.diagnostics import encoder_bound, pose_sensitivity
+from learned_systems.visuomotor.loop import (
+    CAMERA,
+    SHIPPED_CHECKPOINT,
+    SHIPPED_POSE_SPACE_CHECKPOINT,
+    ServoLoop,
+)
+from learned_systems.visuomotor.servo import (
     ServoConfig,
     at_masks,
     centroid_features,
@@ -36,7 +44,7 @@ from learned_systems.servo import (
     shifted,
     visibility_weighted,
 )
-from learned_systems.systems import (
+from learned_systems.visuomotor.systems import (
     FlowPredictorSystem,
     LearnedPoseModel,
     ObservationSpaceServo,
@@ -46,20 +54,13 @@ from learned_systems.systems import (
     PoseSpaceServo,
     PoseTransitionSystem,
 )
-from learned_systems.training import TrainConfig
-from learned_systems.visuomotor import (
-    CAMERA,
+from learned_systems.visuomotor.tasks import (
     PERTURBATIONS,
-    SHIPPED_CHECKPOINT,
-    SHIPPED_POSE_SPACE_CHECKPOINT,
     SUCCESS_DEG,
-    ServoLoop,
     ServoTask,
     baxter_arm_limits,
     benchmark_tasks,
     data_joint_box,
-    encoder_bound,
-    pose_sensitivity,
     prediction_horizon,
 )
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from diagrams.station import camera_looking_at
+from diagrams.sim.station import camera_looking_at
 
 BAXTER_RIGHT_ARM = [
     "right_s0",

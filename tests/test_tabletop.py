@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-from diagrams.tabletop import (
+from diagrams.tabletop.env import TabletopEnv, check_action
+from diagrams.tabletop.policies import ScriptedPolicy
+from diagrams.tabletop.scene import (
     TABLE_HEIGHT,
     TabletopConfig,
     gripper_down,
     solve_tcp_pose,
     tcp_yaw,
 )
-from diagrams.tabletop_env import TabletopEnv, check_action
-from diagrams.tabletop_policies import ScriptedPolicy
-from diagrams.tabletop_tasks import REWARD_CHANNELS
+from diagrams.tabletop.tasks import REWARD_CHANNELS
 
 
 @pytest.fixture(scope="module")
@@ -247,7 +247,7 @@ def test_cameras_see_the_cubes_and_the_colour_switch_paints_red_blue():
 def test_merged_render_geometry_looks_the_same_with_fewer_actors(lift_env):
     from pydrake.geometry import Role
 
-    from diagrams.tabletop import TabletopRenderer
+    from diagrams.tabletop.scene import TabletopRenderer
 
     lift_env.reset(seed=5)
     positions = lift_env.plant.GetPositions(lift_env._plant_context)
@@ -270,7 +270,7 @@ def test_merged_render_geometry_looks_the_same_with_fewer_actors(lift_env):
 def test_gymnasium_adapter_passes_the_env_checker_and_multitask_picks_the_channel():
     from gymnasium.utils.env_checker import check_env
 
-    from diagrams.tabletop_gym import TabletopGymEnv
+    from diagrams.tabletop.gym import TabletopGymEnv
 
     env = TabletopGymEnv("Lift-R", config=TabletopConfig(image_size=16))
     check_env(env, skip_render_check=True)
@@ -291,7 +291,7 @@ def test_gymnasium_make_builds_the_registered_env_with_the_episode_length():
     from gymnasium.utils.env_checker import check_env
 
     env = gymnasium.make(
-        "diagrams.tabletop_gym:structdyn/Tabletop-v0", task="Lift-R", state_only=True
+        "diagrams.tabletop.gym:structdyn/Tabletop-v0", task="Lift-R", state_only=True
     )
     assert env.spec.max_episode_steps == 200
     check_env(env.unwrapped, skip_render_check=True)
@@ -303,7 +303,7 @@ def test_gymnasium_make_builds_the_registered_env_with_the_episode_length():
 
 @pytest.mark.slow
 def test_vector_env_steps_environments_in_separate_processes():
-    from diagrams.tabletop_gym import make_vector_env
+    from diagrams.tabletop.gym import make_vector_env
 
     with pytest.raises(ValueError, match="unknown task"):
         make_vector_env("Nope", 2)
@@ -324,7 +324,7 @@ def test_tabletop_script_writes_a_run_folder_with_an_mcap_log(tmp_path):
     import sys
     from pathlib import Path
 
-    from diagrams.mcap_reader import LogReader
+    from diagrams.logs.mcap_reader import LogReader
 
     script = Path(__file__).resolve().parent.parent / "scripts" / "tabletop.py"
     args = ["--task", "Lift-R", "--episodes", "1", "--episode-steps", "30", "--out", str(tmp_path)]

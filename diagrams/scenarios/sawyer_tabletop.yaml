@@ -1,7 +1,7 @@
 # Sawyer with a Robotiq 2F-85-like gripper on a stand beside a table with 5 cm red and
 # blue cubes (the Imagined Value Gradients set-up), seen by two 64x64 RGB cameras at the
 # front-left and front-right, both looking at (0.62, 0, 0.8) over the work area. The arm is
-# driven here by joint velocities; diagrams.tabletop adds end-effector actions through
+# driven here by joint velocities; diagrams.tabletop.scene adds end-effector actions through
 # differential IK.
 plant_config:
   time_step: 0.002

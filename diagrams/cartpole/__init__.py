@@ -1,0 +1,1 @@
+"""Drake's cart-pole with an RGB-D camera (thesis 3.7)."""

@@ -1,0 +1,1 @@
+"""What every learned system shares: SE(3) math and the checkpoint format. Pure torch."""

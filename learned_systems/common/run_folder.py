@@ -1,0 +1,112 @@
+"""A training run's folder, one contract for every training loop (flow models,
+Dynamics-Nets, IVG and its baselines, the probes):
+
+    config.json           the resolved configuration (a resumed run's own beside it)
+    metrics.csv ...       CSV logs, one row per logged step, flushed as written
+    checkpoints/last.pt   the latest state, from which `resume` continues exactly
+    checkpoints/best.pt   where a loop keeps its best model
+
+A folder that holds a run is refused unless resumed, and resuming a folder that holds
+none is refused too; a resumed run's logs drop the rows written after the checkpoint it
+continues from (a crash's), so that every row is one the resumed run would write.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+
+class RunFolderError(ValueError):
+    """A folder that holds a run where none was asked to be resumed, or the reverse."""
+
+
+class RunFolder:
+    """The run folder at `path`. `resume`: continue the run it holds (RunFolderError if
+    it holds none); without it a folder holding one is refused. The folder is made when
+    the configuration is written, so a refused run leaves nothing behind."""
+
+    def __init__(self, path: str | Path, resume: bool = False):
+        self.path = Path(path)
+        self.last = self.path / "checkpoints" / "last.pt"
+        self.best = self.last.with_name("best.pt")
+        if self.path.exists() and not self.path.is_dir():
+            raise RunFolderError(f"{self.path} is a file, not a run folder")
+        if resume and not self.last.is_file():
+            raise RunFolderError(f"{self.path} holds no checkpoints/last.pt to resume")
+        if not resume and self.last.exists():
+            raise RunFolderError(f"{self.path} already holds a run; resume it (--resume)")
+        self.resuming = resume
+
+    def write_config(self, record: dict, name: str = "config.json") -> Path:
+        """Writes `record` as JSON (values JSON does not know as strings) to `name`."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        target = self.path / name
+        target.write_text(json.dumps(record, indent=1, default=str))
+        return target
+
+    def log(self, name: str, fields: list[str], column: str, upto: float | None) -> CsvLog:
+        """The CSV log `name` under `fields`: a fresh file when `upto` is None (a new
+        run), else the existing one with only its rows whose `column` is ≤ `upto` (the
+        resumed checkpoint's count) kept."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        if upto is None:
+            return CsvLog(self.path / name, fields, restart=True)
+        return CsvLog(self.path / name, fields, keep=lambda row: float(row[column]) <= upto)
+
+
+def run_folder_problem(path: str | Path, resume: bool) -> str | None:
+    """What a script's `--out PATH [--resume]` asks that the folder cannot give, as a
+    one-line error naming the flag, or None: the check `RunFolder` makes, before a
+    script builds anything."""
+    try:
+        RunFolder(path, resume)
+    except RunFolderError as error:
+        return f"{'--resume' if resume else '--out'}: {error}"
+    return None
+
+
+def read_csv(path: Path) -> list[dict]:
+    """The rows of a CSV file with a header (a `CsvLog`'s), as dicts of strings."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+class CsvLog:
+    """Rows appended to a CSV file as they come (flushed each row, so a run cut short
+    keeps its metrics); keys outside `fields` dropped, missing ones left empty. A new file,
+    or any with `restart`, starts with the header; an existing file whose header is not
+    `fields` (a run resumed by a newer version) is first rewritten under `fields` followed
+    by the columns only it has, its rows' values kept, so every row matches the header (a
+    row longer than the old header, appended by a version that logged more columns without
+    rewriting it, has its extra values put under the new columns, in order). `keep`: the
+    file is rewritten with only the rows it accepts (a resumed run drops those written
+    after the checkpoint it resumes from)."""
+
+    def __init__(self, path: Path, fields: list[str], restart: bool = False, keep=None):
+        fields, rows, append = list(fields), [], False
+        if path.exists() and not restart:
+            with open(path, newline="") as f:
+                reader = csv.DictReader(f)
+                old = reader.fieldnames or []
+                append = old == fields and keep is None
+                rows = [] if append else list(reader)  # read only to be rewritten
+            rows = [row for row in rows if keep is None or keep(row)]
+            added = [name for name in fields if name not in old]
+            for row in rows:
+                row.update(zip(added, row.pop(None, None) or [], strict=False))
+            fields += [name for name in old if name not in fields]
+        self.file = open(path, "a" if append else "w", newline="")  # noqa: SIM115
+        self.writer = csv.DictWriter(self.file, fields, extrasaction="ignore")
+        if not append:  # a new file, or one rewritten under the new header
+            self.writer.writeheader()
+            self.writer.writerows(rows)
+            self.file.flush()
+
+    def write(self, row: dict) -> None:
+        self.writer.writerow(row)
+        self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()

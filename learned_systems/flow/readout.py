@@ -1,0 +1,203 @@
+"""Can an encoder of the SE3-Pose-Nets' kind read the joint angles from one point cloud?
+
+A supervised probe (`networks.JointReadout`: the encoder's conv trunk and pooled FC head)
+trained with the data set's true joint angles as targets, standardised per joint, and
+evaluated per joint on the validation split. The servo needs the pose space to carry every
+joint; if even this probe, told the answer, reads a joint no better than its spread, the
+unsupervised encoder will not carry it either.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses as dc
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from diagrams.data.format import read_meta
+from learned_systems.common.checkpoints import READOUT, READOUT_VERSION, read_tagged, save_tagged
+from learned_systems.common.run_folder import read_csv
+from learned_systems.flow.datasets import FlowPairs
+from learned_systems.flow.networks import JointReadout
+from learned_systems.flow.training import BatchStream, preload_pairs, resolve_device
+
+KEYS = ("cloud", "joint_angles")
+
+
+@dc.dataclass
+class ReadoutConfig:
+    resolution: tuple[int, int] = (60, 80)
+    width: int = 12
+    fc_width: int = 96
+    batch_size: int = 16
+    learning_rate: float = 1e-3
+    iterations: int = 3000
+    log_every: int = 25
+    eval_every: int = 500
+    val_pairs: int = 1024
+    """The first N validation pairs (0: all)."""
+    loader_workers: int = 2
+    seed: int = 0
+    device: str = "auto"
+
+    def __post_init__(self):
+        if self.iterations < 1 or self.batch_size < 1:
+            raise ValueError(
+                f"iterations and batch_size must be at least 1, not {self.iterations} and "
+                f"{self.batch_size}"
+            )
+
+
+@dc.dataclass
+class ReadoutProbe:
+    """A trained probe: the network and the standardisation of its targets (rad)."""
+
+    model: JointReadout
+    mean: torch.Tensor
+    std: torch.Tensor
+    joint_names: list[str]
+
+    def joint_angles(self, clouds: torch.Tensor, batch_size: int = 128) -> torch.Tensor:
+        """Joint angles (N, J) rad read from clouds (N, 3, H, W) m, on the CPU."""
+        self.model.eval()
+        device = next(self.model.parameters()).device
+        with torch.no_grad():
+            standardised = torch.cat(
+                [
+                    self.model(clouds[i : i + batch_size].to(device)).cpu()
+                    for i in range(0, len(clouds), batch_size)
+                ]
+            )
+        return standardised * self.std + self.mean
+
+    def rmse_deg(self, pairs: dict) -> np.ndarray:
+        """Per-joint RMSE (deg) against stacked pairs' true `joint_angles`."""
+        error = self.joint_angles(pairs["cloud"]) - pairs["joint_angles"]
+        return np.degrees(error.pow(2).mean(0).sqrt().numpy())
+
+    def save(self, path: Path, config: ReadoutConfig) -> None:
+        saved = {"model_state": self.model.state_dict(), "mean": self.mean, "std": self.std}
+        saved.update(config=dc.asdict(config), joint_names=self.joint_names)
+        save_tagged(path, READOUT, READOUT_VERSION, saved)
+
+
+def load_readout(path: str | Path, device: str = "cpu") -> ReadoutProbe:
+    """The probe saved by `train_joint_readout` (readout.pt); CheckpointError on a file of
+    another kind or format version."""
+    saved = read_tagged(path, READOUT, READOUT_VERSION, "joint-readout probe", device)
+    config = saved["config"]
+    model = JointReadout(config["width"], config["fc_width"], len(saved["joint_names"]))
+    model.load_state_dict(saved["model_state"])
+    return ReadoutProbe(model.to(device).eval(), saved["mean"], saved["std"], saved["joint_names"])
+
+
+def train_joint_readout(
+    config: ReadoutConfig, data_dir: str | Path, out: str | Path, progress: bool = True
+) -> dict:
+    """Trains the probe on a data set's training split; writes config.json, metrics.csv
+    (training loss), val.csv (per-joint validation RMSE, deg), readout.pt, readout.png and
+    result.json into `out`; returns result.json's content: per joint the final RMSE and
+    the validation spread (deg)."""
+    out = Path(out)
+    if (out / "result.json").exists():
+        raise FileExistsError(f"{out} already holds a readout run")
+    names = read_meta(data_dir).joint_names
+    workers = config.loader_workers
+    train = preload_pairs(
+        FlowPairs(data_dir, "train", resolution=config.resolution),
+        workers=workers, desc="loading train", progress=progress, keys=KEYS,
+    )  # fmt: skip
+    val = preload_pairs(
+        FlowPairs(data_dir, "val", resolution=config.resolution),
+        config.val_pairs, workers, "loading val", progress, KEYS,
+    )  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(
+        json.dumps({"readout": dc.asdict(config), "data": str(data_dir)}, indent=1)
+    )
+    return fit_readout(config, train, val, names, out, progress)
+
+
+def fit_readout(
+    config: ReadoutConfig, train: dict, val: dict, names: list[str], out: Path, progress=True
+) -> dict:
+    """`train_joint_readout` on stacked pairs (`cloud` (N, 3, H, W) m, `joint_angles`
+    (N, J) rad) already in memory; `out` must exist."""
+    torch.manual_seed(config.seed)
+    angles = train["joint_angles"]
+    mean, std = angles.mean(0), angles.std(0).clamp(min=1e-6)
+    spread = np.degrees(val["joint_angles"].std(0).numpy())
+    device = resolve_device(config.device)
+    model = JointReadout(config.width, config.fc_width, len(names)).to(device)
+    probe = ReadoutProbe(model, mean, std, names)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
+    stream = BatchStream(len(angles), config.batch_size, config.seed)
+    metrics = open(out / "metrics.csv", "w", newline="")  # noqa: SIM115
+    log = csv.writer(metrics)
+    log.writerow(["iteration", "loss"])
+    with open(out / "val.csv", "w", newline="") as f:
+        csv.writer(f).writerow(["iteration", *(f"{n}_rmse_deg" for n in names)])
+    start = time.perf_counter()
+    bar = tqdm(total=config.iterations, disable=not progress, desc="readout", unit="it")
+    try:
+        for iteration in range(config.iterations):
+            model.train()
+            idx = stream.indices(iteration)
+            target = ((angles[idx] - mean) / std).to(device)
+            loss = (model(train["cloud"][idx].to(device)) - target).pow(2).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            done = iteration + 1
+            if done % config.log_every == 0 or done == config.iterations:
+                log.writerow([done, f"{loss.item():.6g}"])
+                metrics.flush()
+                bar.set_postfix(loss=f"{loss.item():.3g}")
+            if done % config.eval_every == 0 or done == config.iterations:
+                rmse = probe.rmse_deg(val)
+                with open(out / "val.csv", "a", newline="") as f:
+                    csv.writer(f).writerow([done, *(f"{r:.4g}" for r in rmse)])
+            bar.update(1)
+    finally:
+        bar.close()
+        metrics.close()
+    seconds = time.perf_counter() - start
+    probe.save(out / "readout.pt", config)
+    result = {
+        "rmse_deg": dict(zip(names, map(float, rmse), strict=True)),
+        "spread_deg": dict(zip(names, map(float, spread), strict=True)),
+        "train_seconds": seconds,
+    }
+    (out / "result.json").write_text(json.dumps(result, indent=1))
+    plot_readout(out)
+    return result
+
+
+def plot_readout(run: Path) -> Path:
+    """readout.png: each joint's validation RMSE against iterations, its spread dashed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = read_csv(run / "val.csv")
+    spread = json.loads((run / "result.json").read_text())["spread_deg"]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    steps = [int(r["iteration"]) for r in rows]
+    for i, (name, value) in enumerate(spread.items()):
+        color = f"C{i}"
+        ax.plot(steps, [float(r[f"{name}_rmse_deg"]) for r in rows], "o-", color=color, label=name)
+        ax.axhline(value, color=color, linestyle="--", linewidth=0.8)
+    ax.set(xlabel="iteration", ylabel="validation RMSE (deg)",
+           title="joint readout (dashed: the validation spread)")  # fmt: skip
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    path = run / "readout.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

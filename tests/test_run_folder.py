@@ -1,0 +1,52 @@
+"""The run-folder contract every training loop follows."""
+
+import pytest
+
+from learned_systems.common.run_folder import (
+    RunFolder,
+    RunFolderError,
+    read_csv,
+    run_folder_problem,
+)
+
+
+def test_a_new_folder_is_made_only_when_its_config_is_written(tmp_path):
+    run = RunFolder(tmp_path / "run")
+    assert not run.path.exists() and not run.resuming
+    run.write_config({"lr": 1e-3, "out": tmp_path})
+    assert (tmp_path / "run" / "config.json").read_text().count("lr") == 1
+
+
+def test_a_folder_holding_a_run_is_refused_unless_resumed_and_the_reverse(tmp_path):
+    with pytest.raises(RunFolderError, match="no checkpoints/last.pt"):
+        RunFolder(tmp_path / "run", resume=True)
+    last = tmp_path / "run" / "checkpoints" / "last.pt"
+    last.parent.mkdir(parents=True)
+    last.write_bytes(b"x")
+    with pytest.raises(RunFolderError, match="already holds a run"):
+        RunFolder(tmp_path / "run")
+    assert RunFolder(tmp_path / "run", resume=True).resuming
+    assert run_folder_problem(tmp_path / "run", resume=False).startswith("--out: ")
+    assert run_folder_problem(tmp_path / "other", resume=True).startswith("--resume: ")
+    assert run_folder_problem(tmp_path / "other", resume=False) is None
+
+
+def test_a_file_is_no_run_folder(tmp_path):
+    (tmp_path / "file").write_text("")
+    with pytest.raises(RunFolderError, match="is a file"):
+        RunFolder(tmp_path / "file")
+
+
+def test_a_resumed_log_drops_the_rows_after_its_checkpoint(tmp_path):
+    run = RunFolder(tmp_path)
+    log = run.log("metrics.csv", ["step", "loss"], "step", None)
+    for step in range(1, 6):
+        log.write({"step": step, "loss": 1 / step})
+    log.close()
+    resumed = run.log("metrics.csv", ["step", "loss"], "step", 3)
+    resumed.write({"step": 4, "loss": 0.2})
+    resumed.close()
+    assert [row["step"] for row in read_csv(tmp_path / "metrics.csv")] == ["1", "2", "3", "4"]
+    fresh = run.log("metrics.csv", ["step", "loss"], "step", None)
+    fresh.close()
+    assert read_csv(tmp_path / "metrics.csv") == []

@@ -3,13 +3,14 @@
 
 A manifest (`docs/results/NAME.yaml`) lists the rows of one experiment family: for each
 row, what it changes, the commands that made it, and the run folders those commands
-wrote. Its `table` names the kind of rows (`TABLES`): "pose_space" (the default: a
-training run and a servo run per row), "tabletop" (an agent's training run per row,
-`scripts/train_ivg.py`, whose learning curves are also drawn beside the document) or
-"flow" (a model's flow error in an `evaluate_flow.py --json` report per row). This
-script reads each run folder's result files and writes the table beside the manifest
-(`docs/results/NAME.md`), so that rerunning the commands and then this script
-regenerates the document. Rows whose run folders are missing are listed as not run.
+wrote. Its `table` names the kind of rows (`TABLES`): "pose_space" (the default: a servo
+run per row, with its model's training run unless the row is the oracle's), "tabletop"
+(an agent's training run per row, `scripts/train_ivg.py`, whose learning curves are also
+drawn beside the document) or "flow" (a model's flow error in an `evaluate_flow.py
+--json` report per row). This script reads each run folder's result files and writes the
+table beside the manifest (`docs/results/NAME.md`), so that rerunning the commands and
+then this script regenerates the document. Rows whose run folders are missing are listed
+as not run.
 
 Example:
   python scripts/results.py docs/results/pose_space.yaml
@@ -72,10 +73,11 @@ def pose_space_row(row: dict, root: Path) -> list[str] | None:
     """One row of the pose-space ablation table, or None when its runs are missing; the
     servo cells are of the row's `perturbation` (default "none", `servo.py --perturbation`)."""
     condition = row.get("perturbation", "none")
-    train = _json(root / row["train_run"] / "result.json")
+    train = _json(root / row["train_run"] / "result.json") if "train_run" in row else {}
     servo = _json(root / row["servo_run"] / "results.json")
     if train is None or servo is None:
         return None
+    config = _json(root / row["servo_run"] / "config.json") or {}
     sensitivity = servo.get("sensitivity")
     if sensitivity:
         moved = sensitivity["encoded"]
@@ -96,12 +98,20 @@ def pose_space_row(row: dict, root: Path) -> list[str] | None:
         cosines,
         held,
         centres,
-        servo_cell(servo.get(f"gn/{condition}")),
-        servo_cell(servo.get(f"bp/{condition}")),
+        servo_cell(servo.get(f"gn/{condition}") or oracle_runs(servo, config, condition, "gn")),
+        servo_cell(servo.get(f"bp/{condition}") or oracle_runs(servo, config, condition, "bp")),
         "–"
         if not bound
         else f"{bound['successes']}/{bound['tasks']}, {bound['mean_final_error_deg']:.2f}",
     ]
+
+
+def oracle_runs(servo: dict, config: dict, condition: str, method: str) -> list[dict] | None:
+    """The oracle's runs of `condition` in a servo run's results when its config.json
+    (`config`) ran the oracle by `method` ("gn" unless `oracle_method` says), else None."""
+    if config.get("oracle_method", "gn") != method:
+        return None
+    return servo.get(f"oracle/{condition}")
 
 
 def geometry_cells(evaluation: dict | None) -> tuple[str, str]:
@@ -238,7 +248,7 @@ FLOW_HEADER = [
 
 
 TABLES = {
-    "pose_space": (pose_space_row, POSE_SPACE_HEADER, ("train_run", "servo_run")),
+    "pose_space": (pose_space_row, POSE_SPACE_HEADER, ("servo_run",)),
     "tabletop": (tabletop_row, TABLETOP_HEADER, ("run",)),
     "flow": (flow_row, FLOW_HEADER, ("report", "model")),
 }

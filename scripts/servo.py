@@ -135,6 +135,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         "step: the Gauss-Newton step's own length, at most u_max (not for bp)",
     )
     parser.add_argument(
+        "--oracle-method",
+        choices=("gn", "bp"),
+        default="gn",
+        help="the oracle's direction: Gauss-Newton or backprop, on the true link poses",
+    )
+    parser.add_argument(
         "--decay-fraction",
         type=positive_float,
         default=ServoConfig.decay_fraction,
@@ -223,7 +229,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                 parser.error(f"{flag}: outside the joint limits (rad): {'; '.join(outside)}")
     if "obs" in args.controller and args.se3net_checkpoint is None:
         parser.error("--controller obs needs --se3net-checkpoint")
-    if args.speed == "step" and "bp" in args.controller:
+    backprop = "bp" in args.controller or (
+        "oracle" in args.controller and args.oracle_method == "bp"
+    )
+    if args.speed == "step" and backprop:
         parser.error(
             "--speed step needs Gauss-Newton controllers (a backprop gradient has no length)"
         )
@@ -239,17 +248,24 @@ def mean_std(values) -> str:
     return f"{values.mean():.2f} ± {values.std():.2f}"
 
 
-def controller_label(controller: str, space: str, speed: str, pipelined: bool = False) -> str:
-    """The table's name of a controller, with the space (gn, bp), the speed rule and the
-    pipelining when they are not the thesis's."""
+def controller_label(
+    controller: str, space: str, speed: str, pipelined: bool = False, oracle_method: str = "gn"
+) -> str:
+    """The table's name of a controller, with the space (gn, bp), the oracle's method, the
+    speed rule and the pipelining when they are not the thesis's."""
     notes = [space] if controller in ("gn", "bp") and space != "poses" else []
+    notes += ["backprop"] if controller == "oracle" and oracle_method == "bp" else []
     notes += [f"speed {speed}"] if controller != "bp" and speed != "decay" else []
     notes += ["pipelined"] if pipelined and controller != "oracle" else []
     return LABELS[controller] + (f" ({', '.join(notes)})" if notes else "")
 
 
 def table(
-    results: dict, space: str = "poses", speed: str = "decay", pipelined: bool = False
+    results: dict,
+    space: str = "poses",
+    speed: str = "decay",
+    pipelined: bool = False,
+    oracle_method: str = "gn",
 ) -> str:
     lines = [
         "| controller | perturbation | final joint error (deg, mean ± sd) | max joint error "
@@ -262,7 +278,7 @@ def table(
         final = [r["mean_final_error_deg"] for r in runs]
         worst = [max(r["final_error_deg"]) for r in runs]
         kept = [f for f, r in zip(final, runs, strict=True) if not r["diverged"]]
-        label = controller_label(controller, space, speed, pipelined)
+        label = controller_label(controller, space, speed, pipelined, oracle_method)
         lines.append(
             f"| {label} | {perturbation} | {mean_std(final)} | {max(worst):.2f} | "
             f"{sum(r['success'] for r in runs)}/{len(runs)} | "
@@ -391,6 +407,7 @@ def run(args: argparse.Namespace) -> int:
                 checkpoint,
                 perturbation=PERTURBATIONS[perturbation],
                 config=ServoConfig(
+                    method=args.oracle_method,  # the oracle's; gn and bp are their own
                     max_speed=args.max_speed,
                     space=args.space,
                     speed=args.speed,
@@ -444,7 +461,7 @@ def run(args: argparse.Namespace) -> int:
         results[(controller, perturbation)] = runs
         curves[(controller, perturbation)] = errors
     bar.close()
-    report = table(results, args.space, args.speed, args.pipelined)
+    report = table(results, args.space, args.speed, args.pipelined, args.oracle_method)
     print(report)
     for (controller, perturbation), runs in results.items():
         for i, r in enumerate(runs):

@@ -32,6 +32,7 @@ from learned_systems.visuomotor.loop import (
 from learned_systems.visuomotor.servo import (
     ServoConfig,
     at_masks,
+    backprop_direction,
     centroid_features,
     centroid_predictor,
     cloud_predictor,
@@ -314,6 +315,21 @@ def true_next_poses(poses: torch.Tensor, u: torch.Tensor, horizon: float = 0.1) 
 
 
 @pytest.mark.slow
+def test_backprop_is_2_jt_r_by_autograd_and_without_it():
+    J = torch.tensor([[1.0, 2.0], [0.0, -1.0], [3.0, 0.5]], dtype=torch.float64)
+    offset = torch.tensor([0.5, -1.0, 2.0], dtype=torch.float64)
+    target = torch.tensor([1.0, 1.0, 1.0], dtype=torch.float64)
+    expected = 2 * J.T @ (offset - target)  # dE/du at u = 0 of E = ‖J u + offset − y‖²
+    differentiable = linear_predictor(J, offset)
+
+    def opaque(controls):  # what autograd cannot follow, as the oracle's kinematics
+        return differentiable(controls).detach()
+
+    for predict in (differentiable, opaque):
+        g, r = backprop_direction(predict, target, 2, fd_step=1e-3)
+        assert torch.allclose(g, expected, atol=1e-6) and torch.allclose(r, offset - target)
+
+
 def test_gn_and_bp_descend_on_a_trained_tiny_model():
     torch.manual_seed(0)
     transition = PoseTransition(ModelConfig(num_masks=2, fc_width=32, control_dim=3)).double()

@@ -53,7 +53,8 @@ notes: |
     reaches 0/11 (w0 20.8°, w1 13.8° left). Its gradient Jᵀr weighs each joint by the
     square of how far it moves the poses, and the learned poses move for w0 and w1 by
     0.07 and 0.10 of s0 (weights 0.005 and 0.01), where the true link poses move by 0.62
-    and 0.51 of s0. Gauss-Newton's (JᵀJ + λI)⁻¹ gives every joint its share.
+    and 0.51 of s0; on those true poses the same backprop servoes 11/11 (row "oracle,
+    backprop"). Gauss-Newton's (JᵀJ + λI)⁻¹ gives every joint its share.
   - The wrist's share of the pose space is what remains short of the quarter of s0 aimed
     at (w0/s0 0.07, w1/s0 0.10 on the shipped model), and resolution does not move it:
     w0/s0 0.07, 0.07 and 0.06, w1/s0 0.09, 0.10 and 0.10 at 60×80, 120×160 and 240×320
@@ -81,8 +82,9 @@ notes: |
   The validation flow MSE is on 512 pairs of the data set's own validation split (the
   best checkpoint's, which the servo runs use). The controller and the benchmark are
   sound: with the true link poses and the arm's kinematics in place of the network
-  (`python scripts/servo.py --tasks 11 --seed 0 --controller oracle --controlled-joints 6`)
-  Gauss-Newton with the decaying speed servoes 11/11 to 0.00°.
+  (the rows "oracle", last table) Gauss-Newton and backprop, both with the decaying
+  speed, servo 11/11 to 0.00°: in the true pose space backprop's Jᵀr converges within the
+  200 steps, so its failure on the learned poses is theirs, not the controller's.
 
   ## The camera and the wrist (measured 2026-12-24, 2-core CPU machine)
 
@@ -553,3 +555,15 @@ rows:
     train_run: runs/ablation/r22_mask_mean_exact_120x160_clutter
     servo_run: runs/ablation/r22_mask_mean_exact_120x160_clutter/servo_poses_step
     group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: oracle, Gauss-Newton
+    change: "the true link poses and the arm's kinematics in place of the network (a perfect pose space and transition), decaying speed, tasks of seed 0"
+    commands:
+    - python scripts/servo.py --tasks 11 --seed 0 --controller oracle --controlled-joints 6 --out runs/ablation/oracle_servo
+    servo_run: runs/ablation/oracle_servo
+    group: The controller and the benchmark on the true link poses (no network)
+  - name: oracle, backprop
+    change: "the same, with backprop's direction (2 Jᵀ r, J by finite differences of the kinematics), decaying speed"
+    commands:
+    - python scripts/servo.py --tasks 11 --seed 0 --controller oracle --oracle-method bp --controlled-joints 6 --out runs/ablation/oracle_servo_bp
+    servo_run: runs/ablation/oracle_servo_bp
+    group: The controller and the benchmark on the true link poses (no network)

@@ -9,7 +9,8 @@ its result does not depend on the tasks before it; the MCAP log's times run on):
            in its pose space or, with `ServoConfig.space = "centroids"`, in the space of
            its masks' centroids of the cloud
   obs      Algorithm 1 with a trained SE3-Net, given the simulator's data association
-  oracle   Algorithm 2 on the true link poses and kinematics (the upper bound)
+  oracle   Algorithm 2 on the true link poses and kinematics (the upper bound), by
+           Gauss-Newton or, with `ServoConfig.method = "bp"`, backprop
 
 A task is a start and a goal configuration of the 7 right-arm joints; the target cloud is
 rendered with the arm at the goal through the same camera path (noise included). The
@@ -182,7 +183,11 @@ class ServoLoop:
         config = config or ServoConfig()
         self.config = dc.replace(
             config,
-            method="bp" if controller == "bp" else "gn",
+            method=config.method
+            if controller == "oracle"
+            else "bp"
+            if controller == "bp"
+            else "gn",
             space=config.space if controller in ("gn", "bp") else "poses",
         )
         period = self.config.period

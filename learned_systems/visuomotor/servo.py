@@ -120,15 +120,21 @@ def gauss_newton_direction(
 
 
 def backprop_direction(
-    predict: Predictor, target: torch.Tensor, num_controls: int
+    predict: Predictor, target: torch.Tensor, num_controls: int, fd_step: float
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """(g = dE/du at u = 0, r) with E = ‖f(u) − y_T‖², by autograd."""
+    """(g = dE/du at u = 0, r) with E = ‖f(u) − y_T‖², by autograd; for a predictor that
+    autograd cannot follow (the oracle's kinematics) the same gradient 2 Jᵀ r, with J by
+    finite differences of step `fd_step`."""
     u = torch.zeros(1, num_controls, dtype=target.dtype, device=target.device)
     u.requires_grad_(True)
     with torch.enable_grad():
         r = predict(u)[0] - target
-        (g,) = torch.autograd.grad((r * r).sum(), u)
-    return g[0], r.detach()
+        if r.requires_grad:
+            (g,) = torch.autograd.grad((r * r).sum(), u)
+            return g[0], r.detach()
+    prediction, J = finite_difference_jacobian(predict, num_controls, fd_step, target)
+    r = prediction - target
+    return 2 * J.T @ r, r
 
 
 def servo_command(
@@ -153,7 +159,7 @@ def servo_command(
     if config.method == "gn":
         g, r = gauss_newton_direction(predict, target, active, config)
     else:
-        g, r = backprop_direction(predict, target, active)
+        g, r = backprop_direction(predict, target, active, config.fd_step)
     u = np.zeros(num_controls)
     error = float(torch.linalg.vector_norm(r))
     norm = float(torch.linalg.vector_norm(g))

@@ -38,6 +38,7 @@ from diagrams.logs.mcap_logging import add_mcap_logger
 from diagrams.sim.motions import SinusoidalJointVelocity
 from diagrams.sim.scenarios import load_scenario
 from diagrams.sim.station import make_station
+from learned_systems.common.presets import preset
 
 MODES = {
     "plain": "no camera, no logging",
@@ -128,12 +129,11 @@ def generation_rate(scenario: str, frames: int, workers: int) -> float:
         return meta.num_frames / (time.perf_counter() - start)
 
 
-def untrained_network(model: str, preset: str, size: tuple[int, int], **changes):
-    """(network, train config, model config): `model` of the `preset`'s size at input
-    `size` (h, w), with `changes` to the preset, its initial weights drawn from seed 0 (a
-    step's time does not depend on them, but their commands drive the arm, and so every
-    run times the same motions)."""
-    import dataclasses as dc
+def untrained_network(model: str, preset_name: str, size: tuple[int, int], **changes):
+    """(network, train config, model config): `model` of the size of the preset
+    `preset_name` at input `size` (h, w), with `changes` to the preset, its initial
+    weights drawn from seed 0 (a step's time does not depend on them, but their commands
+    drive the arm, and so every run times the same motions)."""
 
     import torch
 
@@ -142,7 +142,7 @@ def untrained_network(model: str, preset: str, size: tuple[int, int], **changes)
 
     names = [f"joint{i}" for i in range(7)]
     meta = SimpleNamespace(control_names=names, joint_names=names)
-    config = dc.replace(PRESETS[preset], model=model, resolution=size, **changes)
+    config = preset(PRESETS, preset_name, model=model, resolution=size, **changes)
     network_config = model_config(config, meta)
     torch.manual_seed(0)
     return make_model(model, network_config), config, network_config
@@ -332,13 +332,13 @@ def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
 def mppi_rates(repeats: int) -> dict[str, float]:
     """MPPI commands per second on the cart-pole: the simulator as the model at the
     thesis's 50 x 20 rollouts (and our 50 x 30), its exact step batched in torch
-    (`ExactCartPole`, `EXACT_MPPI`: its temperature by effective sample size) at 20000 x 8
+    (`ExactCartPole`, preset "exact": its temperature by effective sample size) at 20000 x 8
     and x 30, and Dynamics-Nets' transitions at
     20000 x 8 (the shipped Linear and Recurrent ones, and a Linear one with the 32-wide
     h_lin of an earlier shipped model, untrained: the time does not depend on the weights),
     the shipped Linear one also through its `forward` instead of
     `rollout_step`, and the Linear and Recurrent ones at the learned models' default
-    20000 x 30 (`LEARNED_MPPI`). The settings take turns, one command each per round
+    20000 x 30 (preset "learned"). The settings take turns, one command each per round
     (this machine's speed drifts), and each rate is 1 / the median of `repeats` rounds
     after one to warm up."""
     import dataclasses as dc
@@ -347,9 +347,7 @@ def mppi_rates(repeats: int) -> dict[str, float]:
 
     from learned_systems.common.checkpoints import load_dynamics_net
     from learned_systems.dynamics.cartpole_control import (
-        EXACT_MPPI,
-        GROUND_TRUTH_MPPI,
-        LEARNED_MPPI,
+        MPPI_PRESETS,
         CartPoleCost,
         ExactCartPole,
         SimulatorRollouts,
@@ -365,17 +363,17 @@ def mppi_rates(repeats: int) -> dict[str, float]:
     commands = {}
     simulator = SimulatorRollouts(CartPoleCost())
     for horizon in (20, 30):
-        config = dc.replace(GROUND_TRUTH_MPPI, horizon=horizon)
+        config = preset(MPPI_PRESETS, "ground_truth", horizon=horizon)
         commands[f"simulator, 50 x {horizon}"] = (MPPI(simulator, 1, config), torch.zeros(4))
     exact = batched_rollout(ExactCartPole(), CartPoleCost())
     for horizon in (8, 30):
-        config = dc.replace(EXACT_MPPI, horizon=horizon)
+        config = preset(MPPI_PRESETS, "exact", horizon=horizon)
         label = f"exact model, {config.samples} x {horizon}"
         commands[label] = (MPPI(exact, 1, config), torch.zeros(4))
     shipped = load_dynamics_net(SHIPPED_DYNAMICS_NET).transition
     config = shipped.config
     pose_dim = config.pose_dim
-    mppi_config = dc.replace(GROUND_TRUTH_MPPI, samples=20000, horizon=8)
+    mppi_config = preset(MPPI_PRESETS, "ground_truth", samples=20000, horizon=8)
     transitions = {
         "linear transition": shipped,
         "linear, 32 wide": make_transition("linear", dc.replace(config, hidden=32)),
@@ -388,7 +386,11 @@ def mppi_rates(repeats: int) -> dict[str, float]:
         if transition is shipped:  # the same rollouts through forward (rollout_step's baseline)
             forward = batched_rollout(transition, lambda s, u: (s[:, :pose_dim] ** 2).sum(-1))
             commands["linear, forward, 20000 x 8"] = (MPPI(forward, 1, mppi_config), state)
-    default = dc.replace(mppi_config, samples=LEARNED_MPPI.samples, horizon=LEARNED_MPPI.horizon)
+    default = dc.replace(
+        mppi_config,
+        samples=MPPI_PRESETS["learned"].samples,
+        horizon=MPPI_PRESETS["learned"].horizon,
+    )
     counts = f"{default.samples} x {default.horizon}"
     for label in ("linear transition", "recurrent transition"):
         transition = transitions[label]
@@ -410,16 +412,18 @@ def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, flo
     depend on the data) for the paper and cpu configurations and the steps between them,
     and actor environment steps per second (policy + environment) against the
     environment alone with random actions."""
-    from learned_systems.ivg.model import make_config, random_batch
+    from learned_systems.ivg.model import PRESETS, random_batch
     from learned_systems.ivg.training import Acting, Learner, make_env
 
     variants = {
-        "paper (64x64, widths 32-64, B 32, 6 frames decoded)": make_config("paper"),
-        "paper, 2 frames decoded": make_config("paper", decoded_frames=2),
-        "paper, 32x32 images": make_config("paper", image_size=32),
-        "paper, cpu widths": make_config("cpu", image_size=64, decoded_frames=None, batch_size=32),
-        "cpu (32x32, cpu widths, B 16, 2 frames)": make_config("cpu"),
-        "cpu, state features (no images)": make_config("cpu", pixels=False),
+        "paper (64x64, widths 32-64, B 32, 6 frames decoded)": preset(PRESETS, "paper"),
+        "paper, 2 frames decoded": preset(PRESETS, "paper", decoded_frames=2),
+        "paper, 32x32 images": preset(PRESETS, "paper", image_size=32),
+        "paper, cpu widths": preset(
+            PRESETS, "cpu", image_size=64, decoded_frames=None, batch_size=32
+        ),
+        "cpu (32x32, cpu widths, B 16, 2 frames)": preset(PRESETS, "cpu"),
+        "cpu, state features (no images)": preset(PRESETS, "cpu", pixels=False),
     }
     updates = {}
     for label, config in variants.items():
@@ -428,8 +432,8 @@ def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, flo
         updates[label] = calls_per_second(lambda agent=learner, b=batch: agent.update(b), repeats)
     actors = {}
     for label, config in (
-        ("state agent (cpu), no cameras", make_config("cpu", pixels=False)),
-        ("pixel agent (cpu), two 32x32 cameras", make_config("cpu")),
+        ("state agent (cpu), no cameras", preset(PRESETS, "cpu", pixels=False)),
+        ("pixel agent (cpu), two 32x32 cameras", preset(PRESETS, "cpu")),
     ):
         env = make_env("Lift-R", config)
         acting = Acting(Learner(config).model)

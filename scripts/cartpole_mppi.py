@@ -47,10 +47,8 @@ from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_r
 from learned_systems.common.checkpoints import load_dynamics_net
 from learned_systems.dynamics.cartpole_control import (
     BALANCE_DEG,
-    EXACT_MPPI,
-    GROUND_TRUTH_MPPI,
-    LEARNED_MPPI,
     LEARNED_RATE_GAIN,
+    MPPI_PRESETS,
     RAIL,
     CartPoleLoop,
     exact_controller,
@@ -85,15 +83,21 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=180.0,
         help="the pole's start, degrees from upright, at rest (180: hanging, a swing-up)",
     )
-    parser.add_argument("--samples", type=positive_int, default=GROUND_TRUTH_MPPI.samples)
-    parser.add_argument("--horizon", type=positive_int, default=GROUND_TRUTH_MPPI.horizon)
-    parser.add_argument("--temperature", type=positive_float, default=GROUND_TRUTH_MPPI.temperature)
-    parser.add_argument("--exact-samples", type=positive_int, default=EXACT_MPPI.samples)
-    parser.add_argument("--exact-horizon", type=positive_int, default=EXACT_MPPI.horizon)
+    parser.add_argument(
+        "--samples", type=positive_int, default=MPPI_PRESETS["ground_truth"].samples
+    )
+    parser.add_argument(
+        "--horizon", type=positive_int, default=MPPI_PRESETS["ground_truth"].horizon
+    )
+    parser.add_argument(
+        "--temperature", type=positive_float, default=MPPI_PRESETS["ground_truth"].temperature
+    )
+    parser.add_argument("--exact-samples", type=positive_int, default=MPPI_PRESETS["exact"].samples)
+    parser.add_argument("--exact-horizon", type=positive_int, default=MPPI_PRESETS["exact"].horizon)
     parser.add_argument(
         "--effective-fraction",
         type=gain,
-        default=EXACT_MPPI.effective_fraction,
+        default=MPPI_PRESETS["exact"].effective_fraction,
         help="the exact model's temperature rule: an effective sample size of this fraction "
         "of the samples",
     )
@@ -109,12 +113,16 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=SHIPPED_RECURRENT_DYNAMICS_NET,
         help="Dynamics-Net with a Recurrent transition (default: the shipped one)",
     )
-    parser.add_argument("--learned-samples", type=positive_int, default=LEARNED_MPPI.samples)
-    parser.add_argument("--learned-horizon", type=positive_int, default=LEARNED_MPPI.horizon)
+    parser.add_argument(
+        "--learned-samples", type=positive_int, default=MPPI_PRESETS["learned"].samples
+    )
+    parser.add_argument(
+        "--learned-horizon", type=positive_int, default=MPPI_PRESETS["learned"].horizon
+    )
     parser.add_argument(
         "--learned-temperature",
         type=positive_float,
-        default=LEARNED_MPPI.temperature,
+        default=MPPI_PRESETS["learned"].temperature,
         help="the learned models' MPPI temperature, a fraction of the costs' spread",
     )
     parser.add_argument(
@@ -212,13 +220,11 @@ def main(argv=None) -> int:
     meshcat = recorded_meshcat(args.meshcat)
     configs = {
         "ground_truth": dc.replace(
-            GROUND_TRUTH_MPPI,
             samples=args.samples,
             horizon=args.horizon,
             temperature=args.temperature,
         ),
         "linear": dc.replace(
-            LEARNED_MPPI,
             samples=args.learned_samples,
             horizon=args.learned_horizon,
             temperature=args.learned_temperature,
@@ -226,7 +232,6 @@ def main(argv=None) -> int:
     }
     configs["recurrent"] = configs["linear"]
     configs["exact"] = dc.replace(
-        EXACT_MPPI,
         samples=args.exact_samples,
         horizon=args.exact_horizon,
         effective_fraction=args.effective_fraction,

@@ -47,11 +47,11 @@ from diagrams.cli import (
 from diagrams.tabletop.env import EpisodeRecorder
 from diagrams.tabletop.policies import ScriptedPolicy
 from diagrams.tabletop.tasks import TASKS, get_task
+from learned_systems.common.presets import preset
 from learned_systems.common.run_folder import CsvLog
 from learned_systems.ivg.model import (
-    CONFIGS,
+    PRESETS,
     IVGConfig,
-    make_config,
     pool_images,
     prediction_errors,
 )
@@ -98,7 +98,7 @@ so that variants of different speeds are compared after equal numbers of updates
 def variants(full_size: int) -> dict[str, dict]:
     """Overrides of the `cpu` configuration, one per undone reduction; `cpu` itself sees
     images at half of `full_size` (the paper's 64 -> cpu's 32)."""
-    paper_widths = {k: getattr(CONFIGS["paper"], k) for k in WIDTHS}
+    paper_widths = {k: getattr(PRESETS["paper"], k) for k in WIDTHS}
     half = full_size // 2
     return {
         "cpu": {"image_size": half},
@@ -141,7 +141,9 @@ def collect(args, out: Path) -> tuple[list[dict], list[dict]]:
     """(training episodes, held-out episodes) at args.image_size, alternating the noisy
     scripted controller and N(0, 1) actions (an untrained agent's policy); the held-out
     ones are logged."""
-    env = make_env(args.task, make_config("cpu", image_size=args.image_size), args.episode_steps)
+    env = make_env(
+        args.task, preset(PRESETS, "cpu", image_size=args.image_size), args.episode_steps
+    )
     behaviours = [
         NoisyBehaviour(env, ScriptedPolicy(env.task), args.noise, args.seed),
         NoisyBehaviour(env, lambda env: np.zeros(5), 1.0, args.seed + 1),
@@ -392,7 +394,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(args.threads)
     task = get_task(args.task)
     configs = {
-        label: make_config("cpu", num_rewards=len(task.channels), **overrides)
+        label: preset(PRESETS, "cpu", num_rewards=len(task.channels), **overrides)
         for label, overrides in chosen.items()
     }
     (args.out / "config.json").write_text(

@@ -12,7 +12,6 @@ Example:
 from __future__ import annotations
 
 import argparse
-import dataclasses as dc
 import json
 import sys
 import time
@@ -28,6 +27,7 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
+from learned_systems.common.presets import preset
 from learned_systems.common.run_folder import run_folder_problem
 from learned_systems.flow.losses import FLOW_BALANCES
 from learned_systems.flow.networks import MODELS
@@ -228,7 +228,7 @@ def main(argv=None) -> int:
         changes["resolution"] = tuple(args.resolution)
     if args.kernel_sizes is not None:
         changes["kernel_sizes"] = tuple(args.kernel_sizes)
-    config = dc.replace(PRESETS[args.config], **changes, device=args.device)
+    config = preset(PRESETS, args.config, **changes, device=args.device)
     start = time.perf_counter()
     try:
         result = train(config, args.data, args.out, resume=args.resume, progress=not args.quiet)

@@ -39,9 +39,10 @@ from diagrams.cli import (
 from diagrams.tabletop.env import FEATURES_PER_OBJECT
 from diagrams.tabletop.tasks import TASKS, get_task
 from learned_systems.common.checkpoints import read_agent_checkpoint
+from learned_systems.common.presets import preset
 from learned_systems.common.run_folder import run_folder_problem
 from learned_systems.flow.training import device_argument
-from learned_systems.ivg.model import CONFIGS, make_config
+from learned_systems.ivg.model import PRESETS
 from learned_systems.ivg.training import TrainSpec, train
 
 AGENTS = {
@@ -55,7 +56,7 @@ AGENTS = {
 def parse_args(argv=None) -> argparse.Namespace:
     p = script_parser(__doc__, whole=True)
     p.add_argument("--task", default="Reach-R", choices=list(TASKS))
-    p.add_argument("--config", default="cpu", choices=list(CONFIGS))
+    p.add_argument("--config", default="cpu", choices=list(PRESETS))
     p.add_argument(
         "--observations",
         default="pixels",
@@ -123,7 +124,7 @@ def main(argv=None) -> int:
         read_agent_checkpoint(args.transfer)  # a bad file fails before any process starts
     spec = TrainSpec(
         task=args.task,
-        config=make_config(args.config, **overrides),
+        config=preset(PRESETS, args.config, **overrides),
         actors=args.actors,
         env_steps=args.env_steps,
         wall_time=args.hours * 3600 if args.hours else float("inf"),

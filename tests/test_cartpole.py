@@ -18,9 +18,10 @@ from diagrams.cartpole.scene import (
     make_cartpole_station,
     upright_state,
 )
+from learned_systems.common.presets import preset
 from learned_systems.common.run_folder import RunFolderError
 from learned_systems.dynamics.cartpole_control import (
-    EXACT_MPPI,
+    MPPI_PRESETS,
     CartPoleCost,
     CartPoleLoop,
     ExactCartPole,
@@ -219,7 +220,7 @@ def test_exact_cartpole_reads_the_plant_and_steps_as_it_does(station):
 def test_exact_mppi_keeps_the_pole_up_from_near_upright():
     """MPPI on the exact model, 2000 x 30 rollouts at an effective sample size of 10%,
     balances the plant from 8.6 degrees off, the cart kept within half a metre."""
-    loop = CartPoleLoop(exact_controller(dc.replace(EXACT_MPPI, samples=2000)))
+    loop = CartPoleLoop(exact_controller(preset(MPPI_PRESETS, "exact", samples=2000)))
     start = upright_state() + np.array([0.0, 0.15, 0.0, 0.0])
     result = loop.run(start, steps=120)
     assert result.balanced

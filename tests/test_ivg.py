@@ -13,13 +13,14 @@ import pytest
 import torch
 
 from learned_systems.common.checkpoints import load_agent, read_agent_checkpoint
+from learned_systems.common.presets import preset
 from learned_systems.common.run_folder import RunFolderError
 from learned_systems.ivg.model import (
+    PRESETS,
     IVGModel,
     imagined_value,
     kl_penalty,
     losses,
-    make_config,
     pool_images,
     prediction_errors,
     random_batch,
@@ -48,7 +49,7 @@ TINY = dict(
 
 
 def tiny_config(**overrides):
-    return make_config("cpu", **{**TINY, **overrides})
+    return preset(PRESETS, "cpu", **{**TINY, **overrides})
 
 
 def t(values):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from learned_systems.ivg.model import make_config, random_batch
+from learned_systems.common.presets import preset
+from learned_systems.ivg.model import PRESETS, random_batch
 from learned_systems.ivg.mpo import (
     MPODuals,
     MPOModel,
@@ -148,7 +149,7 @@ def test_e_and_m_steps_solve_a_bandit_within_their_kl_bounds():
 
 
 def state_config(**overrides):
-    return make_config("cpu", pixels=False, feature_size=32, agent="mpo", **overrides)
+    return preset(PRESETS, "cpu", pixels=False, feature_size=32, agent="mpo", **overrides)
 
 
 def test_the_losses_train_the_critic_and_the_policy_each_on_its_own_parameters():

@@ -19,6 +19,7 @@ from learned_systems.common.checkpoints import (
     load_flow_model,
     save_flow_model,
 )
+from learned_systems.common.presets import preset
 from learned_systems.common.run_folder import CsvLog, RunFolderError, read_csv
 from learned_systems.common.se3 import blend_transforms, compose, se3_from_params, transform_points
 from learned_systems.flow.datasets import FlowPairs
@@ -590,8 +591,9 @@ def tiny_data(tmp_path_factory):
 
 
 def tiny_config(**changes):
-    base = dc.replace(
-        PRESETS["cpu"],
+    base = preset(
+        PRESETS,
+        "cpu",
         width=4,
         fc_width=32,
         batch_size=4,

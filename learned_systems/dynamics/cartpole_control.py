@@ -33,7 +33,11 @@ BALANCE_SECONDS = 2.0
 RAIL = 0.8
 """|cart position| (m) a run must stay inside (the camera sees x in +-0.93 m at the rail,
 the whole cart for |x| < 0.68 m; the training data start within +-0.6 m)."""
-GROUND_TRUTH_MPPI = MPPIConfig(
+MPPI_PRESETS: dict[str, MPPIConfig] = {}
+"""The cart-pole's MPPI settings: "ground_truth" (the thesis's, on the Drake plant),
+"learned" (on a Dynamics-Net), "exact" (on the batched exact model), read through
+`learned_systems.common.presets.preset`."""
+MPPI_PRESETS["ground_truth"] = MPPIConfig(
     samples=50, horizon=30, temperature=0.3, noise_sigma=0.6 * MAX_FORCE,
     control_min=-MAX_FORCE, control_max=MAX_FORCE,
 )  # fmt: skip
@@ -236,7 +240,7 @@ def encode_goal(model, state: np.ndarray) -> torch.Tensor:
     return pose[0]
 
 
-LEARNED_MPPI = MPPIConfig(
+MPPI_PRESETS["learned"] = MPPIConfig(
     samples=20000, horizon=30, temperature=0.1, noise_sigma=0.6 * MAX_FORCE,
     control_min=-MAX_FORCE, control_max=MAX_FORCE, normalize_costs=True,
 )  # fmt: skip
@@ -244,13 +248,16 @@ LEARNED_MPPI = MPPIConfig(
 the thesis's 8 (0.16 s) are too short for our cart-pole, on which even MPPI on the exact
 model does not balance with horizons of 8-20 steps. The temperature
 is the one at which the shipped Linear model balanced best; on the exact model it does
-not balance (`EXACT_MPPI`'s rule does), nor does the Linear model at that rule."""
+not balance (the "exact" preset's rule does), nor does the Linear model at that rule."""
 LEARNED_RATE_GAIN = 0.5
 """The learned models' `PoseStateEstimator.rate_gain`."""
 
 
 def learned_controller(
-    model, config: MPPIConfig = LEARNED_MPPI, seed: int = 0, rate_gain: float = LEARNED_RATE_GAIN
+    model,
+    config: MPPIConfig = MPPI_PRESETS["learned"],
+    seed: int = 0,
+    rate_gain: float = LEARNED_RATE_GAIN,
 ):
     """MPPI in the model's pose space towards the encoded upright goal image, and the
     observer that feeds it (for CartPoleLoop(..., observer=..., cameras=True)), its pose
@@ -307,12 +314,12 @@ class CartPoleResult:
         }
 
 
-def ground_truth_controller(config: MPPIConfig = GROUND_TRUTH_MPPI, seed: int = 0):
+def ground_truth_controller(config: MPPIConfig = MPPI_PRESETS["ground_truth"], seed: int = 0):
     cost = CartPoleCost()
     return MPPIController(MPPI(SimulatorRollouts(cost), 1, config, seed=seed), 4)
 
 
-EXACT_MPPI = MPPIConfig(
+MPPI_PRESETS["exact"] = MPPIConfig(
     samples=20000, horizon=30, noise_sigma=0.6 * MAX_FORCE,
     control_min=-MAX_FORCE, control_max=MAX_FORCE, effective_fraction=0.1,
 )  # fmt: skip
@@ -321,7 +328,7 @@ sample size of 10% of the samples: on it the learned models' own setting (temper
 of the costs' spread) does not balance the pole."""
 
 
-def exact_controller(config: MPPIConfig = EXACT_MPPI, seed: int = 0):
+def exact_controller(config: MPPIConfig = MPPI_PRESETS["exact"], seed: int = 0):
     """MPPI on the true state with `ExactCartPole` rollouts, batched: the ground truth at
     the learned models' sample counts."""
     rollout = batched_rollout(ExactCartPole(), CartPoleCost())

@@ -112,7 +112,7 @@ class IVGConfig:
             raise ValueError(f"agent must be one of {', '.join(AGENTS)}, not {self.agent!r}")
 
 
-CONFIGS = {
+PRESETS = {
     "paper": IVGConfig(decoder_width=64),
     "cpu": IVGConfig(
         image_size=32,
@@ -133,13 +133,6 @@ CONFIGS = {
 """`paper`: the thesis's sizes (64 x 64 images, lr 5e-5, batch 32); `cpu`: slimmer widths,
 32 x 32 images, 2 decoded frames, a larger learning rate and batch 16 (what each costs:
 in time, scripts/bench.py --sections ivg; in learning, scripts/ivg_reductions.py)."""
-
-
-def make_config(name: str, **overrides) -> IVGConfig:
-    """The named preset (CONFIGS) with `overrides` applied."""
-    if name not in CONFIGS:
-        raise ValueError(f"unknown IVG config {name!r}; known: {', '.join(CONFIGS)}")
-    return dc.replace(CONFIGS[name], **overrides)
 
 
 def mlp(

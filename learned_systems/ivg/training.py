@@ -2,7 +2,7 @@
 baselines (`IVGConfig.agent`): actors that run the current policy in tabletop
 environments, a replay of H + N step sequences, and a learner.
 
-    run = train(TrainSpec(task="Reach-R", config=make_config("cpu", pixels=False)), "runs/x")
+    run = train(TrainSpec(task="Reach-R", config=preset(PRESETS, "cpu", pixels=False)), "runs/x")
 
 Actors are processes (spawned: no Drake or GL state is shared) when `actors >= 1`; each
 copies the learner's latest parameters (a shared-memory model, versioned) at the start of

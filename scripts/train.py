@@ -85,6 +85,12 @@ def main(argv=None) -> int:
         "(0: the thesis's unsupervised masks; see TrainConfig)",
     )
     parser.add_argument(
+        "--link-flow-centred",
+        action="store_true",
+        help="the link loss on each link's flow less its mean: its turn about its centroid "
+        "(ours; with --link-flow-weight)",
+    )
+    parser.add_argument(
         "--relative-consistency",
         action="store_true",
         help="each part's pose-consistency error divided by its own predicted motion (ours; "
@@ -217,6 +223,7 @@ def main(argv=None) -> int:
         "mask_mean_centers",
         "consistency_into_deltas",
         "relative_consistency",
+        "link_flow_centred",
     ):
         if getattr(args, name):
             changes[name] = True

@@ -458,6 +458,28 @@ def test_link_relative_loss_weighs_every_moving_link_of_every_pair_alike():
     assert nothing.item() == 0.0
 
 
+def test_the_centred_link_loss_sees_a_turn_and_not_a_translation():
+    """A 4-point link turning about its centroid (true flow ±2 mm, opposite at opposite
+    points, plus a common 1 cm translation): a prediction of the translation alone is
+    perfect for none of the flow but the centred loss calls it as bad as no motion (1),
+    and a prediction off by a common offset only costs nothing centred."""
+    labels = torch.zeros(1, 2, 2, dtype=torch.long) + 3
+    turn = torch.tensor([[0.002, -0.002], [-0.002, 0.002]])
+    target = torch.zeros(1, 3, 2, 2)
+    target[0, 0] = 0.01  # the translation
+    target[0, 1] = turn
+    translation = target.clone()
+    translation[0, 1] = 0.0
+    shifted = target.clone()
+    shifted[0, 2] = 0.005
+    valid = torch.ones(1, 2, 2, dtype=torch.bool)
+    loss = link_relative_flow_loss
+    assert loss(translation, target, valid, labels, centred=True).item() == pytest.approx(1.0)
+    assert loss(translation, target, valid, labels).item() < 0.04  # 8e-6 / 4.16e-4 per point
+    assert loss(shifted, target, valid, labels, centred=True).item() == pytest.approx(0.0)
+    assert loss(target, target, valid, labels, centred=True).item() == 0.0
+
+
 @pytest.mark.parametrize("into_deltas", [False, True])
 def test_pose_consistency_by_hand_and_where_its_gradient_goes(into_deltas):
     """p_t = identity, Δp a 1 cm step in x, h_enc(x_{t+1}) a 3 cm step: the error is 2 cm

@@ -45,7 +45,11 @@ def pair_balanced_3d_loss(
 
 
 def link_relative_flow_loss(
-    flow: torch.Tensor, target: torch.Tensor, valid: torch.Tensor, labels: torch.Tensor
+    flow: torch.Tensor,
+    target: torch.Tensor,
+    valid: torch.Tensor,
+    labels: torch.Tensor,
+    centred: bool = False,
 ) -> torch.Tensor:
     """Every moving link's flow error relative to its own motion, each link of each pair
     weighing the same (ours, beyond the thesis): the mean over the (pair, link) groups
@@ -53,7 +57,9 @@ def link_relative_flow_loss(
     (1 for a model that predicts no motion; what `evaluation.link_flow_ratios` measures).
     The normalized 3D loss weighs a point by its motion, so a wrist that turns a few
     millimetres counts next to nothing beside a shoulder that moves the arm by
-    centimetres; here it counts as much.
+    centimetres; here it counts as much. `centred`: both flows less their group's mean
+    first, so that what is compared is each link's motion about its own centroid (its
+    turn), which the flow of a small link barely shows beside its translation.
 
     flow, target (B, 3, H, W) m; valid (B, H, W) bool; labels (B, H, W) int, the
     simulator's link labels (0 the background)."""
@@ -63,12 +69,21 @@ def link_relative_flow_loss(
         moving
     ]
     size = links * len(labels)
+    predicted, true = flow.movedim(1, -1)[moving], target.movedim(1, -1)[moving]  # (M, 3)
+    if centred:
+        count = torch.zeros(size, device=flow.device).index_add_(
+            0, group, torch.ones_like(group, dtype=flow.dtype)
+        )
+
+        def less_mean(points: torch.Tensor) -> torch.Tensor:
+            total = torch.zeros(size, 3, device=flow.device).index_add(0, group, points)
+            return points - (total / count.clamp_min(1)[:, None])[group]
+
+        predicted, true = less_mean(predicted), less_mean(true)
     error = torch.zeros(size, device=flow.device).index_add_(
-        0, group, (flow - target).pow(2).sum(1)[moving]
+        0, group, (predicted - true).pow(2).sum(1)
     )
-    motion = torch.zeros(size, device=flow.device).index_add_(
-        0, group, target.pow(2).sum(1)[moving]
-    )
+    motion = torch.zeros(size, device=flow.device).index_add_(0, group, true.pow(2).sum(1))
     present = motion > 0
     if not present.any():
         return flow.sum() * 0.0
@@ -169,11 +184,12 @@ def training_loss(
     link_flow_weight: float = 0.0,
     consistency_into_deltas: bool = False,
     relative_consistency: bool = False,
+    link_flow_centred: bool = False,
 ) -> dict:
     """L = L_x + 10 L_p (L_p for SE3-Pose-Nets only) + mask_weight · `mask_label_loss`
-    (models with masks) + link_flow_weight · `link_relative_flow_loss` (batch["labels"]
-    needed for either weight > 0); L_x is `normalized_3d_loss` ("points", the thesis's)
-    or `pair_balanced_3d_loss` ("pairs").
+    (models with masks) + link_flow_weight · `link_relative_flow_loss` (centred with
+    `link_flow_centred`; batch["labels"] needed for either weight > 0); L_x is
+    `normalized_3d_loss` ("points", the thesis's) or `pair_balanced_3d_loss` ("pairs").
     `grid_stride` s: L_x and the mask loss on every s-th pixel only (a folded model's,
     `ModelConfig.input_fold`: the points its masks' grid keeps, which the centroid space
     reads, `servo.at_masks`). Returns the terms and the total."""
@@ -202,7 +218,11 @@ def training_loss(
         total = total + mask_weight * terms["mask_loss"]
     if link_flow_weight > 0:
         terms["link_flow_loss"] = link_relative_flow_loss(
-            pick(out["flow"]), pick(batch["flow"]), valid, pick(batch["labels"]).long()
+            pick(out["flow"]),
+            pick(batch["flow"]),
+            valid,
+            pick(batch["labels"]).long(),
+            link_flow_centred,
         )
         total = total + link_flow_weight * terms["link_flow_loss"]
     terms["loss"] = total

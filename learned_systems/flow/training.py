@@ -121,6 +121,9 @@ class TrainConfig:
     to its own motion, every link of every pair alike; ours, beyond the thesis: small
     wrist motions then count as much as the shoulders'); it reads the simulator's link
     labels in training only. 0: the thesis's loss."""
+    link_flow_centred: bool = False
+    """The link loss on each link's flow less its mean (`link_relative_flow_loss(centred=
+    True)`): what it fits is each link's turn about its centroid (ours)."""
     flow_balance: str = "points"
     """How the flow loss weighs the batch (`losses.FLOW_BALANCES`): "points", the thesis's
     mean over all moving points; "pairs", each pair's own mean, then the mean over pairs
@@ -534,6 +537,7 @@ def train(
                 config.link_flow_weight,
                 config.consistency_into_deltas,
                 config.relative_consistency,
+                config.link_flow_centred,
             )
             lr = learning_rate_at(config, iteration)
             if optimizer:

@@ -71,13 +71,15 @@ def servo_cell(runs: list[dict] | None) -> str:
 
 def pose_space_row(row: dict, root: Path) -> list[str] | None:
     """One row of the pose-space ablation table, or None when its runs are missing; the
-    servo cells are of the row's `perturbation` (default "none", `servo.py --perturbation`)."""
+    servo cells are of the row's `perturbation` (default "none", `servo.py --perturbation`),
+    backprop's from the row's `bp_run` when it has one (a servo run of its own)."""
     condition = row.get("perturbation", "none")
     train = _json(root / row["train_run"] / "result.json") if "train_run" in row else {}
     servo = _json(root / row["servo_run"] / "results.json")
     if train is None or servo is None:
         return None
     config = _json(root / row["servo_run"] / "config.json") or {}
+    backprop = _json(root / row["bp_run"] / "results.json") or {} if "bp_run" in row else servo
     sensitivity = servo.get("sensitivity")
     if sensitivity:
         moved = sensitivity["encoded"]
@@ -99,7 +101,7 @@ def pose_space_row(row: dict, root: Path) -> list[str] | None:
         held,
         centres,
         servo_cell(servo.get(f"gn/{condition}") or oracle_runs(servo, config, condition, "gn")),
-        servo_cell(servo.get(f"bp/{condition}") or oracle_runs(servo, config, condition, "bp")),
+        servo_cell(backprop.get(f"bp/{condition}") or oracle_runs(servo, config, condition, "bp")),
         "–"
         if not bound
         else f"{bound['successes']}/{bound['tasks']}, {bound['mean_final_error_deg']:.2f}",

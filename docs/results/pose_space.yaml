@@ -25,6 +25,11 @@ notes: |
   recipe at 120×160) then servoes **9/11, 9/11 and 8/11** tasks of seeds 0-2 (mean final
   errors 0.43-0.53°, none diverged), against 5/11, 1/11 and 5/11 with the decaying speed.
   Neither change alone servoes: the baseline and +JA with the step rule 0/11.
+  - Joint angles into the shipped recipe (+JA at 120×160, one change; the thesis's answer
+    to the wrist, "SE3-Pose-Nets do overcome this problem given input joint angles"):
+    a lower flow error (0.270 against 0.332 cm²) but the same wrist share (w0/s0 0.07,
+    w1/s0 0.10), Gauss-Newton 3/11 (w0 left 1.5-6.5° off on the eight failures) and
+    backprop 0/11. Here the joint angles sharpen the flow, not the poses' turn.
   - Why the decaying speed left the wrist out (`metrics.csv` of the 120×160 run): w0 was
     still converging when the 200 steps ended (task 1: −10.7° at step 100, −4.4° at
     200; task 3: 41.9° → 20.1°). The decay scales the command with the residual once it
@@ -431,6 +436,16 @@ rows:
     - python scripts/servo.py --checkpoint runs/ablation/r20_mask_mean_exact_120x160/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step
     train_run: runs/ablation/r20_mask_mean_exact_120x160
     servo_run: runs/ablation/r20_mask_mean_exact_120x160/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, +JA, step rule, seed 0
+    change: the shipped model's recipe with the joint angles into the encoder (se3posenet_ja, the thesis's +JA; one change against the row above), Gauss-Newton with the step rule, backprop with the decaying speed, tasks of seed 0
+    commands:
+    - python scripts/train.py --model se3posenet_ja --data data/baxter_r08_s30 --config cpu_servo --mask-mean-centers --no-center-offsets --resolution 120 160 --out runs/ablation/r23_mask_mean_exact_120x160_ja
+    - python scripts/servo.py --checkpoint runs/ablation/r23_mask_mean_exact_120x160_ja/checkpoints/best.pt --tasks 11 --seed 0 --space poses --controller gn --speed step --controlled-joints 6 --sensitivity --out runs/ablation/r23_mask_mean_exact_120x160_ja/servo_poses_step
+    - python scripts/servo.py --checkpoint runs/ablation/r23_mask_mean_exact_120x160_ja/checkpoints/best.pt --tasks 11 --seed 0 --space poses --controller bp --controlled-joints 6 --out runs/ablation/r23_mask_mean_exact_120x160_ja/servo_poses_bp
+    train_run: runs/ablation/r23_mask_mean_exact_120x160_ja
+    servo_run: runs/ablation/r23_mask_mean_exact_120x160_ja/servo_poses_step
+    bp_run: runs/ablation/r23_mask_mean_exact_120x160_ja/servo_poses_bp
     group: Gauss-Newton commanding its own step (--speed step), the models above
   - name: poses exactly on their masks' mean points, 120×160, step rule, seed 1
     change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 1

@@ -50,6 +50,7 @@ from learned_systems.dynamics.cartpole_control import (
     LEARNED_RATE_GAIN,
     MPPI_PRESETS,
     RAIL,
+    THESIS_TABLE_3_3,
     CartPoleLoop,
     exact_controller,
     ground_truth_controller,
@@ -62,12 +63,6 @@ from learned_systems.dynamics.networks import (
 )
 
 MODELS = ("ground_truth", "exact", "linear", "recurrent")
-THESIS = {
-    "ground_truth": "50 x 20, loss -0.58, 4 Hz",
-    "exact": "(not in the thesis)",
-    "linear": "20000 x 8, 0.37, 36 Hz",
-    "recurrent": "20000 x 8, 0.43, 11 Hz",
-}
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -172,7 +167,7 @@ def table(results: dict, args) -> str:
         cost = f"{np.mean(costs):.2f} ± {np.std(costs):.2f}"
         lines.append(
             f"| {model} | {counts[0]} | {counts[1]} | {cost} "
-            f"| {balanced}/{len(runs)} | {np.median(hz):.1f} | {THESIS[model]} |"
+            f"| {balanced}/{len(runs)} | {np.median(hz):.1f} | {THESIS_TABLE_3_3[model]} |"
         )
     return "\n".join(lines)
 

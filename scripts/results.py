@@ -6,11 +6,11 @@ row, what it changes, the commands that made it, and the run folders those comma
 wrote. Its `table` names the kind of rows (`TABLES`): "pose_space" (the default: a servo
 run per row, with its model's training run unless the row is the oracle's), "tabletop"
 (an agent's training run per row, `scripts/train_ivg.py`, whose learning curves are also
-drawn beside the document) or "flow" (a model's flow error in an `evaluate_flow.py
---json` report per row). This script reads each run folder's result files and writes the
-table beside the manifest (`docs/results/NAME.md`), so that rerunning the commands and
-then this script regenerates the document. Rows whose run folders are missing are listed
-as not run.
+drawn beside the document), "flow" (a model's flow error in an `evaluate_flow.py --json`
+report per row) or "cartpole" (a model's runs in a `cartpole_mppi.py` run folder). This
+script reads each run folder's result files and writes the table beside the manifest
+(`docs/results/NAME.md`), so that rerunning the commands and then this script
+regenerates the document. Rows whose run folders are missing are listed as not run.
 
 Example:
   python scripts/results.py docs/results/pose_space.yaml
@@ -249,10 +249,45 @@ FLOW_HEADER = [
 ]
 
 
+def cartpole_row(row: dict, root: Path) -> list[str] | None:
+    """One model's runs in a `scripts/cartpole_mppi.py` run folder (`run`, `model`):
+    MPPI's rollouts, the mean cost on the true state, balanced runs and the control rate,
+    beside thesis Table 3.3, or None when the run or the model is missing."""
+    from learned_systems.dynamics.cartpole_control import THESIS_TABLE_3_3
+
+    results = _json(root / row["run"] / "results.json")
+    if results is None or row["model"] not in results:
+        return None
+    runs = results[row["model"]]
+    costs = [r["average_cost"] for r in runs]
+    samples, horizon = runs[0]["rollouts"]
+    return [
+        row["name"],
+        row["change"],
+        f"{samples} x {horizon}",
+        f"{np.mean(costs):.2f} ± {np.std(costs):.2f}",
+        f"{sum(r['balanced'] for r in runs)}/{len(runs)}",
+        f"{np.median([r['control_hz'] for r in runs]):.1f}",
+        THESIS_TABLE_3_3[row["model"]],
+    ]
+
+
+CARTPOLE_HEADER = [
+    "model",
+    "setting",
+    "MPPI rollouts x length",
+    "mean cost (true state)",
+    "balanced",
+    "control Hz",
+    "thesis Table 3.3 (rollouts x length, loss, Hz)",
+]
+
+
 TABLES = {
     "pose_space": (pose_space_row, POSE_SPACE_HEADER, ("servo_run",)),
     "tabletop": (tabletop_row, TABLETOP_HEADER, ("run",)),
     "flow": (flow_row, FLOW_HEADER, ("report", "model")),
+    "cartpole": (cartpole_row, CARTPOLE_HEADER, ("run", "model")),
 }
 """Each table kind: (row function, header, the run keys a row must have)."""
 

@@ -164,3 +164,20 @@ def test_a_flow_document_puts_each_model_beside_the_thesis(tmp_path):
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[2:] == ["0.500", "0.700", "0.012", "10"] and "Table 2.1" not in text
     assert "Not run yet (no run folder): Flow." in text  # the report lacks that model
+
+
+def test_a_cartpole_document_puts_each_model_beside_table_3_3(tmp_path):
+    run = {"rollouts": [20000, 30], "control_hz": 17.0, "balanced": True}
+    found = {"linear": [{**run, "average_cost": 0.02}, {**run, "average_cost": 0.04}]}
+    found["linear"][1]["balanced"] = False
+    (tmp_path / "mppi").mkdir()
+    (tmp_path / "mppi" / "results.json").write_text(json.dumps(found))
+    rows = [
+        {"name": "Linear", "change": "c", "commands": ["x"], "run": "mppi", "model": "linear"},
+        {"name": "GT", "change": "c", "commands": ["x"], "run": "mppi", "model": "ground_truth"},
+    ]
+    text = results.render({"title": "T", "table": "cartpole", "rows": rows}, tmp_path)
+    line = next(line for line in text.splitlines() if line.startswith("| Linear |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[2:] == ["20000 x 30", "0.03 ± 0.01", "1/2", "17.0", "20000 x 8, 0.37, 36 Hz"]
+    assert "Not run yet (no run folder): GT." in text

@@ -33,6 +33,13 @@ BALANCE_SECONDS = 2.0
 RAIL = 0.8
 """|cart position| (m) a run must stay inside (the camera sees x in +-0.93 m at the rail,
 the whole cart for |x| < 0.68 m; the training data start within +-0.6 m)."""
+THESIS_TABLE_3_3 = {
+    "ground_truth": "50 x 20, loss -0.58, 4 Hz",
+    "exact": "(not in the thesis)",
+    "linear": "20000 x 8, 0.37, 36 Hz",
+    "recurrent": "20000 x 8, 0.43, 11 Hz",
+}
+"""Thesis Table 3.3 by model: MPPI's rollouts x length, the loss and the control rate."""
 MPPI_PRESETS: dict[str, MPPIConfig] = {}
 """The cart-pole's MPPI settings: "ground_truth" (the thesis's, on the Drake plant),
 "learned" (on a Dynamics-Net), "exact" (on the batched exact model), read through

@@ -30,6 +30,13 @@ notes: |
     a lower flow error (0.270 against 0.332 cm²) but the same wrist share (w0/s0 0.07,
     w1/s0 0.10), Gauss-Newton 3/11 (w0 left 1.5-6.5° off on the eight failures) and
     backprop 0/11. Here the joint angles sharpen the flow, not the poses' turn.
+  - Each link's turn about its centroid put into the loss directly (rows "centred link
+    flow loss", 60×80, against the exact mask-mean row): at weight 0.1 training turns
+    unstable (validation 1.13 cm² at best, 10.1 at the end) and nothing servoes; at 0.02
+    w1/s0 rises from 0.09 to 0.13 and w0/s0 from 0.07 to 0.08, far from 0.25, with a
+    worse flow (0.68 cm² at best against 0.31) and Gauss-Newton 1/11 (0/11 with the step
+    rule; the exact mask-mean row 2/11). Fitting the small
+    links' turns costs the flow more than it buys the wrist.
   - Why the decaying speed left the wrist out (`metrics.csv` of the 120×160 run): w0 was
     still converging when the 200 steps ended (task 1: −10.7° at step 100, −4.4° at
     200; task 3: 41.9° → 20.1°). The decay scales the command with the residual once it
@@ -285,6 +292,20 @@ rows:
     train_run: runs/ablation/r19_mask_mean_exact
     servo_run: runs/ablation/r19_mask_mean_exact/servo_poses
     geometry: runs/ablation/r19_mask_mean_exact/geometry.json
+  - name: poses exactly on their masks' mean points, centred link flow loss
+    change: "the exact mask-mean row with each link's flow less its mean also fitted, every link alike, weight 0.1 (--link-flow-weight 0.1 --link-flow-centred: each link's turn about its centroid in the loss; ours)"
+    commands:
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --mask-mean-centers --no-center-offsets --link-flow-weight 0.1 --link-flow-centred --out runs/ablation/r24_mask_mean_exact_centred_link
+    - python scripts/servo.py --checkpoint runs/ablation/r24_mask_mean_exact_centred_link/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r24_mask_mean_exact_centred_link/servo_poses
+    train_run: runs/ablation/r24_mask_mean_exact_centred_link
+    servo_run: runs/ablation/r24_mask_mean_exact_centred_link/servo_poses
+  - name: poses exactly on their masks' mean points, weak centred link flow loss
+    change: "the exact mask-mean row with each link's flow less its mean also fitted, every link alike, weight 0.02 (--link-flow-weight 0.02 --link-flow-centred: each link's turn about its centroid in the loss; ours)"
+    commands:
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --mask-mean-centers --no-center-offsets --link-flow-weight 0.02 --link-flow-centred --out runs/ablation/r25_mask_mean_exact_centred_link_weak
+    - python scripts/servo.py --checkpoint runs/ablation/r25_mask_mean_exact_centred_link_weak/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r25_mask_mean_exact_centred_link_weak/servo_poses
+    train_run: runs/ablation/r25_mask_mean_exact_centred_link_weak
+    servo_run: runs/ablation/r25_mask_mean_exact_centred_link_weak/servo_poses
   - name: poses exactly on their masks' mean points, tasks of seed 1
     change: "the row above's model on the 11 benchmark tasks of seed 1"
     commands:

@@ -30,6 +30,11 @@ notes: |
     SE3-Net here; a sharpening 17× slower (γ 13 at the end instead of 100 by 1500)
     still collapses (1.13 at 2500, 7.97 at 3000). The `cpu` preset's 1e-3 is 10× the
     thesis's lr; the flow table's SE3-Net rows want the lower one.
+  - At 3e-4 over seeds 0-2 (table "learning rate 3e-4"; each run's last checkpoint) no
+    SE3-Net collapses and the thesis's ordering holds on every seed: SE3-Nets 0.616,
+    0.779, 0.678 cm² (mean 0.69) against Flow 1.250, 1.325, 1.181 (mean 1.25), whose
+    errors barely change with the rate (1.02-1.31 at 1e-3). The thesis has the SE3-Net
+    at 0.67 of Flow's MSE (0.074 against 0.11); here 0.55.
   - [flow.md](flow.md)'s SE3-Net of 2026-12-16 (0.736) is inside that spread; the code of
     that day (commit 28fb5bf) trains the bit-identical seed-0 model on this data
     (validation 1.97585 cm² at 3000 iterations in both), so no change since then caused
@@ -172,3 +177,50 @@ rows:
     report: runs/table31/eval_last_se3net_seed1_slow_sharpening.json
     model: se3net
     group: "The SE3-Net's collapse, seed 1: one change each (each run's last.pt)"
+  - name: SE3-Nets, seed 0, lr 3e-4
+    change: "the cpu preset at learning rate 3e-4, seed 0"
+    commands:
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 0 --learning-rate 3e-4 --out runs/table31/se3net_lr3e-4
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 2 --learning-rate 3e-4 --out runs/table31/se3net_seed2_lr3e-4
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 0 --learning-rate 3e-4 --out runs/table31/flow_lr3e-4
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 1 --learning-rate 3e-4 --out runs/table31/flow_seed1_lr3e-4
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 2 --learning-rate 3e-4 --out runs/table31/flow_seed2_lr3e-4
+      - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net_lr3e-4/checkpoints/last.pt runs/table31/se3net_seed1_lr3e-4/checkpoints/last.pt runs/table31/se3net_seed2_lr3e-4/checkpoints/last.pt runs/table31/flow_lr3e-4/checkpoints/last.pt runs/table31/flow_seed1_lr3e-4/checkpoints/last.pt runs/table31/flow_seed2_lr3e-4/checkpoints/last.pt --data data/baxter_r08 --json runs/table31/eval_lr3e-4.json
+    report: runs/table31/eval_lr3e-4.json
+    model: se3net@se3net_lr3e-4
+    group: "Seeds 0-2 of SE3-Nets and Flow at learning rate 3e-4 (each run's last.pt)"
+  - name: SE3-Nets, seed 1, lr 3e-4
+    change: "the cpu preset at learning rate 3e-4, seed 1"
+    commands:
+      - (the commands of the first row of this table; seed 1's SE3-Net is the run of the collapse table)
+    report: runs/table31/eval_lr3e-4.json
+    model: se3net@se3net_seed1_lr3e-4
+    group: "Seeds 0-2 of SE3-Nets and Flow at learning rate 3e-4 (each run's last.pt)"
+  - name: SE3-Nets, seed 2, lr 3e-4
+    change: "the cpu preset at learning rate 3e-4, seed 2"
+    commands:
+      - (the commands of the first row of this table; seed 1's SE3-Net is the run of the collapse table)
+    report: runs/table31/eval_lr3e-4.json
+    model: se3net@se3net_seed2_lr3e-4
+    group: "Seeds 0-2 of SE3-Nets and Flow at learning rate 3e-4 (each run's last.pt)"
+  - name: Flow, seed 0, lr 3e-4
+    change: "the cpu preset at learning rate 3e-4, seed 0"
+    commands:
+      - (the commands of the first row of this table; seed 1's SE3-Net is the run of the collapse table)
+    report: runs/table31/eval_lr3e-4.json
+    model: flow@flow_lr3e-4
+    group: "Seeds 0-2 of SE3-Nets and Flow at learning rate 3e-4 (each run's last.pt)"
+  - name: Flow, seed 1, lr 3e-4
+    change: "the cpu preset at learning rate 3e-4, seed 1"
+    commands:
+      - (the commands of the first row of this table; seed 1's SE3-Net is the run of the collapse table)
+    report: runs/table31/eval_lr3e-4.json
+    model: flow@flow_seed1_lr3e-4
+    group: "Seeds 0-2 of SE3-Nets and Flow at learning rate 3e-4 (each run's last.pt)"
+  - name: Flow, seed 2, lr 3e-4
+    change: "the cpu preset at learning rate 3e-4, seed 2"
+    commands:
+      - (the commands of the first row of this table; seed 1's SE3-Net is the run of the collapse table)
+    report: runs/table31/eval_lr3e-4.json
+    model: flow@flow_seed2_lr3e-4
+    group: "Seeds 0-2 of SE3-Nets and Flow at learning rate 3e-4 (each run's last.pt)"

@@ -45,6 +45,7 @@ from diagrams.cli import (
 )
 from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.common.checkpoints import load_dynamics_net
+from learned_systems.common.presets import preset
 from learned_systems.dynamics.cartpole_control import (
     BALANCE_DEG,
     LEARNED_RATE_GAIN,
@@ -214,19 +215,25 @@ def main(argv=None) -> int:
         return 2
     meshcat = recorded_meshcat(args.meshcat)
     configs = {
-        "ground_truth": dc.replace(
+        "ground_truth": preset(
+            MPPI_PRESETS,
+            "ground_truth",
             samples=args.samples,
             horizon=args.horizon,
             temperature=args.temperature,
         ),
-        "linear": dc.replace(
+        "linear": preset(
+            MPPI_PRESETS,
+            "learned",
             samples=args.learned_samples,
             horizon=args.learned_horizon,
             temperature=args.learned_temperature,
         ),
     }
     configs["recurrent"] = configs["linear"]
-    configs["exact"] = dc.replace(
+    configs["exact"] = preset(
+        MPPI_PRESETS,
+        "exact",
         samples=args.exact_samples,
         horizon=args.exact_horizon,
         effective_fraction=args.effective_fraction,

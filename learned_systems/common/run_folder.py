@@ -1,5 +1,5 @@
 """A training run's folder, one contract for every training loop (flow models,
-Dynamics-Nets, IVG and its baselines, the probes):
+Dynamics-Nets, IVG and its baselines):
 
     config.json           the resolved configuration (a resumed run's own beside it)
     metrics.csv ...       CSV logs, one row per logged step, flushed as written

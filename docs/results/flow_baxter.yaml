@@ -3,7 +3,7 @@ table: flow
 intro: |
   One-step flow error of each model on the test split of the 20,000-frame Baxter set
   (±0.8 rad joint box, sequences never seen in training), every model trained with the
-  `cpu` preset (60×80 clouds, width 12, batch 16, lr 1e-3, 3000 iterations) on the same
+  `cpu` preset (60×80 clouds, width 12, batch 16, 3000 iterations) at lr 1e-3 on the same
   data and seed; "+JA" models also get the seven joint angles (the thesis's +JA rows of
   Table 3.1). Flow MSE is the thesis's metric: Σ_xyz ((prediction − truth) · 100)² (cm²)
   averaged over the points whose true flow exceeds 1 mm. The thesis trained 240×320,
@@ -28,8 +28,8 @@ notes: |
   - The collapse is the learning rate (last table, seed 1, one change each): at 3e-4 the
     SE3-Net trains smoothly to 0.89 cm² validation and 0.779 on the test split, the best
     SE3-Net here; a sharpening 17× slower (γ 13 at the end instead of 100 by 1500)
-    still collapses (1.13 at 2500, 7.97 at 3000). The `cpu` preset's 1e-3 is 10× the
-    thesis's lr; the flow table's SE3-Net rows want the lower one.
+    still collapses (1.13 at 2500, 7.97 at 3000). 1e-3 is 10× the thesis's lr; the `cpu`
+    preset trains at 3e-4 (the tables at 1e-3 give it as `--learning-rate 1e-3`).
   - At 3e-4 over seeds 0-2 (table "learning rate 3e-4"; each run's last checkpoint) no
     SE3-Net collapses and the thesis's ordering holds on every seed: SE3-Nets 0.616,
     0.779, 0.678 cm² (mean 0.69) against Flow 1.250, 1.325, 1.181 (mean 1.25), whose
@@ -44,11 +44,11 @@ rows:
     change: "the cpu preset"
     commands:
       - python scripts/generate_data.py --scenario baxter --frames 20000 --joint-range 0.8 --seed 0 --workers 2 --out data/baxter_r08
-      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --out runs/table31/se3net
-      - python scripts/train.py --model se3net_ja --data data/baxter_r08 --config cpu --out runs/table31/se3net_ja
-      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --out runs/table31/flow
-      - python scripts/train.py --model flow_ja --data data/baxter_r08 --config cpu --out runs/table31/flow_ja
-      - python scripts/train.py --model nomotion --data data/baxter_r08 --config cpu --out runs/table31/nomotion
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --learning-rate 1e-3 --out runs/table31/se3net
+      - python scripts/train.py --model se3net_ja --data data/baxter_r08 --config cpu --learning-rate 1e-3 --out runs/table31/se3net_ja
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --learning-rate 1e-3 --out runs/table31/flow
+      - python scripts/train.py --model flow_ja --data data/baxter_r08 --config cpu --learning-rate 1e-3 --out runs/table31/flow_ja
+      - python scripts/train.py --model nomotion --data data/baxter_r08 --config cpu --learning-rate 1e-3 --out runs/table31/nomotion
       - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net/checkpoints/last.pt runs/table31/se3net_ja/checkpoints/last.pt runs/table31/flow/checkpoints/last.pt runs/table31/flow_ja/checkpoints/last.pt runs/table31/nomotion/checkpoints/last.pt --data data/baxter_r08 --json runs/table31/eval.json
     report: runs/table31/eval.json
     model: se3net
@@ -86,14 +86,14 @@ rows:
   - name: SE3-Nets, seed 1
     change: "the cpu preset, --seed 1"
     commands:
-      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 1 --out runs/table31/se3net_seed1
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --learning-rate 1e-3 --seed 1 --out runs/table31/se3net_seed1
     report: runs/table31/eval_seeds.json
     model: se3net@se3net_seed1
     group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
   - name: SE3-Nets, seed 2
     change: "the cpu preset, --seed 2"
     commands:
-      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 2 --out runs/table31/se3net_seed2
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --learning-rate 1e-3 --seed 2 --out runs/table31/se3net_seed2
     report: runs/table31/eval_seeds.json
     model: se3net@se3net_seed2
     group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
@@ -107,14 +107,14 @@ rows:
   - name: Flow, seed 1
     change: "the cpu preset, --seed 1"
     commands:
-      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 1 --out runs/table31/flow_seed1
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --learning-rate 1e-3 --seed 1 --out runs/table31/flow_seed1
     report: runs/table31/eval_seeds.json
     model: flow@flow_seed1
     group: "Seeds 0-2 of SE3-Nets and Flow (each run's last.pt)"
   - name: Flow, seed 2
     change: "the cpu preset, --seed 2"
     commands:
-      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 2 --out runs/table31/flow_seed2
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --learning-rate 1e-3 --seed 2 --out runs/table31/flow_seed2
       - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net/checkpoints/last.pt runs/table31/se3net_seed1/checkpoints/last.pt runs/table31/se3net_seed2/checkpoints/last.pt runs/table31/flow/checkpoints/last.pt runs/table31/flow_seed1/checkpoints/last.pt runs/table31/flow_seed2/checkpoints/last.pt --data data/baxter_r08 --json runs/table31/eval_seeds.json
     report: runs/table31/eval_seeds.json
     model: flow@flow_seed2
@@ -172,7 +172,7 @@ rows:
   - name: SE3-Nets, seed 1, slower sharpening
     change: "the sharpening 17× slower (--schedule-iterations 6000: γ +1 every 250 iterations, 13 at the end, instead of every 15, at its maximum 100 by 1500)"
     commands:
-      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 1 --schedule-iterations 6000 --out runs/table31/se3net_seed1_slow_sharpening
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --learning-rate 1e-3 --seed 1 --schedule-iterations 6000 --out runs/table31/se3net_seed1_slow_sharpening
       - python scripts/evaluate_flow.py --checkpoint runs/table31/se3net_seed1_slow_sharpening/checkpoints/last.pt --data data/baxter_r08 --json runs/table31/eval_last_se3net_seed1_slow_sharpening.json
     report: runs/table31/eval_last_se3net_seed1_slow_sharpening.json
     model: se3net

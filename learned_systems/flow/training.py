@@ -149,7 +149,7 @@ class TrainConfig:
 CPU_PRESET = TrainConfig(
     resolution=(60, 80),
     batch_size=16,
-    learning_rate=1e-3,
+    learning_rate=3e-4,
     iterations=3000,
     width=12,
     fc_width=96,
@@ -161,6 +161,7 @@ PRESETS = {
     "cpu": CPU_PRESET,
     "cpu_servo": dc.replace(
         CPU_PRESET,
+        learning_rate=1e-3,
         iterations=4500,
         schedule_iterations=4500,
         mask_supervision=0.1,
@@ -168,11 +169,12 @@ PRESETS = {
     ),
 }
 """`paper`: the thesis's (240×320, 100K iterations; for a GPU). `cpu`: this project's
-60×80, width-12 budget for every model's flow table (3000 iterations; about 18 min of
-training for an SE3-Pose-Net on 2 cores).
+60×80, width-12 budget for every model's flow table (3000 iterations, lr 3e-4: at 1e-3
+the SE3-Net's training collapses on two seeds of three, docs/results/flow_baxter.md;
+about 18 min of training for an SE3-Pose-Net on 2 cores).
 `cpu_servo`: an SE3-Pose-Net that servoes the Baxter in its masks' centroid space (masks
-also fitted to the link labels, local deltas, 4500 iterations; about 15 min with the
-loading on 2 cores)."""
+also fitted to the link labels, local deltas, 4500 iterations at lr 1e-3, which every
+shipped SE3-Pose-Net's recipe was made with; about 15 min with the loading on 2 cores)."""
 
 
 ANNEAL_FLOOR = 0.01

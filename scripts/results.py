@@ -79,7 +79,7 @@ def pose_space_row(row: dict, root: Path) -> list[str] | None:
     if train is None or servo is None:
         return None
     config = _json(root / row["servo_run"] / "config.json") or {}
-    backprop = _json(root / row["bp_run"] / "results.json") or {} if "bp_run" in row else servo
+    backprop = (_json(root / row["bp_run"] / "results.json") or {}) if "bp_run" in row else servo
     sensitivity = servo.get("sensitivity")
     if sensitivity:
         moved = sensitivity["encoded"]

@@ -38,15 +38,17 @@ def test_a_file_is_no_run_folder(tmp_path):
 
 
 def test_a_resumed_log_drops_the_rows_after_its_checkpoint(tmp_path):
-    run = RunFolder(tmp_path)
-    log = run.log("metrics.csv", ["step", "loss"], "step", None)
+    log = RunFolder(tmp_path).log("metrics.csv", ["step", "loss"], "step", 0)
     for step in range(1, 6):
         log.write({"step": step, "loss": 1 / step})
     log.close()
-    resumed = run.log("metrics.csv", ["step", "loss"], "step", 3)
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "last.pt").write_bytes(b"x")  # a checkpoint at step 3
+    resumed = RunFolder(tmp_path, resume=True).log("metrics.csv", ["step", "loss"], "step", 3)
     resumed.write({"step": 4, "loss": 0.2})
     resumed.close()
     assert [row["step"] for row in read_csv(tmp_path / "metrics.csv")] == ["1", "2", "3", "4"]
-    fresh = run.log("metrics.csv", ["step", "loss"], "step", None)
+    (tmp_path / "checkpoints" / "last.pt").unlink()  # a new run in the folder
+    fresh = RunFolder(tmp_path).log("metrics.csv", ["step", "loss"], "step", 0)
     fresh.close()
     assert read_csv(tmp_path / "metrics.csv") == []

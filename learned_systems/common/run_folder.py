@@ -46,12 +46,12 @@ class RunFolder:
         target.write_text(json.dumps(record, indent=1, default=str))
         return target
 
-    def log(self, name: str, fields: list[str], column: str, upto: float | None) -> CsvLog:
-        """The CSV log `name` under `fields`: a fresh file when `upto` is None (a new
-        run), else the existing one with only its rows whose `column` is ≤ `upto` (the
-        resumed checkpoint's count) kept."""
+    def log(self, name: str, fields: list[str], column: str, upto: float) -> CsvLog:
+        """The CSV log `name` under `fields`: a fresh file for a new run; for a resumed
+        one the existing file with only its rows whose `column` is ≤ `upto` (the resumed
+        checkpoint's count) kept."""
         self.path.mkdir(parents=True, exist_ok=True)
-        if upto is None:
+        if not self.resuming:
             return CsvLog(self.path / name, fields, restart=True)
         return CsvLog(self.path / name, fields, keep=lambda row: float(row[column]) <= upto)
 

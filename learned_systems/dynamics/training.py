@@ -218,7 +218,7 @@ def train_dynamics(
     encoded = encode_split(model, train) if config.pose_only else None  # the run's weights
     if saved is not None:
         torch.set_rng_state(saved["torch_rng"])  # last: loading data draws from it
-    metrics = run.log("metrics.csv", METRIC_FIELDS, "iteration", None if saved is None else start)
+    metrics = run.log("metrics.csv", METRIC_FIELDS, "iteration", start)
     if saved is not None:
         rows = [_metric_row(r) for r in read_csv(out / "metrics.csv")]
     clock = time.perf_counter()

@@ -511,10 +511,9 @@ def train(
     if rng_state is not None:  # restored last: loading data draws from the torch RNG
         torch.set_rng_state(rng_state.cpu())
 
-    upto = start if start else None
-    metrics = run.log("metrics.csv", METRIC_COLUMNS, "iteration", upto)
+    metrics = run.log("metrics.csv", METRIC_COLUMNS, "iteration", start)
     val_file = out / "val.csv"  # a resumed run that lost its val.csv starts a new one
-    validation = run.log("val.csv", VALIDATION_COLUMNS, "iteration", upto)
+    validation = run.log("val.csv", VALIDATION_COLUMNS, "iteration", start)
     best_path = run.best
     best_mse = lowest_validation_error(val_file) if best_path.exists() else math.inf
     sharpener = getattr(model, "sharpener", None)

@@ -463,9 +463,9 @@ def train(
     folder.write_config(
         {"spec": dc.asdict(spec), "resumed_at": counters, "transfer": transfer}, config_name
     )
-    upto = counters["env_steps"] if folder.resuming else None
-    episodes_log = folder.log("episodes.csv", EPISODE_FIELDS, "env_steps", upto)
-    metrics_log = folder.log("metrics.csv", METRIC_FIELDS, "env_steps", upto)
+    done = counters["env_steps"]
+    episodes_log = folder.log("episodes.csv", EPISODE_FIELDS, "env_steps", done)
+    metrics_log = folder.log("metrics.csv", METRIC_FIELDS, "env_steps", done)
     start = time.monotonic() - counters["wall_time"]
     bar = tqdm(
         total=spec.env_steps,

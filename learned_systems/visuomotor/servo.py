@@ -132,8 +132,7 @@ def backprop_direction(
         if r.requires_grad:
             (g,) = torch.autograd.grad((r * r).sum(), u)
             return g[0], r.detach()
-    prediction, J = finite_difference_jacobian(predict, num_controls, fd_step, target)
-    r = prediction - target
+    _, J = finite_difference_jacobian(predict, num_controls, fd_step, target)
     return 2 * J.T @ r, r
 
 

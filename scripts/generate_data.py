@@ -46,15 +46,18 @@ def parse_args(argv=None):
     parser.add_argument(
         "--sequence-frames",
         type=positive_int,
-        help="frames per motion sequence (default 150 for the Baxter, 30 = 1 s for boxes)",
+        help="frames per motion sequence (default 150 for the Baxter, 20 = 1 s for boxes)",
     )
-    parser.add_argument("--fps", type=positive_float, default=30.0, help="camera frame rate")
+    parser.add_argument(
+        "--fps",
+        type=positive_float,
+        help="camera frame rate (default 30; boxes 20)",
+    )
     parser.add_argument(
         "--k",
         type=positive_int,
-        default=2,
-        help="frames between the two of a pair "
-        "(2 at 30 fps = 66 ms; the thesis's 0.15 s is --fps 20 --k 3)",
+        help="frames between the two of a pair (default 2 = 66 ms at 30 fps; boxes 3 = "
+        "the thesis's 0.15 s at 20 fps)",
     )
     parser.add_argument(
         "--dynamics",
@@ -143,13 +146,24 @@ def parse_args(argv=None):
         help="cart-pole: standard deviations of the near-upright start (m, rad, m/s, rad/s)",
     )
     parser.add_argument(
+        "--push-force",
+        type=positive_float,
+        nargs=2,
+        metavar=("LOW", "HIGH"),
+        default=DatasetConfig.push_force,
+        help="boxes, N: range of the constant force on the ball",
+    )
+    parser.add_argument(
         "--stats-pairs",
         type=positive_int,
         default=200,
         help="pairs sampled for the motion statistics printed at the end",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.push_force[0] > args.push_force[1]:
+        parser.error(f"--push-force: LOW must not exceed HIGH, not {args.push_force}")
+    return args
 
 
 def motion_statistics(directory: Path, pairs: int, seed: int = 0) -> dict:
@@ -178,12 +192,13 @@ def motion_statistics(directory: Path, pairs: int, seed: int = 0) -> dict:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    default_frames = {"baxter": 150, "cartpole": 10}.get(args.scenario, 30)
+    boxes = args.scenario.startswith("boxes")
+    default_frames = {"baxter": 150, "cartpole": 10}.get(args.scenario, 20)
     config = DatasetConfig(
         scenario=args.scenario,
         frames_per_sequence=args.sequence_frames or default_frames,
-        fps=50.0 if args.scenario == "cartpole" else args.fps,
-        k=args.k,
+        fps=50.0 if args.scenario == "cartpole" else args.fps or (20.0 if boxes else 30.0),
+        k=args.k or (3 if boxes else 2),
         dynamics=args.dynamics,
         seed=args.seed,
         motion=ArmMotionConfig(
@@ -200,6 +215,7 @@ def main(argv=None) -> int:
         upright_fraction=args.upright_fraction,
         upright_forces=args.upright_forces,
         upright_spread=tuple(args.upright_spread),
+        push_force=tuple(args.push_force),
     )
     try:
         config.validate()

@@ -61,6 +61,14 @@ GENERATE = [
     (["--frames", "10", "--fps", "-30", "--out", "RUN"], "--fps: must be positive"),
     (["--frames", "10", "--out", "README_FILE"], "--out: "),
     (["--frames", "10", "--joint-range", "0", "--out", "RUN"], "--joint-range: must be positive"),
+    (
+        ["--frames", "10", "--push-force", "0", "1", "--out", "RUN"],
+        "--push-force: must be positive",
+    ),
+    (
+        ["--scenario", "boxes_single", "--frames", "10", "--push-force", "2", "1", "--out", "RUN"],
+        "--push-force: LOW must not exceed HIGH",
+    ),
 ]
 
 

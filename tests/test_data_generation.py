@@ -279,7 +279,9 @@ def test_generate_data_script_reports_throughput_and_motion(tmp_path):
     result = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     assert "frames/s" in result.stdout and "mean_moving_flow_cm" in result.stdout
-    again = subprocess.run([*command, "--k", "3"], capture_output=True, text=True, timeout=300)
+    meta = json.loads((tmp_path / "boxes" / "meta.json").read_text())
+    assert (meta["fps"], meta["k"]) == (20.0, 3)  # the thesis's 0.15 s between a pair's frames
+    again = subprocess.run([*command, "--k", "2"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 2 and "other settings" in again.stderr
 
 
@@ -443,3 +445,28 @@ def test_joint_weights_pick_which_joint_a_single_joint_segment_moves():
         DatasetConfig(motion=ArmMotionConfig(joint_weights=(1, 1))).validate()
     with pytest.raises(DatasetError, match="thesis's motions"):
         DatasetConfig(motion=ArmMotionConfig(kind="babbling", joint_weights=(1,) * 7)).validate()
+
+
+def test_the_pushed_ball_rolls_as_a_constant_force_makes_it():
+    """Before it reaches the box the ball rolls without slipping under the constant force
+    F, so its centre accelerates at a = F / (m (1 + 2/5)) (solid sphere): it is at
+    ½ a t² from its start after t seconds."""
+    from diagrams.data.boxes import BALL_MASS, BALL_RADIUS, BoxGenerator, sample_box_scene
+
+    config = DatasetConfig(scenario="boxes_single", frames_per_sequence=12, fps=20.0, k=3)
+    generator = BoxGenerator(config)
+    params = sample_box_scene(sequence_rng(config.seed, 0), False, config.push_force)
+    force = float(np.linalg.norm(params.force))
+    assert config.push_force[0] <= force <= config.push_force[1]
+    gap = np.linalg.norm(np.subtract(params.ball_xy, params.box_poses[0][:2])) - 0.075 - BALL_RADIUS
+    ball = generator.meta().body_names.index("DefaultModelInstance::ball")
+    arrays = generator.sequence(0)
+    start = arrays["X_CB"][0, ball, :3, 3]
+    acceleration = force / (BALL_MASS * 1.4)
+    for t, X_CB in zip(arrays["times"], arrays["X_CB"], strict=True):
+        expected = 0.5 * acceleration * t**2
+        if expected > 0.8 * gap:  # the box may be in the way
+            break
+        travelled = np.linalg.norm(X_CB[ball, :3, 3] - start)
+        assert travelled == pytest.approx(expected, rel=0.05, abs=2e-3)
+    assert t > 0.2  # several frames were checked

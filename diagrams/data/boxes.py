@@ -65,7 +65,9 @@ class BoxSceneParams:
     target: int
 
 
-def sample_box_scene(rng, multiple: bool) -> BoxSceneParams:
+def sample_box_scene(
+    rng, multiple: bool, push_force: tuple[float, float] = DatasetConfig.push_force
+) -> BoxSceneParams:
     table = (rng.uniform(0.8, 1.2), rng.uniform(0.6, 1.0))
     count = rng.integers(1, 4) if multiple else 1
     sizes, poses = [], []
@@ -83,7 +85,7 @@ def sample_box_scene(rng, multiple: bool) -> BoxSceneParams:
     box_xy = np.array(poses[target][:2])
     ball_xy = box_xy + distance * np.array([np.cos(direction), np.sin(direction)])
     push = box_xy - ball_xy + rng.normal(0, 0.02, 2)
-    push = push / np.linalg.norm(push) * rng.uniform(3.0, 8.0)
+    push = push / np.linalg.norm(push) * rng.uniform(*push_force)
     return BoxSceneParams(table, sizes, poses, tuple(ball_xy), (push[0], push[1], 0.0), target)
 
 
@@ -179,7 +181,7 @@ class BoxGenerator:
     def sequence(self, index: int) -> dict[str, np.ndarray]:
         c = self.config
         rng = sequence_rng(c.seed, index)
-        params = sample_box_scene(rng, self.multiple)
+        params = sample_box_scene(rng, self.multiple, c.push_force)
         # physics, no renderer
         builder = DiagramBuilder()
         plant, _ = AddMultibodyPlantSceneGraph(builder, 1e-3)

@@ -106,6 +106,10 @@ class DatasetConfig:
     """Baxter only: the fraction of sequences whose camera is moved and turned as above
     (drawn per sequence); the others see from the config's camera, so that a model keeps
     the nominal view's precision."""
+    push_force: tuple[float, float] = (0.2, 0.6)
+    """Boxes only, N: the range of the constant force on the ball (drawn per sequence,
+    uniform), directed at the target box. The default moves the scene about as much as
+    the thesis's (No-Motion ≈ 25 cm² over 0.15 s; 3-8 N gave 357 cm²)."""
 
     def validate(self) -> None:
         if self.scenario not in DATA_SCENARIOS:
@@ -159,6 +163,9 @@ class DatasetConfig:
                 f"camera_shift and camera_turn_deg apply to the baxter scenario, not "
                 f"{self.scenario}"
             )
+        low, high = self.push_force
+        if not (np.isfinite(low) and np.isfinite(high) and 0 < low <= high):
+            raise DatasetError(f"push_force must be 0 < low <= high N, not {self.push_force}")
         if len(self.upright_spread) != 4 or min(self.upright_spread) < 0:
             raise DatasetError(
                 f"upright_spread must be 4 non-negative values (x, θ, ẋ, θ̇), not "

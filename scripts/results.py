@@ -7,7 +7,8 @@ wrote. Its `table` names the kind of rows (`TABLES`): "pose_space" (the default:
 run per row, with its model's training run unless the row is the oracle's), "tabletop"
 (an agent's training run per row, `scripts/train_ivg.py`, whose learning curves are also
 drawn beside the document), "flow" (a model's flow error in an `evaluate_flow.py --json`
-report per row) or "cartpole" (a model's runs in a `cartpole_mppi.py` run folder). This
+report per row), "cartpole" (a model's runs in a `cartpole_mppi.py` run folder) or
+"servo" (one controller under one perturbation of a `servo.py` run folder per row). This
 script reads each run folder's result files and writes the table beside the manifest
 (`docs/results/NAME.md`), so that rerunning the commands and then this script
 regenerates the document. Rows whose run folders are missing are listed as not run.
@@ -56,17 +57,59 @@ def _json(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def servo_summary(runs: list[dict]) -> dict:
+    """Successes, the mean and sd over tasks of each task's mean final joint error (deg),
+    the mean |w0|, |w1| final errors (deg) and the diverged tasks of one controller's runs."""
+    final = np.array([r["final_error_deg"] for r in runs])
+    mean = final.mean(axis=1)
+    wrist = np.abs(final[:, 4:6]).mean(axis=0)
+    return {
+        "successes": f"{sum(r['success'] for r in runs)}/{len(runs)}",
+        "error": f"{mean.mean():.2f} ± {mean.std():.2f}",
+        "wrist": (wrist[0], wrist[1]),
+        "diverged": str(sum(r["diverged"] for r in runs)),
+    }
+
+
 def servo_cell(runs: list[dict] | None) -> str:
     """'successes/tasks, mean ± sd final error (deg), w0 w1 (deg)' of one controller."""
     if not runs:
         return "–"
-    final = np.array([r["final_error_deg"] for r in runs])
-    mean = final.mean(axis=1)
-    wrist = np.abs(final[:, 4:6]).mean(axis=0)
-    return (
-        f"{sum(r['success'] for r in runs)}/{len(runs)}, {mean.mean():.2f} ± {mean.std():.2f}"
-        f" (w0 {wrist[0]:.1f}, w1 {wrist[1]:.1f})"
-    )
+    summary = servo_summary(runs)
+    w0, w1 = summary["wrist"]
+    return f"{summary['successes']}, {summary['error']} (w0 {w0:.1f}, w1 {w1:.1f})"
+
+
+def servo_row(row: dict, root: Path) -> list[str] | None:
+    """One controller (`controller`: "gn", "bp" or "obs") under one perturbation
+    (`perturbation`, default "none") of a `servo.py` run folder (`servo_run`), or None
+    when the run or that pair is missing."""
+    servo = _json(root / row["servo_run"] / "results.json") or {}
+    runs = servo.get(f"{row['controller']}/{row.get('perturbation', 'none')}")
+    if not runs:
+        return None
+    summary = servo_summary(runs)
+    rates = [r["loop_hz"] for r in runs]
+    return [
+        row["name"],
+        row["change"],
+        summary["successes"],
+        summary["error"],
+        "{:.1f} / {:.1f}".format(*summary["wrist"]),
+        summary["diverged"],
+        f"{np.median(rates):.1f} ({min(rates):.1f}-{max(rates):.1f})",
+    ]
+
+
+SERVO_HEADER = [
+    "condition",
+    "setting",
+    "successes",
+    "final joint error (deg, mean ± sd over tasks)",
+    "w0 / w1 final error (deg)",
+    "diverged",
+    "loop Hz, median (range)",
+]
 
 
 def pose_space_row(row: dict, root: Path) -> list[str] | None:
@@ -288,6 +331,7 @@ TABLES = {
     "tabletop": (tabletop_row, TABLETOP_HEADER, ("run",)),
     "flow": (flow_row, FLOW_HEADER, ("report", "model")),
     "cartpole": (cartpole_row, CARTPOLE_HEADER, ("run", "model")),
+    "servo": (servo_row, SERVO_HEADER, ("servo_run", "controller")),
 }
 """Each table kind: (row function, header, the run keys a row must have)."""
 

@@ -181,3 +181,24 @@ def test_a_cartpole_document_puts_each_model_beside_table_3_3(tmp_path):
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[2:] == ["20000 x 30", "0.03 ± 0.01", "1/2", "17.0", "20000 x 8, 0.37, 36 Hz"]
     assert "Not run yet (no run folder): GT." in text
+
+
+def test_a_servo_document_gives_each_controller_under_each_perturbation(tmp_path):
+    gn = servo_run([[0.5] * 7, [1.0] * 5 + [2.0, 0.0], [4.0] * 7])
+    gn[2]["diverged"] = True
+    for run, hz in zip(gn, (30.0, 40.0, 35.0), strict=True):
+        run["loop_hz"] = hz
+    (tmp_path / "bench").mkdir()
+    (tmp_path / "bench" / "results.json").write_text(json.dumps({"gn/occlusion": gn}))
+    rows = [
+        {"name": "occluding block", "change": "c", "commands": ["x"], "perturbation": "occlusion"},
+        {"name": "none", "change": "c", "commands": ["x"]},
+    ]
+    for row in rows:
+        row["servo_run"], row["controller"] = "bench", "gn"
+    text = results.render({"title": "T", "table": "servo", "rows": rows}, tmp_path)
+    line = next(line for line in text.splitlines() if line.startswith("| occluding block |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    # per-task means 0.5, 1.0 and 4.0: mean 1.83, sd 1.55; w0 (0.5 + 1 + 4)/3, w1 (0.5 + 2 + 4)/3
+    assert cells[2:] == ["2/3", "1.83 ± 1.55", "1.8 / 2.2", "1", "35.0 (30.0-40.0)"]
+    assert "Not run yet (no run folder): none." in text

@@ -21,437 +21,14 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.sensors import ImageDepth32F, ImageLabel16I
 
 from diagrams.cli import positive_float, positive_int, script_parser
-from diagrams.data.common import DatasetConfig
-from diagrams.data.generation import generate_dataset
-from diagrams.logs.mcap_logging import add_mcap_logger
-from diagrams.sim.motions import SinusoidalJointVelocity
-from diagrams.sim.scenarios import load_scenario
-from diagrams.sim.station import make_station
-from learned_systems.common.presets import preset
-
-MODES = {
-    "plain": "no camera, no logging",
-    "camera": "camera depth+label at 30 Hz",
-    "log": "MCAP logging, the default topics, 30 Hz",
-    "log_clouds": "MCAP logging with /camera0/points too",
-}
-VARIANTS = [("primitive", 0.9), ("realistic", 0.9), ("realistic", 0.97), ("realistic", 0.0)]
-
-
-def render_times(variant: str, decimation: float, frames: int) -> tuple[float, np.ndarray]:
-    """Median seconds per depth+label render over `frames` arm poses, and the last mask."""
-    scenario = load_scenario("baxter")
-    scenario.visual_variant, scenario.mesh_decimation = variant, decimation
-    station = make_station(scenario)
-    context = station.CreateDefaultContext()
-    plant = station.GetSubsystemByName("plant")
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    depth = station.GetOutputPort("camera0.depth_image")
-    label = station.GetOutputPort("camera0.label_image")
-    depth.Eval(context)  # the first render sets up the renderer
-    rng = np.random.default_rng(0)
-    arm = [plant.GetJointByName(f"right_{j}") for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")]
-    times = []
-    for _ in range(frames):
-        for joint in arm:
-            joint.set_angle(plant_context, joint.get_angle(plant_context) + rng.normal(0, 0.02))
-        start = time.perf_counter()
-        depth.Eval(context)
-        mask = label.Eval(context).data.squeeze() > 0
-        times.append(time.perf_counter() - start)
-    # the last pose is the same for every variant (same seed), so masks compare
-    return float(np.median(times)), mask
-
-
-class CameraSampler(LeafSystem):
-    """Pulls depth and label images at `rate` Hz, as a data recorder would."""
-
-    def __init__(self, width: int, height: int, rate: float):
-        super().__init__()
-        self._depth = self.DeclareAbstractInputPort(
-            "depth", AbstractValue.Make(ImageDepth32F(width, height))
-        )
-        self._label = self.DeclareAbstractInputPort(
-            "label", AbstractValue.Make(ImageLabel16I(width, height))
-        )
-        self.DeclarePeriodicPublishEvent(1.0 / rate, 0.0, self._sample)
-
-    def _sample(self, context):
-        self._depth.Eval(context)
-        self._label.Eval(context)
-
-
-def real_time_factor(mode: str, duration: float, log_dir: Path) -> tuple[float, float]:
-    """Real-time factor of the Baxter station with `mode` 'plain', 'camera' (depth and
-    label at 30 Hz), 'log' (the default MCAP topics at 30 Hz) or 'log_clouds' (those and
-    the organized cloud), and MB written per simulated second."""
-    builder = DiagramBuilder()
-    scenario = load_scenario("baxter")
-    station = builder.AddSystem(make_station(scenario))
-    motion = builder.AddSystem(SinusoidalJointVelocity(np.full(7, 0.3)))
-    builder.Connect(motion.get_output_port(), station.GetInputPort("baxter.velocity_command"))
-    logger = None
-    if mode == "camera":
-        sampler = builder.AddSystem(CameraSampler(320, 240, 30.0))
-        builder.Connect(station.GetOutputPort("camera0.depth_image"), sampler.get_input_port(0))
-        builder.Connect(station.GetOutputPort("camera0.label_image"), sampler.get_input_port(1))
-    elif mode.startswith("log"):
-        logger = add_mcap_logger(
-            builder, station, log_dir / f"{mode}.mcap", scenario, point_clouds=mode == "log_clouds"
-        )
-    simulator = Simulator(builder.Build())
-    simulator.Initialize()
-    start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    size = logger.log.close().stat().st_size / 1e6 if logger else 0.0
-    return duration / (time.perf_counter() - start), size / duration
-
-
-def generation_rate(scenario: str, frames: int, workers: int) -> float:
-    """Frames per second generating a fresh data set of `frames` 320x240 frames."""
-    config = DatasetConfig(
-        scenario=scenario, frames_per_sequence=30 if "boxes" in scenario else 150
-    )
-    with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
-        meta = generate_dataset(config, out, frames, workers=workers, progress=False)
-        return meta.num_frames / (time.perf_counter() - start)
-
-
-def untrained_network(model: str, preset_name: str, size: tuple[int, int], **changes):
-    """(network, train config, model config): `model` of the size of the preset
-    `preset_name` at input `size` (h, w), with `changes` to the preset, its initial
-    weights drawn from seed 0 (a step's time does not depend on them, but their commands
-    drive the arm, and so every run times the same motions)."""
-
-    import torch
-
-    from learned_systems.flow.networks import make_model
-    from learned_systems.flow.training import PRESETS, model_config
-
-    names = [f"joint{i}" for i in range(7)]
-    meta = SimpleNamespace(control_names=names, joint_names=names)
-    config = preset(PRESETS, preset_name, model=model, resolution=size, **changes)
-    network_config = model_config(config, meta)
-    torch.manual_seed(0)
-    return make_model(model, network_config), config, network_config
-
-
-def inference_times(rounds: int, calls: int) -> dict[str, list[float]]:
-    """ms per call, the median of `calls` calls in each of `rounds` rounds, with one torch
-    thread, of the visuomotor loop's two network steps at the shipped SE3-Pose-Net's input
-    size: its encoder (poses and masks of one cloud) and Algorithm 1's SE3-Net (the `cpu`
-    size folded as the shipped model is, untrained; its encoder and its decoder on a batch
-    of 8 controls, `servo.cloud_predictor`), each run as the network in eval mode and as
-    the systems' copy (`networks.for_inference`); the four take turns within each round."""
-    import torch
-
-    from learned_systems.common.checkpoints import load_flow_model
-    from learned_systems.flow.networks import for_inference
-    from learned_systems.visuomotor.loop import SHIPPED_CHECKPOINT
-
-    model, shipped = load_flow_model(SHIPPED_CHECKPOINT, "se3posenet")
-    size = tuple(shipped["train_config"]["resolution"])
-    fold = shipped["model_config"].get("input_fold", 1)
-    se3net = untrained_network("se3net", "cpu", size, input_fold=fold)[0].eval()
-    cloud = torch.rand(1, 3, *size) + torch.tensor([-0.5, -0.5, 1.0])[:, None, None]
-    controls = torch.randn(8, 7)
-
-    def encode(encoder):
-        poses, features = encoder.poses_alone(cloud)
-        return poses, encoder.masks_of(features, size, upsample=False)
-
-    def algorithm_1(net):
-        return net.motion(cloud, net.encoder(cloud), controls)["flow"]
-
-    fast_encoder, fast_se3net = for_inference(model.encoder), for_inference(se3net)
-    steps = {
-        "SE3-Pose-Net encoder, eval mode": lambda: encode(model.encoder),
-        "SE3-Pose-Net encoder, for_inference": lambda: encode(fast_encoder),
-        "SE3-Net, batch of 8 (Algorithm 1), eval mode": lambda: algorithm_1(se3net),
-        "SE3-Net, batch of 8 (Algorithm 1), for_inference": lambda: algorithm_1(fast_se3net),
-    }
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    times = {key: [] for key in steps}
-    with torch.inference_mode():
-        for _ in range(rounds):
-            for key, step in steps.items():
-                times[key].append(1000.0 / calls_per_second(step, calls))
-    torch.set_num_threads(previous)
-    return times
-
-
-def servo_rates(
-    steps: int,
-    work: Path,
-    threads: int,
-    rounds: int,
-    resolution: tuple[int, int] | None = None,
-    mask_stride: int | None = None,
-    input_fold: int = 1,
-) -> dict[str, list[dict]]:
-    """Per controller, one summary per round: the closed loop's control steps per wall
-    second (physics included) and the perception + control milliseconds per step (render,
-    network, control law), with `threads` torch threads. The controllers take turns within
-    each of `rounds` rounds, so a slow spell of the machine falls on all of them alike. gn,
-    gn_centroids (the centroid space, which also decodes the masks every step) and bp use
-    the shipped SE3-Pose-Net; obs an SE3-Net of the `cpu` size at the same input size with
-    untrained weights (the time does not depend on the weights), folding its input as the
-    SE3-Pose-Net does (`ModelConfig.input_fold`), whose perception + control
-    includes the simulator's data association (`association_ms` of it); the `_pipelined`
-    loops run their networks beside the simulator (`ServoLoop(pipelined=True)`), and their
-    perception + control is the time the simulator waited for them. With a network
-    `resolution` (h, w), the SE3-Pose-Net is untrained too, of the shipped size
-    (`cpu_servo`, with its mask stride unless `mask_stride` says another, and both
-    networks folding their input by `input_fold`; the SE3-Net's masks stay at its grid).
-    The loops' camera renders at the networks' input size
-    (`ServoLoop(render_at_model_size=True)`: the 320×240 camera's rays at (h, w))."""
-
-    import torch
-
-    from learned_systems.common.checkpoints import load_flow_model, save_flow_model
-    from learned_systems.visuomotor.loop import SHIPPED_CHECKPOINT, ServoLoop
-    from learned_systems.visuomotor.servo import ServoConfig
-    from learned_systems.visuomotor.tasks import benchmark_tasks, data_joint_box
-
-    shipped = load_flow_model(SHIPPED_CHECKPOINT)[1]
-    size = resolution or tuple(shipped["train_config"]["resolution"])
-
-    def untrained(model: str, preset: str, **changes) -> Path:
-        """A checkpoint of `untrained_network`'s weights."""
-        network, config, network_config = untrained_network(model, preset, size, **changes)
-        path = work / f"{model}_{preset}_{size[0]}x{size[1]}_untrained.pt"
-        save_flow_model(path, network, None, 0, config, network_config)
-        return path
-
-    if resolution is None:
-        input_fold = shipped["model_config"].get("input_fold", 1)
-    se3net = untrained("se3net", "cpu", input_fold=input_fold)
-    pose_net = (
-        SHIPPED_CHECKPOINT
-        if resolution is None
-        else untrained(
-            "se3posenet",
-            "cpu_servo",
-            mask_stride=mask_stride or shipped["model_config"].get("mask_stride", 1),
-            input_fold=input_fold,
-        )
-    )
-    (task,) = benchmark_tasks(1, seed=0, box=data_joint_box(shipped.get("data_generator")))
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    centroids = ServoConfig(space="centroids", speed="step")
-    loops = {}
-    for key, controller, checkpoint, servo_config, pipelined in [
-        ("oracle", "oracle", None, None, False),
-        ("gn", "gn", pose_net, None, False),
-        ("gn_centroids", "gn", pose_net, centroids, False),
-        ("bp", "bp", pose_net, None, False),
-        ("obs", "obs", se3net, None, False),
-        ("gn_centroids_pipelined", "gn", pose_net, centroids, True),
-        ("obs_pipelined", "obs", se3net, None, True),
-    ]:
-        loops[key] = ServoLoop(controller, checkpoint, config=servo_config, pipelined=pipelined)
-        loops[key].run(task, 5)  # warm up the renderer and torch
-    rates = {key: [] for key in loops}
-    for _ in range(rounds):
-        for key, loop in loops.items():
-            rates[key].append(loop.run(task, steps).summary())
-    torch.set_num_threads(previous)
-    return rates
-
-
-def calls_per_second(call, repeats: int) -> float:
-    """1 / the median wall time of `repeats` calls of `call()`, after one to warm up."""
-    call()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        call()
-        times.append(time.perf_counter() - start)
-    return 1.0 / float(np.median(times))
-
-
-def tabletop_rates(steps: int, repeats: int) -> dict[str, list[float]]:
-    """Environment steps (50 ms of simulated time each) per wall second on Lift-R, each
-    configuration measured `repeats` times, interleaved (these machines drift by ±30%)."""
-    from diagrams.tabletop.env import TabletopEnv
-    from diagrams.tabletop.gym import make_vector_env
-    from diagrams.tabletop.policies import RandomPolicy, ScriptedPolicy
-
-    def single(env, policy) -> float:
-        env.reset(seed=0)
-        policy.reset()
-        start = time.perf_counter()
-        for _ in range(steps):
-            if env.step(policy(env)).truncated:
-                env.reset(seed=1)
-        return steps / (time.perf_counter() - start)
-
-    def vector(envs, num_envs: int) -> float:
-        envs.reset(seed=0)
-        actions = np.random.default_rng(0).uniform(-1, 1, (steps // num_envs, num_envs, 5))
-        start = time.perf_counter()
-        for action in actions.astype(np.float32):
-            envs.step(action)
-        return len(actions) * num_envs / (time.perf_counter() - start)
-
-    runs = {}
-    for cameras in (False, True):
-        env = TabletopEnv("Lift-R", cameras=cameras)
-        label = "two 64x64 cameras" if cameras else "no cameras"
-        runs[f"random actions, {label}"] = lambda env=env: single(env, RandomPolicy(0))
-        runs[f"scripted pick-and-lift, {label}"] = lambda env=env: single(
-            env, ScriptedPolicy(env.task)
-        )
-    envs = make_vector_env("Lift-R", 2)
-    envs.reset(seed=0)
-    runs["random actions, two cameras, 2 processes"] = lambda: vector(envs, 2)
-    rates = {label: [] for label in runs}
-    try:
-        for _ in range(repeats):
-            for label, run in runs.items():
-                rates[label].append(run())
-    finally:
-        envs.close()
-    return rates
-
-
-def mppi_rates(repeats: int) -> dict[str, float]:
-    """MPPI commands per second on the cart-pole: the simulator as the model at the
-    thesis's 50 x 20 rollouts (and our 50 x 30), its exact step batched in torch
-    (`ExactCartPole`, preset "exact": its temperature by effective sample size) at 20000 x 8
-    and x 30, and Dynamics-Nets' transitions at
-    20000 x 8 (the shipped Linear and Recurrent ones, and a Linear one with the 32-wide
-    h_lin of an earlier shipped model, untrained: the time does not depend on the weights),
-    the shipped Linear one also through its `forward` instead of
-    `rollout_step`, and the Linear and Recurrent ones at the learned models' default
-    20000 x 30 (preset "learned"). The settings take turns, one command each per round
-    (this machine's speed drifts), and each rate is 1 / the median of `repeats` rounds
-    after one to warm up."""
-    import dataclasses as dc
-
-    import torch
-
-    from learned_systems.common.checkpoints import load_dynamics_net
-    from learned_systems.dynamics.cartpole_control import (
-        MPPI_PRESETS,
-        CartPoleCost,
-        ExactCartPole,
-        SimulatorRollouts,
-    )
-    from learned_systems.dynamics.mppi import MPPI, batched_rollout
-    from learned_systems.dynamics.networks import (
-        SHIPPED_DYNAMICS_NET,
-        SHIPPED_RECURRENT_DYNAMICS_NET,
-        make_transition,
-        pose_space_rollout,
-    )
-
-    commands = {}
-    simulator = SimulatorRollouts(CartPoleCost())
-    for horizon in (20, 30):
-        config = preset(MPPI_PRESETS, "ground_truth", horizon=horizon)
-        commands[f"simulator, 50 x {horizon}"] = (MPPI(simulator, 1, config), torch.zeros(4))
-    exact = batched_rollout(ExactCartPole(), CartPoleCost())
-    for horizon in (8, 30):
-        config = preset(MPPI_PRESETS, "exact", horizon=horizon)
-        label = f"exact model, {config.samples} x {horizon}"
-        commands[label] = (MPPI(exact, 1, config), torch.zeros(4))
-    shipped = load_dynamics_net(SHIPPED_DYNAMICS_NET).transition
-    config = shipped.config
-    pose_dim = config.pose_dim
-    mppi_config = preset(MPPI_PRESETS, "ground_truth", samples=20000, horizon=8)
-    transitions = {
-        "linear transition": shipped,
-        "linear, 32 wide": make_transition("linear", dc.replace(config, hidden=32)),
-        "recurrent transition": load_dynamics_net(SHIPPED_RECURRENT_DYNAMICS_NET).transition,
-    }
-    for label, transition in transitions.items():
-        state = torch.zeros(transition.state_dim)
-        cost = pose_space_rollout(transition, torch.zeros(pose_dim))
-        commands[f"{label}, 20000 x 8"] = (MPPI(cost, 1, mppi_config), state)
-        if transition is shipped:  # the same rollouts through forward (rollout_step's baseline)
-            forward = batched_rollout(transition, lambda s, u: (s[:, :pose_dim] ** 2).sum(-1))
-            commands["linear, forward, 20000 x 8"] = (MPPI(forward, 1, mppi_config), state)
-    default = dc.replace(
-        mppi_config,
-        samples=MPPI_PRESETS["learned"].samples,
-        horizon=MPPI_PRESETS["learned"].horizon,
-    )
-    counts = f"{default.samples} x {default.horizon}"
-    for label in ("linear transition", "recurrent transition"):
-        transition = transitions[label]
-        cost = pose_space_rollout(transition, torch.zeros(pose_dim))
-        state = torch.zeros(transition.state_dim)
-        commands[f"{label}, {counts}"] = (MPPI(cost, 1, default), state)
-    times = {label: [] for label in commands}
-    for round_ in range(repeats + 1):
-        for label, (mppi, state) in commands.items():
-            start = time.perf_counter()
-            mppi.command(state)
-            if round_:
-                times[label].append(time.perf_counter() - start)
-    return {label: 1.0 / float(np.median(t)) for label, t in times.items()}
-
-
-def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, float]]:
-    """IVG learner updates per second (H = 3, N = 5, random batches: the time does not
-    depend on the data) for the paper and cpu configurations and the steps between them,
-    and actor environment steps per second (policy + environment) against the
-    environment alone with random actions."""
-    from learned_systems.ivg.model import PRESETS, random_batch
-    from learned_systems.ivg.training import Acting, Learner, make_env
-
-    variants = {
-        "paper (64x64, widths 32-64, B 32, 6 frames decoded)": preset(PRESETS, "paper"),
-        "paper, 2 frames decoded": preset(PRESETS, "paper", decoded_frames=2),
-        "paper, 32x32 images": preset(PRESETS, "paper", image_size=32),
-        "paper, cpu widths": preset(
-            PRESETS, "cpu", image_size=64, decoded_frames=None, batch_size=32
-        ),
-        "cpu (32x32, cpu widths, B 16, 2 frames)": preset(PRESETS, "cpu"),
-        "cpu, state features (no images)": preset(PRESETS, "cpu", pixels=False),
-    }
-    updates = {}
-    for label, config in variants.items():
-        learner = Learner(config)
-        batch = random_batch(config, batch=config.batch_size)
-        updates[label] = calls_per_second(lambda agent=learner, b=batch: agent.update(b), repeats)
-    actors = {}
-    for label, config in (
-        ("state agent (cpu), no cameras", preset(PRESETS, "cpu", pixels=False)),
-        ("pixel agent (cpu), two 32x32 cameras", preset(PRESETS, "cpu")),
-    ):
-        env = make_env("Lift-R", config)
-        acting = Acting(Learner(config).model)
-        rng = np.random.default_rng(0)
-        for name, act in (
-            ("environment alone", lambda o, rng=rng: rng.uniform(-1, 1, 5)),
-            ("with the policy", lambda o, acting=acting: acting(o)[0]),
-        ):
-            observation = env.reset(seed=0)
-            start = time.perf_counter()
-            for _ in range(steps):
-                result = env.step(act(observation))
-                observation = result.observation
-                if result.truncated:
-                    observation = env.reset(seed=1)
-            actors[f"{label}: {name}"] = steps / (time.perf_counter() - start)
-    return updates, actors
-
+from diagrams.data.benchmarks import generation_rate
+from diagrams.sim.benchmarks import MODES, VARIANTS, real_time_factor, render_times
+from diagrams.tabletop.benchmarks import tabletop_rates
 
 SECTIONS = ("inference", "servo", "render", "rtf", "generation", "tabletop", "mppi", "ivg")
 
@@ -519,6 +96,8 @@ def main(argv=None) -> None:
     if "mppi" in args.sections:
         import torch
 
+        from learned_systems.dynamics.benchmarks import mppi_rates
+
         print(
             f"cart-pole MPPI, commands per second ({torch.get_num_threads()} torch threads, "
             f"median of {args.mppi_repeats} interleaved rounds)"
@@ -547,6 +126,8 @@ def main(argv=None) -> None:
 def ivg_section(args) -> None:
     import torch
 
+    from learned_systems.ivg.benchmarks import ivg_rates
+
     updates, actors = ivg_rates(args.repeats, args.tabletop_steps)
     print(f"IVG learner, updates per second ({torch.get_num_threads()} torch threads)")
     base = next(iter(updates.values()))
@@ -560,6 +141,8 @@ def ivg_section(args) -> None:
 
 
 def inference_section(args) -> None:
+    from learned_systems.visuomotor.benchmarks import inference_times
+
     rounds = args.servo_rounds
     times = inference_times(rounds, args.inference_calls)
     print(
@@ -576,6 +159,8 @@ def inference_section(args) -> None:
 
 
 def servo_section(args) -> None:
+    from learned_systems.visuomotor.benchmarks import servo_rates
+
     rounds = args.servo_rounds
     print(
         f"visuomotor loop, Baxter, the 320x240 camera rendered at the networks' input size, "

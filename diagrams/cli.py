@@ -6,9 +6,14 @@ names the argument and exits with code 2 before anything is built or written."""
 from __future__ import annotations
 
 import argparse
+import ast
+import dataclasses
+import inspect
 import math
 import os
 import re
+import textwrap
+import typing
 from pathlib import Path
 
 _NEGATIVE_NUMBER = re.compile(r"^-\.?\d")
@@ -122,3 +127,65 @@ def existing_file(text: str) -> Path:
     if not path.is_file():
         raise argparse.ArgumentTypeError(f"no such file: {path}")
     return path
+
+
+def field_docs(cls) -> dict[str, str]:
+    """The docstring of each field of the dataclass `cls` (the string literal under the
+    field in the class body, as attribute docstrings are written), whitespace collapsed."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    body = tree.body[0].body
+    docs = {}
+    for field, after in zip(body, body[1:], strict=False):
+        if (
+            isinstance(field, ast.AnnAssign)
+            and isinstance(field.target, ast.Name)
+            and isinstance(after, ast.Expr)
+            and isinstance(after.value, ast.Constant)
+            and isinstance(after.value.value, str)
+        ):
+            docs[field.target.id] = " ".join(after.value.value.split())
+    return docs
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, cls, types: dict) -> list[str]:
+    """A flag for each field of the dataclass `cls` that `types` names, derived from the
+    field: `--field-name`, its help the field's docstring, its default None (the preset's
+    value stands unless the flag is given; `config_changes`). `types[name]` parses one
+    value (`positive_int`, ...), or is a list of the values allowed; a tuple field takes
+    as many values as its default holds; a bool field is a switch to the other value,
+    `--field-name` or, for a field that defaults to True, `--no-field-name`. Returns the
+    names, in order."""
+    hints, docs = typing.get_type_hints(cls), field_docs(cls)
+    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+    for name, kind in types.items():
+        if name not in hints:
+            raise KeyError(f"{cls.__name__} has no field {name!r}")
+        flag, default = "--" + name.replace("_", "-"), defaults[name]
+        help_text = docs.get(name, "").replace("%", "%%") or None
+        if hints[name] is bool:
+            if default:
+                flag = "--no-" + name.replace("_", "-")
+                help_text = f"{name} off. {help_text or ''}".strip()
+            parser.add_argument(
+                flag, dest=name, action="store_const", const=not default, help=help_text
+            )
+        elif isinstance(kind, list | tuple):
+            parser.add_argument(flag, dest=name, choices=list(kind), help=help_text)
+        elif isinstance(default, tuple):
+            parser.add_argument(
+                flag, dest=name, type=kind, nargs=len(default), metavar="N", help=help_text
+            )
+        else:
+            parser.add_argument(flag, dest=name, type=kind, help=help_text)
+    return list(types)
+
+
+def config_changes(args: argparse.Namespace, names: list[str]) -> dict:
+    """The fields among `names` that the command line gave (`add_config_arguments`),
+    lists of values as tuples."""
+    changes = {}
+    for name in names:
+        value = getattr(args, name)
+        if value is not None:
+            changes[name] = tuple(value) if isinstance(value, list) else value
+    return changes

@@ -178,3 +178,65 @@ def test_a_bad_argument_is_a_one_line_error_with_exit_code_2(name, args, message
 def test_negative_joint_angles_parse_after_a_space():
     args = script("servo").parse_args(["--start-q", "-0.3,-0.5,0,1.2,0,0.8,0", "--goal-q", Q])
     assert args.start_q[:2] == [-0.3, -0.5]
+
+
+def test_train_flags_change_the_preset_as_the_documented_recipes_say(tmp_path):
+    from learned_systems.common.presets import preset
+    from learned_systems.flow.training import PRESETS
+
+    data, run = resolved(["DATA", "RUN"], tmp_path)
+    recipe = ["--model", "se3posenet", "--data", data, "--out", run, "--config", "cpu_servo"]
+    recipe += ["--mask-mean-centers", "--no-center-offsets", "--resolution", "120", "160"]
+    recipe += ["--kernel-sizes", "9", "7", "5", "3", "3", "--link-flow-weight", "0.02"]
+    config = script("train").parse_args(recipe).train_config
+    expected = preset(
+        PRESETS,
+        "cpu_servo",
+        model="se3posenet",
+        mask_mean_centers=True,
+        center_offsets=False,
+        resolution=(120, 160),
+        kernel_sizes=(9, 7, 5, 3, 3),
+        link_flow_weight=0.02,
+    )
+    assert config == expected
+    plain = script("train").parse_args(recipe[:8]).train_config
+    assert plain == preset(PRESETS, "cpu_servo", model="se3posenet")
+
+
+def test_config_flags_are_derived_from_the_dataclass_fields():
+    import argparse
+    import dataclasses as dc
+
+    from diagrams.cli import add_config_arguments, config_changes, positive_int
+
+    @dc.dataclass
+    class Toy:
+        steps: int = 3
+        """How many steps, 1 or more (100% of them)."""
+        size: tuple[int, int] = (4, 5)
+        """(H, W) in pixels."""
+        mode: str = "a"
+        fast: bool = False
+        """Go fast."""
+        careful: bool = True
+
+    parser = argparse.ArgumentParser()
+    names = add_config_arguments(
+        parser,
+        Toy,
+        {"steps": positive_int, "size": positive_int, "mode": ["a", "b"]}
+        | {"fast": None, "careful": None},
+    )
+    assert config_changes(parser.parse_args([]), names) == {}
+    given = parser.parse_args(["--steps", "7", "--size", "2", "3", "--fast", "--no-careful"])
+    assert config_changes(given, names) == {
+        "steps": 7,
+        "size": (2, 3),
+        "fast": True,
+        "careful": False,
+    }
+    assert "How many steps" in parser.format_help() and "(H, W) in pixels" in parser.format_help()
+    for bad in (["--steps", "0"], ["--size", "2"], ["--mode", "c"]):
+        with pytest.raises(SystemExit):
+            parser.parse_args(bad)

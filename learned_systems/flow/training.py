@@ -72,15 +72,21 @@ VALIDATION_COLUMNS = ["iteration", "flow_mse_cm2", "flow_rmse_cm"]
 class TrainConfig:
     model: str = "se3posenet"
     resolution: tuple[int, int] = (240, 320)
+    """The network's input (H, W): the stored images subsampled, so it must divide them
+    evenly."""
     batch_size: int = 16
     learning_rate: float = 1e-4
+    """Adam's learning rate."""
     iterations: int = 100_000
+    """Training steps of one batch each."""
     anneal_iterations: int = 0
     """Over the run's last N iterations the learning rate falls linearly from
     `learning_rate` to `ANNEAL_FLOOR` of it (`learning_rate_at`); 0: constant."""
     width: int = 32
+    """The first conv layer's channels (the others scale with it)."""
     fc_width: int = 128
     num_masks: int = 8
+    """K, the masks and SE(3)s (8 for the Baxter, 3 for the boxes)."""
     se3_kind: str = "axis_angle"
     local_deltas: bool = False
     """SE3-Pose-Nets: the transition's deltas in each pose's frame (`ModelConfig`)."""
@@ -106,6 +112,9 @@ class TrainConfig:
     (`checkpoints.export_flow_model(input_fold=...)`) the pixels its fold added and changes nothing
     downstream of them."""
     consistency_weight: float = 10.0
+    """Weight of the pose-consistency term L_p, summed over each pose's 12 entries (10, the
+    thesis's; the authors' code averages over the entries and halves, so their 10 is 10/24
+    here; `losses.pose_consistency_loss`)."""
     mask_supervision: float = 0.0
     """Weight of `losses.mask_label_loss` (the masks against the simulator's link labels,
     mask k for label k) in the training loss; 0: the thesis's unsupervised masks. Models
@@ -133,7 +142,8 @@ class TrainConfig:
     by iterations / schedule_iterations, so a short run sharpens as a full one does."""
     depth_noise: str | None = None
     association_noise: str | None = None
-    train_pairs: int = 0  # 0 = every training pair
+    train_pairs: int = 0
+    """Train on the first N training pairs only; 0: every one."""
     val_pairs: int = 512
     log_every: int = 25
     eval_every: int = 500

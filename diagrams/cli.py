@@ -147,14 +147,17 @@ def field_docs(cls) -> dict[str, str]:
     return docs
 
 
-def add_config_arguments(parser: argparse.ArgumentParser, cls, types: dict) -> list[str]:
+def add_config_arguments(
+    parser: argparse.ArgumentParser, cls, types: dict, show_defaults: bool = False
+) -> list[str]:
     """A flag for each field of the dataclass `cls` that `types` names, derived from the
     field: `--field-name`, its help the field's docstring, its default None (the preset's
     value stands unless the flag is given; `config_changes`). `types[name]` parses one
     value (`positive_int`, ...), or is a list of the values allowed; a tuple field takes
     as many values as its default holds; a bool field is a switch to the other value,
-    `--field-name` or, for a field that defaults to True, `--no-field-name`. Returns the
-    names, in order."""
+    `--field-name` or, for a field that defaults to True, `--no-field-name`. With
+    `show_defaults` the help ends with the field's default (for a config that is not
+    drawn from presets). Returns the names, in order."""
     hints, docs = typing.get_type_hints(cls), field_docs(cls)
     defaults = {f.name: f.default for f in dataclasses.fields(cls)}
     for name, kind in types.items():
@@ -162,6 +165,9 @@ def add_config_arguments(parser: argparse.ArgumentParser, cls, types: dict) -> l
             raise KeyError(f"{cls.__name__} has no field {name!r}")
         flag, default = "--" + name.replace("_", "-"), defaults[name]
         help_text = docs.get(name, "").replace("%", "%%") or None
+        if show_defaults and hints[name] is not bool:
+            shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
+            help_text = f"{help_text or ''} Default: {shown}.".strip()
         if hints[name] is bool:
             if default:
                 flag = "--no-" + name.replace("_", "-")

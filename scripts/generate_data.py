@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from diagrams.cli import (
+    add_config_arguments,
+    config_changes,
     fraction,
     nonnegative_float,
     nonnegative_int,
@@ -93,65 +95,25 @@ def parse_args(argv=None):
         "segment moves (default: all alike)",
     )
     parser.add_argument(
-        "--visual-variant",
-        choices=VISUAL_VARIANTS,
-        default=DatasetConfig.visual_variant,
-        help="Baxter: render cylinders and boxes, or robosuite's meshes",
-    )
-    parser.add_argument(
-        "--clutter",
-        type=nonnegative_int,
-        default=DatasetConfig.clutter,
-        help="Baxter: up to this many static objects in view per sequence, labelled "
-        "background (0-6; 0: none)",
-    )
-    parser.add_argument(
-        "--camera-shift",
-        type=nonnegative_float,
-        default=DatasetConfig.camera_shift,
-        help="Baxter, m: move each sequence's camera by up to this along each world axis",
-    )
-    parser.add_argument(
         "--camera-turn",
         type=nonnegative_float,
         default=DatasetConfig.camera_turn_deg,
         help="Baxter, deg: and turn it by up to this in each of roll, pitch and yaw",
     )
-    parser.add_argument(
-        "--camera-fraction",
-        type=fraction,
-        default=DatasetConfig.camera_fraction,
-        help="Baxter: move the camera in this fraction of the sequences (the others keep "
-        "the scenario's camera)",
-    )
-    parser.add_argument(
-        "--upright-fraction",
-        type=fraction,
-        default=DatasetConfig.upright_fraction,
-        help="cart-pole: share of sequences starting near upright",
-    )
-    parser.add_argument(
-        "--upright-forces",
-        choices=["lqr", "random"],
-        default=DatasetConfig.upright_forces,
-        help="cart-pole: near-upright sequences balanced by an LQR, or left to fall under "
-        "random forces",
-    )
-    parser.add_argument(
-        "--upright-spread",
-        type=nonnegative_float,
-        nargs=4,
-        metavar=("X", "THETA", "XDOT", "THETADOT"),
-        default=DatasetConfig.upright_spread,
-        help="cart-pole: standard deviations of the near-upright start (m, rad, m/s, rad/s)",
-    )
-    parser.add_argument(
-        "--push-force",
-        type=positive_float,
-        nargs=2,
-        metavar=("LOW", "HIGH"),
-        default=DatasetConfig.push_force,
-        help="boxes, N: range of the constant force on the ball",
+    fields = add_config_arguments(
+        parser,
+        DatasetConfig,
+        {
+            "visual_variant": list(VISUAL_VARIANTS),
+            "clutter": nonnegative_int,
+            "camera_shift": nonnegative_float,
+            "camera_fraction": fraction,
+            "upright_fraction": fraction,
+            "upright_forces": ["lqr", "random"],
+            "upright_spread": nonnegative_float,
+            "push_force": positive_float,
+        },
+        show_defaults=True,
     )
     parser.add_argument(
         "--stats-pairs",
@@ -161,8 +123,10 @@ def parse_args(argv=None):
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
-    if args.push_force[0] > args.push_force[1]:
-        parser.error(f"--push-force: LOW must not exceed HIGH, not {args.push_force}")
+    args.config_changes = config_changes(args, fields)
+    low, high = args.config_changes.get("push_force", DatasetConfig.push_force)
+    if low > high:
+        parser.error(f"--push-force: LOW must not exceed HIGH, not {(low, high)}")
     return args
 
 
@@ -207,15 +171,8 @@ def main(argv=None) -> int:
             in_view=args.in_view,
             joint_weights=None if args.joint_weights is None else tuple(args.joint_weights),
         ),
-        visual_variant=args.visual_variant,
-        clutter=args.clutter,
-        camera_shift=args.camera_shift,
         camera_turn_deg=args.camera_turn,
-        camera_fraction=args.camera_fraction,
-        upright_fraction=args.upright_fraction,
-        upright_forces=args.upright_forces,
-        upright_spread=tuple(args.upright_spread),
-        push_force=tuple(args.push_force),
+        **args.config_changes,
     )
     try:
         config.validate()

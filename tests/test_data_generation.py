@@ -245,11 +245,16 @@ def test_noise_options_change_inputs_or_targets_only(dataset):
 
 
 def test_box_sequences_push_boxes():
-    g = make_generator(DatasetConfig(scenario="boxes_multiple", frames_per_sequence=20))
-    s = g.sequence(2)
+    config = DatasetConfig(scenario="boxes_multiple", frames_per_sequence=20, fps=20.0, k=3)
+    s = make_generator(config).sequence(2)
     assert s["commands"].shape[1] == 10 and s["joint_positions"].shape[1] == 0
-    positions = np.array([np.linalg.inv(X[0]) @ X[2] for X in s["X_CB"]])[:, :3, 3]
-    assert np.linalg.norm(positions[-1] - positions[0]) > 0.05  # the box was pushed
+
+    def travelled(body: int) -> float:
+        positions = np.array([np.linalg.inv(X[0]) @ X[body] for X in s["X_CB"]])[:, :3, 3]
+        return float(np.linalg.norm(positions[-1] - positions[0]))
+
+    assert travelled(1) > 0.05  # the ball rolled into the box
+    assert travelled(2) > 0.005  # and knocked it on
     quaternions = s["commands"][:, 3:7]
     np.testing.assert_allclose(np.linalg.norm(quaternions, axis=1), 1.0, atol=1e-9)
 

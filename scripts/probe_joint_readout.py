@@ -3,7 +3,8 @@
 a supervised probe (the encoder's conv trunk and pooled FC head, the true joint angles as
 targets) on a data set and prints each joint's validation RMSE beside its spread.
 
-Writes a run folder: config.json, metrics.csv, val.csv, readout.pt, readout.png, result.json.
+Writes a run folder: config.json, metrics.csv, val.csv, checkpoints/last.pt (the probe),
+readout.png, result.json.
 
 Example:
   python scripts/probe_joint_readout.py --data data/baxter_r08 --out runs/readout
@@ -37,6 +38,8 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if (args.out / "checkpoints" / "last.pt").exists():
+        parser.error(f"--out: {args.out} already holds a readout run; give another folder")
     try:
         config = ReadoutConfig(
             resolution=tuple(args.resolution),
@@ -46,7 +49,7 @@ def main(argv=None) -> int:
             device=args.device,
         )
         result = train_joint_readout(config, args.data, args.out, progress=not args.quiet)
-    except (FileExistsError, ValueError) as error:
+    except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(f"{'joint':<12} {'RMSE (deg)':>10} {'spread (deg)':>12}")

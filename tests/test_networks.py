@@ -1271,20 +1271,20 @@ def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data
     done = subprocess.run(command, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     run = tmp_path / "run"
-    for name in ("config.json", "metrics.csv", "val.csv", "readout.pt", "readout.png"):
+    for name in ("config.json", "metrics.csv", "val.csv", "checkpoints/last.pt", "readout.png"):
         assert (run / name).exists(), name
     result = json.loads((run / "result.json").read_text())
     joints = read_meta(tiny_data).joint_names
     assert list(result["rmse_deg"]) == joints and list(result["spread_deg"]) == joints
     assert all(np.isfinite(v) for v in result["rmse_deg"].values())
     assert "right_w0" in done.stdout and "run folder" in done.stdout
-    # readout.pt loads back into the probe that gave result.json's figures
+    # the checkpoint loads back into the probe that gave result.json's figures
     from learned_systems.common.checkpoints import CheckpointError
     from learned_systems.flow.datasets import FlowPairs
     from learned_systems.flow.readout import KEYS, load_readout
     from learned_systems.flow.training import preload_pairs
 
-    probe = load_readout(run / "readout.pt")
+    probe = load_readout(run / "checkpoints" / "last.pt")
     assert probe.joint_names == joints
     val = preload_pairs(FlowPairs(tiny_data, "val", resolution=(60, 80)), keys=KEYS,
                         progress=False)  # fmt: skip

@@ -9,7 +9,6 @@ unsupervised encoder will not carry it either.
 
 from __future__ import annotations
 
-import csv
 import dataclasses as dc
 import json
 import time
@@ -21,7 +20,7 @@ from tqdm import tqdm
 
 from diagrams.data.format import read_meta
 from learned_systems.common.checkpoints import READOUT, READOUT_VERSION, read_tagged, save_tagged
-from learned_systems.common.run_folder import read_csv
+from learned_systems.common.run_folder import RunFolder, read_csv
 from learned_systems.flow.datasets import FlowPairs
 from learned_systems.flow.networks import JointReadout
 from learned_systems.flow.training import BatchStream, preload_pairs, resolve_device
@@ -87,8 +86,8 @@ class ReadoutProbe:
 
 
 def load_readout(path: str | Path, device: str = "cpu") -> ReadoutProbe:
-    """The probe saved by `train_joint_readout` (readout.pt); CheckpointError on a file of
-    another kind or format version."""
+    """The probe saved by `train_joint_readout` (its run's checkpoints/last.pt);
+    CheckpointError on a file of another kind or format version."""
     saved = read_tagged(path, READOUT, READOUT_VERSION, "joint-readout probe", device)
     config = saved["config"]
     model = JointReadout(config["width"], config["fc_width"], len(saved["joint_names"]))
@@ -99,13 +98,13 @@ def load_readout(path: str | Path, device: str = "cpu") -> ReadoutProbe:
 def train_joint_readout(
     config: ReadoutConfig, data_dir: str | Path, out: str | Path, progress: bool = True
 ) -> dict:
-    """Trains the probe on a data set's training split; writes config.json, metrics.csv
-    (training loss), val.csv (per-joint validation RMSE, deg), readout.pt, readout.png and
-    result.json into `out`; returns result.json's content: per joint the final RMSE and
-    the validation spread (deg)."""
-    out = Path(out)
-    if (out / "result.json").exists():
-        raise FileExistsError(f"{out} already holds a readout run")
+    """Trains the probe on a data set's training split into the run folder `out`
+    (`RunFolder`: config.json, metrics.csv of the training loss, val.csv of the per-joint
+    validation RMSE in deg, checkpoints/last.pt, readout.png and result.json); returns
+    result.json's content: per joint the final RMSE and the validation spread (deg). A
+    folder that already holds a run is refused (RunFolderError) before anything loads; a
+    run of minutes is not resumed, it is run again."""
+    folder = RunFolder(out)
     names = read_meta(data_dir).joint_names
     workers = config.loader_workers
     train = preload_pairs(
@@ -116,18 +115,16 @@ def train_joint_readout(
         FlowPairs(data_dir, "val", resolution=config.resolution),
         config.val_pairs, workers, "loading val", progress, KEYS,
     )  # fmt: skip
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(
-        json.dumps({"readout": dc.asdict(config), "data": str(data_dir)}, indent=1)
-    )
-    return fit_readout(config, train, val, names, out, progress)
+    folder.write_config({"readout": dc.asdict(config), "data": str(data_dir)})
+    return fit_readout(config, train, val, names, folder.path, progress)
 
 
 def fit_readout(
     config: ReadoutConfig, train: dict, val: dict, names: list[str], out: Path, progress=True
 ) -> dict:
     """`train_joint_readout` on stacked pairs (`cloud` (N, 3, H, W) m, `joint_angles`
-    (N, J) rad) already in memory; `out` must exist."""
+    (N, J) rad) already in memory, into the run folder `out`."""
+    folder = RunFolder(out)
     torch.manual_seed(config.seed)
     angles = train["joint_angles"]
     mean, std = angles.mean(0), angles.std(0).clamp(min=1e-6)
@@ -137,11 +134,9 @@ def fit_readout(
     probe = ReadoutProbe(model, mean, std, names)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
     stream = BatchStream(len(angles), config.batch_size, config.seed)
-    metrics = open(out / "metrics.csv", "w", newline="")  # noqa: SIM115
-    log = csv.writer(metrics)
-    log.writerow(["iteration", "loss"])
-    with open(out / "val.csv", "w", newline="") as f:
-        csv.writer(f).writerow(["iteration", *(f"{n}_rmse_deg" for n in names)])
+    columns = [f"{n}_rmse_deg" for n in names]
+    metrics = folder.log("metrics.csv", ["iteration", "loss"], "iteration", 0)
+    validation = folder.log("val.csv", ["iteration", *columns], "iteration", 0)
     start = time.perf_counter()
     bar = tqdm(total=config.iterations, disable=not progress, desc="readout", unit="it")
     try:
@@ -155,26 +150,27 @@ def fit_readout(
             optimizer.step()
             done = iteration + 1
             if done % config.log_every == 0 or done == config.iterations:
-                log.writerow([done, f"{loss.item():.6g}"])
-                metrics.flush()
+                metrics.write({"iteration": done, "loss": f"{loss.item():.6g}"})
                 bar.set_postfix(loss=f"{loss.item():.3g}")
             if done % config.eval_every == 0 or done == config.iterations:
                 rmse = probe.rmse_deg(val)
-                with open(out / "val.csv", "a", newline="") as f:
-                    csv.writer(f).writerow([done, *(f"{r:.4g}" for r in rmse)])
+                validation.write({"iteration": done} | {c: f"{r:.4g}" for c, r in zip(
+                    columns, rmse, strict=True)})  # fmt: skip
             bar.update(1)
     finally:
         bar.close()
         metrics.close()
+        validation.close()
     seconds = time.perf_counter() - start
-    probe.save(out / "readout.pt", config)
+    folder.last.parent.mkdir(exist_ok=True)
+    probe.save(folder.last, config)
     result = {
         "rmse_deg": dict(zip(names, map(float, rmse), strict=True)),
         "spread_deg": dict(zip(names, map(float, spread), strict=True)),
         "train_seconds": seconds,
     }
-    (out / "result.json").write_text(json.dumps(result, indent=1))
-    plot_readout(out)
+    (folder.path / "result.json").write_text(json.dumps(result, indent=1))
+    plot_readout(folder.path)
     return result
 
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses as dc
-import json
 import sys
 from pathlib import Path
 
@@ -46,6 +45,7 @@ from diagrams.cli import (
 from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.common.checkpoints import load_dynamics_net
 from learned_systems.common.presets import preset
+from learned_systems.common.run_folder import write_results
 from learned_systems.dynamics.cartpole_control import (
     BALANCE_DEG,
     LEARNED_RATE_GAIN,
@@ -275,7 +275,7 @@ def main(argv=None) -> int:
     report = table(results, args)
     print(report)
     if args.out is not None:
-        (args.out / "results.json").write_text(json.dumps(results, indent=2))
+        write_results(args.out, results)
         (args.out / "table.md").write_text(report + "\n")
         with open(args.out / "metrics.csv", "w", newline="") as f:
             writer = csv.writer(f)

@@ -29,6 +29,7 @@ from diagrams.cli import (
 )
 from diagrams.data.format import read_meta
 from learned_systems.common.checkpoints import CheckpointError, load_flow_model
+from learned_systems.common.run_folder import read_results
 from learned_systems.flow.datasets import FlowPairs
 from learned_systems.flow.evaluation import (
     flow_table,
@@ -109,13 +110,13 @@ def main(argv=None) -> int:
     results = flow_table(models, args.data, resolution, args.split, args.pairs)
     timing = {}
     for name, path in paths.items():
-        result_file = path.parent.parent / "result.json"
+        trained = read_results(path.parent.parent)
         metrics = path.parent.parent / "metrics.csv"
-        if result_file.exists() and metrics.exists():
+        if trained is not None and "train_seconds" in trained and metrics.exists():
             with open(metrics) as rows:
                 rates = [float(row["samples_per_s"]) for row in csv.DictReader(rows)]
             timing[name] = {
-                "train_seconds": json.loads(result_file.read_text())["train_seconds"],
+                "train_seconds": trained["train_seconds"],
                 "samples_per_s": float(np.median(rates)) if rates else 0.0,
             }
     table = markdown_table(results, timing, meta.kind)

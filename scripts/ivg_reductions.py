@@ -18,7 +18,7 @@ Variants at half the resolution see the images average-pooled by 2.
     python scripts/ivg_reductions.py --task Reach-R --seconds 240 --out runs/ivg_reductions
 
 The run folder: config.json, metrics.csv (per evaluation: variant, updates, training
-seconds, held-out errors, the last training losses), summary.json and table.md (at the
+seconds, held-out errors, the last training losses), results.json and table.md (at the
 common number of updates and at the end), curves.png, held_out.mcap (the held-out
 episodes) and checkpoints/<variant>.pt (loadable by scripts/evaluate_policy.py).
 """
@@ -48,7 +48,7 @@ from diagrams.tabletop.env import EpisodeRecorder
 from diagrams.tabletop.policies import ScriptedPolicy
 from diagrams.tabletop.tasks import TASKS, get_task
 from learned_systems.common.presets import preset
-from learned_systems.common.run_folder import CsvLog
+from learned_systems.common.run_folder import CsvLog, write_results
 from learned_systems.ivg.model import (
     PRESETS,
     IVGConfig,
@@ -274,7 +274,7 @@ def summarise(results: dict[str, list[dict]], out: Path, common_size: int) -> di
         }
         for label, rows in results.items()
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    write_results(out, summary)
     seconds = max(rows[-1]["seconds"] for rows in results.values())
     lines = [
         "| variant | updates/s | updates | reward err. (end) | image MSE x1e3, imagined (end) "

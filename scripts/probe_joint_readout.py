@@ -4,7 +4,7 @@ a supervised probe (the encoder's conv trunk and pooled FC head, the true joint 
 targets) on a data set and prints each joint's validation RMSE beside its spread.
 
 Writes a run folder: config.json, metrics.csv, val.csv, checkpoints/last.pt (the probe),
-readout.png, result.json.
+readout.png, results.json.
 
 Example:
   python scripts/probe_joint_readout.py --data data/baxter_r08 --out runs/readout

@@ -27,7 +27,7 @@ import numpy as np
 import yaml
 
 from diagrams.cli import script_parser
-from learned_systems.common.run_folder import read_csv
+from learned_systems.common.run_folder import read_csv, read_results
 
 JOINTS = ["s0", "s1", "e0", "e1", "w0", "w1", "w2"]
 
@@ -117,7 +117,7 @@ def pose_space_row(row: dict, root: Path) -> list[str] | None:
     servo cells are of the row's `perturbation` (default "none", `servo.py --perturbation`),
     backprop's from the row's `bp_run` when it has one (a servo run of its own)."""
     condition = row.get("perturbation", "none")
-    train = _json(root / row["train_run"] / "result.json") if "train_run" in row else {}
+    train = read_results(root / row["train_run"]) if "train_run" in row else {}
     servo = _json(root / row["servo_run"] / "results.json")
     if train is None or servo is None:
         return None
@@ -222,7 +222,7 @@ def tabletop_row(row: dict, root: Path) -> list[str] | None:
         rows = read_csv(metrics_file)
         updates = f"{int(rows[-1]['updates']):,}" if rows else "0"
     returns = np.array([float(e["return"]) for e in episodes])
-    summary = _json(run / "eval" / "summary.json")
+    summary = read_results(run / "eval")
     greedy = lifted = "–"
     if summary is not None:
         greedy = f"{summary['mean']:.1f} ± {summary['std']:.1f}"

@@ -42,6 +42,7 @@ from diagrams.cli import (
 )
 from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.common.checkpoints import CheckpointError, load_flow_model
+from learned_systems.common.run_folder import write_results
 from learned_systems.flow.training import device_argument, resolve_device
 from learned_systems.visuomotor.diagnostics import encoder_bound, pose_sensitivity
 from learned_systems.visuomotor.loop import (
@@ -476,7 +477,7 @@ def run(args: argparse.Namespace) -> int:
     if bound is not None:
         output["encoder_bound"] = bound
     if args.out is not None:
-        (args.out / "results.json").write_text(json.dumps(output, indent=2))
+        write_results(args.out, output)
         (args.out / "table.md").write_text(report + "\n")
         with open(args.out / "metrics.csv", "w", newline="") as f:
             writer = csv.writer(f)

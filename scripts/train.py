@@ -30,7 +30,7 @@ from diagrams.cli import (
     script_parser,
 )
 from learned_systems.common.presets import preset
-from learned_systems.common.run_folder import run_folder_problem
+from learned_systems.common.run_folder import run_folder_problem, write_results
 from learned_systems.flow.losses import FLOW_BALANCES
 from learned_systems.flow.networks import MODELS
 from learned_systems.flow.training import (
@@ -134,7 +134,7 @@ def main(argv=None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     result["train_seconds"] = time.perf_counter() - start
-    (args.out / "result.json").write_text(json.dumps(result, indent=1))
+    write_results(args.out, result)
     print(json.dumps(result))
     return 0
 

@@ -431,7 +431,7 @@ def test_train_and_evaluate_scripts(tmp_path):
     assert result.returncode == 0, result.stderr
     for name in ("config.json", "episodes.csv", "metrics.csv", "learning_curves.png"):
         assert (run / name).exists(), name
-    for name in ("eval.csv", "summary.json", "video.png", "Reach-R.mcap"):
+    for name in ("eval.csv", "results.json", "video.png", "Reach-R.mcap"):
         assert (run / "eval" / name).exists(), name
     evaluate = [
         "scripts/evaluate_policy.py",
@@ -489,7 +489,7 @@ def test_the_reductions_script_trains_each_variant_on_the_same_data(tmp_path):
         # evaluated at the start, at the milestone of 25 updates and at the end
         assert [int(r["updates"]) for r in mine] == [0, 25, 30]
         assert all(np.isfinite(float(r[k])) for r in mine for k in ("reward", "image"))
-    for name in ("config.json", "summary.json", "table.md", "curves.png", "held_out.mcap"):
+    for name in ("config.json", "results.json", "table.md", "curves.png", "held_out.mcap"):
         assert (out / name).stat().st_size > 0, name
     assert len(list((out / "checkpoints").glob("*.pt"))) == 2
     again = subprocess.run(script + args, capture_output=True, text=True, timeout=600)

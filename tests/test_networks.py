@@ -1133,7 +1133,7 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
 
     run = tmp_path / "run"
     train(tiny_config(model="se3posenet", iterations=4), tiny_data, run, progress=False)
-    (run / "result.json").write_text(json.dumps({"train_seconds": 1.0}))
+    (run / "results.json").write_text(json.dumps({"train_seconds": 1.0}))
     still = tmp_path / "still"
     train(tiny_config(model="nomotion", iterations=1), tiny_data, still, progress=False)
     copy = export_flow_model(run / "checkpoints" / "last.pt", tmp_path / "copy.pt")
@@ -1273,12 +1273,12 @@ def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data
     run = tmp_path / "run"
     for name in ("config.json", "metrics.csv", "val.csv", "checkpoints/last.pt", "readout.png"):
         assert (run / name).exists(), name
-    result = json.loads((run / "result.json").read_text())
+    result = json.loads((run / "results.json").read_text())
     joints = read_meta(tiny_data).joint_names
     assert list(result["rmse_deg"]) == joints and list(result["spread_deg"]) == joints
     assert all(np.isfinite(v) for v in result["rmse_deg"].values())
     assert "right_w0" in done.stdout and "run folder" in done.stdout
-    # the checkpoint loads back into the probe that gave result.json's figures
+    # the checkpoint loads back into the probe that gave results.json's figures
     from learned_systems.common.checkpoints import CheckpointError
     from learned_systems.flow.datasets import FlowPairs
     from learned_systems.flow.readout import KEYS, load_readout

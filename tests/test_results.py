@@ -120,7 +120,7 @@ def test_a_tabletop_document_tabulates_each_agents_run_and_draws_their_curves(tm
     lines += [f"{k},0,0,{k},200,{200 * k},{60 * k},0," for k in range(1, 61)]
     (run / "episodes.csv").write_text("\n".join(lines) + "\n")
     (run / "metrics.csv").write_text("updates,env_steps\n25,100\n11975,12000\n")
-    (run / "eval" / "summary.json").write_text(json.dumps({"mean": 300.0, "std": 10.0}))
+    (run / "eval" / "results.json").write_text(json.dumps({"mean": 300.0, "std": 10.0}))
     (run / "eval" / "eval.csv").write_text(
         "seed,steps,return,final_reward,failure\n1,200,310,2.0,\n2,200,290,1.5,\n"
     )

@@ -1,5 +1,7 @@
 """The run-folder contract every training loop follows."""
 
+import json
+
 import pytest
 
 from learned_systems.common.run_folder import (
@@ -52,3 +54,17 @@ def test_a_resumed_log_drops_the_rows_after_its_checkpoint(tmp_path):
     fresh = RunFolder(tmp_path).log("metrics.csv", ["step", "loss"], "step", 0)
     fresh.close()
     assert read_csv(tmp_path / "metrics.csv") == []
+
+
+def test_results_are_written_whole_with_null_for_non_finite_and_read_back(tmp_path):
+    from learned_systems.common.run_folder import read_results, write_results
+
+    path = write_results(tmp_path / "run", {"mse": 0.5, "residual": [1.0, float("nan")]})
+    assert path.name == "results.json" and not list(path.parent.glob(".*partial"))
+    assert json.loads(path.read_text()) == {"mse": 0.5, "residual": [1.0, None]}
+    assert read_results(tmp_path / "run") == {"mse": 0.5, "residual": [1.0, None]}
+    assert read_results(tmp_path / "none") is None
+    legacy = tmp_path / "old"  # a run written when training runs named it result.json
+    legacy.mkdir()
+    (legacy / "result.json").write_text(json.dumps({"train_seconds": 3.0}))
+    assert read_results(legacy) == {"train_seconds": 3.0}

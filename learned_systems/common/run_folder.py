@@ -5,6 +5,8 @@ Dynamics-Nets, IVG and its baselines):
     metrics.csv ...       CSV logs, one row per logged step, flushed as written
     checkpoints/last.pt   the latest state, from which `resume` continues exactly
     checkpoints/best.pt   where a loop keeps its best model
+    results.json          what the run measured (`write_results`; every script's run or
+                          evaluation folder names it so)
 
 A folder that holds a run is refused unless resumed, and resuming a folder that holds
 none is refused too; a resumed run's logs drop the rows written after the checkpoint it
@@ -15,7 +17,14 @@ from __future__ import annotations
 
 import csv
 import json
+import math
+import os
 from pathlib import Path
+
+RESULTS_FILE = "results.json"
+"""What a script's run folder measured, one name for every script."""
+LEGACY_RESULTS_FILES = ("result.json", "summary.json")
+"""The names earlier versions wrote it under, still read."""
 
 
 class RunFolderError(ValueError):
@@ -110,3 +119,36 @@ class CsvLog:
 
     def close(self) -> None:
         self.file.close()
+
+
+def _json_safe(value):
+    """`value` with every non-finite float as None (JSON has no NaN; Foxglove and strict
+    readers refuse it)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def write_results(folder: str | Path, results: dict) -> Path:
+    """Writes `results` as the folder's results.json, whole or not at all (a temporary
+    file renamed over it), non-finite numbers as null; returns its path."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    target, partial = folder / RESULTS_FILE, folder / f".{RESULTS_FILE}.partial"
+    partial.write_text(json.dumps(_json_safe(results), indent=1, default=str, allow_nan=False))
+    os.replace(partial, target)
+    return target
+
+
+def read_results(folder: str | Path) -> dict | None:
+    """A run folder's results.json (or the file an earlier version wrote it as), or None
+    when it has none."""
+    for name in (RESULTS_FILE, *LEGACY_RESULTS_FILES):
+        path = Path(folder) / name
+        if path.is_file():
+            return json.loads(path.read_text())
+    return None

@@ -27,7 +27,7 @@ from learned_systems.common.checkpoints import (
     read_tagged,
     save_dynamics_net,
 )
-from learned_systems.common.run_folder import RunFolder, read_csv
+from learned_systems.common.run_folder import RunFolder, read_csv, write_results
 from learned_systems.dynamics.networks import (
     DynamicsNet,
     checked_window,
@@ -299,7 +299,7 @@ def train_dynamics(
     if config.pose_only:  # the transition's open-loop error on the encoded validation split
         error = multi_step_error(model.transition, *encode_split(model, val))
         results["val_pose_error_by_step"] = error.tolist()
-    (out / "results.json").write_text(json.dumps(results, indent=2))
+    write_results(out, results)
     return results
 
 

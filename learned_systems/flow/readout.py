@@ -10,7 +10,6 @@ unsupervised encoder will not carry it either.
 from __future__ import annotations
 
 import dataclasses as dc
-import json
 import time
 from pathlib import Path
 
@@ -20,7 +19,7 @@ from tqdm import tqdm
 
 from diagrams.data.format import read_meta
 from learned_systems.common.checkpoints import READOUT, READOUT_VERSION, read_tagged, save_tagged
-from learned_systems.common.run_folder import RunFolder, read_csv
+from learned_systems.common.run_folder import RunFolder, read_csv, read_results, write_results
 from learned_systems.flow.datasets import FlowPairs
 from learned_systems.flow.networks import JointReadout
 from learned_systems.flow.training import BatchStream, preload_pairs, resolve_device
@@ -100,8 +99,8 @@ def train_joint_readout(
 ) -> dict:
     """Trains the probe on a data set's training split into the run folder `out`
     (`RunFolder`: config.json, metrics.csv of the training loss, val.csv of the per-joint
-    validation RMSE in deg, checkpoints/last.pt, readout.png and result.json); returns
-    result.json's content: per joint the final RMSE and the validation spread (deg). A
+    validation RMSE in deg, checkpoints/last.pt, readout.png and results.json); returns
+    results.json's content: per joint the final RMSE and the validation spread (deg). A
     folder that already holds a run is refused (RunFolderError) before anything loads; a
     run of minutes is not resumed, it is run again."""
     folder = RunFolder(out)
@@ -169,7 +168,7 @@ def fit_readout(
         "spread_deg": dict(zip(names, map(float, spread), strict=True)),
         "train_seconds": seconds,
     }
-    (folder.path / "result.json").write_text(json.dumps(result, indent=1))
+    write_results(folder.path, result)
     plot_readout(folder.path)
     return result
 
@@ -182,7 +181,7 @@ def plot_readout(run: Path) -> Path:
     import matplotlib.pyplot as plt
 
     rows = read_csv(run / "val.csv")
-    spread = json.loads((run / "result.json").read_text())["spread_deg"]
+    spread = read_results(run)["spread_deg"]
     fig, ax = plt.subplots(figsize=(7, 4))
     steps = [int(r["iteration"]) for r in rows]
     for i, (name, value) in enumerate(spread.items()):

@@ -20,7 +20,7 @@ as if it had not: same updates, same episodes; with actor processes, whose episo
 arrive as they finish, with the same replay but not the same timing), learning_curves.png
 (return against environment steps and wall time; plot_learning_curves draws several runs
 in one figure), and eval/ (greedy episodes of the final policy in the tabletop diagram:
-eval.csv, summary.json, MCAP logs, video.png, predictions.png for pixel agents).
+eval.csv, results.json, MCAP logs, video.png, predictions.png for pixel agents).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from learned_systems.common.checkpoints import (
     read_tagged,
     save_tagged,
 )
-from learned_systems.common.run_folder import RunFolder, read_csv
+from learned_systems.common.run_folder import RunFolder, read_csv, write_results
 from learned_systems.ivg.model import IVGConfig, IVGModel, losses
 from learned_systems.ivg.mpo import MPODuals
 from learned_systems.ivg.mpo import losses as mpo_losses
@@ -613,7 +613,7 @@ def train(
             episode_steps=spec.episode_steps,
             progress=progress,
         )
-        (run / "eval" / "summary.json").write_text(json.dumps(summary, indent=1))
+        write_results(run / "eval", summary)
     return run
 
 

@@ -80,6 +80,17 @@ notes: |
     moves the visible points (Σ‖flow‖) by 0.047 and 0.042 of what a radian of s0 does, at
     both resolutions; a rotation of the hand about its own centroid moves its points by
     about 3 mm a pair, below the models' flow error (0.24-0.33 cm² per point).
+  - Twice the motion per pair does not bring it in (row "pairs 0.133 s apart", 60×80,
+    one change against the exact mask-mean row: pairs four frames apart on the same
+    frames): w0/s0 0.06 and w1/s0 0.09 (against 0.07 and 0.09), the deltas hold 3% of a
+    w0 turn and 3% of a w1 turn (against 8% and 6%), Gauss-Newton 1/11 and 0/11 with the
+    step rule (against 3/11 and 2/11), backprop 0/11. A longer horizon doubles the
+    hand's turn, but also the translation it rides on, and the normalised 3D loss weighs
+    each point's error by its whole flow: the turn's share of the loss stays where it
+    was. Together with resolution (60×80 to 240×320) and training length (4,500 to
+    18,000 iterations), which did not move the share either, this leaves the objective,
+    not the budget, as what keeps the wrist's turn out; the thesis's width (32 against
+    12) and data (800K frames against 20K) are the parts of its scale not tried here.
   - Why the baseline's wrist was left out (the columns "share of a joint's turn in the
     deltas" and "pose centre to its link's points"): its learned poses of the lower
     forearm and hand sat 1.6 and 1.3 m from their points, and its deltas held 57% of a
@@ -306,8 +317,18 @@ rows:
     - python scripts/servo.py --checkpoint runs/ablation/r25_mask_mean_exact_centred_link_weak/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r25_mask_mean_exact_centred_link_weak/servo_poses
     train_run: runs/ablation/r25_mask_mean_exact_centred_link_weak
     servo_run: runs/ablation/r25_mask_mean_exact_centred_link_weak/servo_poses
+  - name: poses exactly on their masks' mean points, pairs 0.133 s apart
+    change: "the exact mask-mean row trained on pairs four frames apart (k = 4, 0.133 s; the same 20,010 frames, generated with --k 4): each pair's turns twice as large against the same pixel noise, near the thesis's 0.15 s (validation flow MSE is over the longer horizon, so not comparable with the other rows')"
+    commands:
+    - python scripts/generate_data.py --scenario baxter --frames 20000 --joint-range 0.8 --sequence-frames 30 --k 4 --seed 0 --workers 2 --out data/baxter_r08_s30_k4
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30_k4 --config cpu_servo --mask-mean-centers --no-center-offsets --out runs/ablation/r26_mask_mean_exact_k4
+    - python scripts/servo.py --checkpoint runs/ablation/r26_mask_mean_exact_k4/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r26_mask_mean_exact_k4/servo_poses
+    - python scripts/evaluate_flow.py --checkpoint runs/ablation/r26_mask_mean_exact_k4/checkpoints/best.pt --data data/baxter_r08_s30_k4 --split val --pairs 64 --pose-geometry --json runs/ablation/r26_mask_mean_exact_k4/geometry.json
+    train_run: runs/ablation/r26_mask_mean_exact_k4
+    servo_run: runs/ablation/r26_mask_mean_exact_k4/servo_poses
+    geometry: runs/ablation/r26_mask_mean_exact_k4/geometry.json
   - name: poses exactly on their masks' mean points, tasks of seed 1
-    change: "the row above's model on the 11 benchmark tasks of seed 1"
+    change: "the exact mask-mean model (60×80) on the 11 benchmark tasks of seed 1"
     commands:
       - python scripts/servo.py --checkpoint runs/ablation/r19_mask_mean_exact/checkpoints/best.pt --tasks 11 --seed 1 --controller gn bp --space poses --controlled-joints 6 --out runs/ablation/r19_mask_mean_exact/servo_poses_seed1
     train_run: runs/ablation/r19_mask_mean_exact
@@ -450,6 +471,13 @@ rows:
     - python scripts/servo.py --checkpoint runs/ablation/r19_mask_mean_exact/checkpoints/best.pt --tasks 11 --seed 2 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r19_mask_mean_exact/servo_poses_step_seed2
     train_run: runs/ablation/r19_mask_mean_exact
     servo_run: runs/ablation/r19_mask_mean_exact/servo_poses_step_seed2
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, pairs 0.133 s apart, step rule, seed 0
+    change: exact mask-mean centres (60×80) trained on pairs 0.133 s apart, tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r26_mask_mean_exact_k4/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r26_mask_mean_exact_k4/servo_poses_step
+    train_run: runs/ablation/r26_mask_mean_exact_k4
+    servo_run: runs/ablation/r26_mask_mean_exact_k4/servo_poses_step
     group: Gauss-Newton commanding its own step (--speed step), the models above
   - name: poses exactly on their masks' mean points, 120×160, step rule, seed 0
     change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 0

@@ -10,7 +10,7 @@ Example:
 A second stage can train a transition on a trained encoder, held fixed (with --pose-only,
 on the encoder's poses of the training split, encoded once):
   python scripts/train_dynamics.py --data data/cartpole --encoder-from \\
-      runs/warmup/checkpoints/iteration_001600.pt --freeze-encoder --warmup 0 ...
+      runs/warmup/checkpoints/iteration_001600.pt --freeze-encoder --warmup-iterations 0 ...
 
 The run folder (learned_systems.dynamics.training) holds config.json, metrics.csv (losses
 per iteration, validation every --val-every, with the masks' split of the true labels),
@@ -31,6 +31,8 @@ from pathlib import Path
 import torch
 
 from diagrams.cli import (
+    add_config_arguments,
+    config_changes,
     existing_file,
     nonnegative_float,
     nonnegative_int,
@@ -56,87 +58,27 @@ ENCODER_FIELDS = ("num_masks", "width", "fc_width", "se3_kind", "static_backgrou
 """The DynamicsNetConfig fields --encoder-from takes from its checkpoint."""
 
 
-MODEL_OPTIONS = [
-    # flag, DynamicsNetConfig field, help, extra add_argument keywords
-    ("--transition", "transition", "the pose-space transition", {"choices": sorted(TRANSITIONS)}),
-    ("--width", "width", "encoder width", {"type": positive_int}),
-    (
-        "--hidden",
-        "hidden",
-        "width of the transition's MLP layers (and GRU)",
-        {"type": positive_int},
-    ),
-    (
-        "--acceleration-scale",
-        "acceleration_scale",
-        "the Linear transition's c in a = c (w u + b) (1: the thesis's eq. 3.11)",
-        {},
-    ),
-    ("--num-masks", "num_masks", "K", {"type": positive_int}),
-    (
-        "--warmup",
-        "warmup_iterations",
-        "iterations on the encoder flow loss alone before the transition's losses join",
-        {},
-    ),
-    ("--encoder-flow-weight", "encoder_flow_weight", "weight of the encoder flow loss", {}),
-    (
-        "--gamma-every",
-        "gamma_every",
-        "iterations per +1 on the mask-sharpening exponent",
-        {"type": positive_int},
-    ),
-    (
-        "--se3-kind",
-        "se3_kind",
-        "the poses' parameterisation (axis_angle: the thesis's)",
-        {"choices": sorted(PARAMETER_SIZES)},
-    ),
-    ("--static-background", "static_background", "mask 0 is the background, at rest", {}),
-    (
-        "--detach-anchor",
-        "detach_anchor",
-        "the predictions' flow loss does not reach the anchor frame's masks and pose",
-        {},
-    ),
-    (
-        "--transition-pose-weight",
-        "transition_pose_weight",
-        "weight of the transition's loss on predicting the encoded poses",
-        {},
-    ),
-    (
-        "--residual-part-weight",
-        "residual_part_weight",
-        "weight of the loss fitting the last pose to what the previous one leaves unexplained",
-        {},
-    ),
-    (
-        "--residual-part-start",
-        "residual_part_start",
-        "iteration from which the residual-part loss applies",
-        {},
-    ),
-    (
-        "--mask-supervision",
-        "mask_supervision",
-        "weight of a cross-entropy of the anchor frame's masks against the simulator's labels",
-        {},
-    ),
-    (
-        "--blend-with-labels",
-        "blend_with_labels",
-        "the flow losses move the anchor's points by the simulator's labels, not the masks",
-        {},
-    ),
-    ("--pose-init-std", "pose_init_std", "std of the pose head's initial weights", {}),
-]
-"""The model's options: defaults and types from DynamicsNetConfig (a bool is a
---flag / --no-flag pair)."""
-
-OPTION_TYPES = {int: nonnegative_int, float: nonnegative_float}
-"""The checked argparse type of each numeric DynamicsNetConfig field's type: counts and
-weights are 0 or more (`positive_int` where a field says so in its extra keywords)."""
+MODEL_FIELDS = {
+    "transition": sorted(TRANSITIONS),
+    "width": positive_int,
+    "hidden": positive_int,
+    "acceleration_scale": nonnegative_float,
+    "num_masks": positive_int,
+    "warmup_iterations": nonnegative_int,
+    "encoder_flow_weight": nonnegative_float,
+    "gamma_every": positive_int,
+    "se3_kind": sorted(PARAMETER_SIZES),
+    "static_background": None,
+    "detach_anchor": None,
+    "transition_pose_weight": nonnegative_float,
+    "residual_part_weight": nonnegative_float,
+    "residual_part_start": nonnegative_int,
+    "mask_supervision": nonnegative_float,
+    "blend_with_labels": None,
+    "pose_init_std": nonnegative_float,
+}
+"""The DynamicsNetConfig fields the command line sets (`add_config_arguments`: a flag
+each, its help the field's docstring)."""
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -152,13 +94,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument(
         "--lr", dest="learning_rate", type=positive_float, default=DynamicsTrainConfig.learning_rate
     )
-    for flag, field, help_text, extra in MODEL_OPTIONS:
-        default = getattr(DynamicsNetConfig, field)
-        if isinstance(default, bool):
-            extra = {"action": argparse.BooleanOptionalAction, **extra}
-        elif "choices" not in extra:
-            extra = {"type": OPTION_TYPES[type(default)], **extra}
-        parser.add_argument(flag, dest=field, default=default, help=help_text, **extra)
+    add_config_arguments(parser, DynamicsNetConfig, MODEL_FIELDS, show_defaults=True)
     parser.add_argument(
         "--encoder-from",
         type=existing_file,
@@ -169,7 +105,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--freeze-encoder",
         action="store_true",
         help="train the transition only, on the --encoder-from encoder's poses and masks "
-        "(held in eval mode); needs --warmup 0",
+        "(held in eval mode); needs --warmup-iterations 0",
     )
     parser.add_argument(
         "--pose-only",
@@ -190,8 +126,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--out", type=output_folder, required=True)
     parser.add_argument("--resume", action="store_true", help="continue the run in --out")
     args = parser.parse_args(argv)
-    if args.freeze_encoder and (args.encoder_from is None or args.warmup_iterations):
-        parser.error("--freeze-encoder needs --encoder-from and --warmup 0")
+    args.model_changes = config_changes(args, list(MODEL_FIELDS))
+    warmup = args.model_changes.get("warmup_iterations", DynamicsNetConfig.warmup_iterations)
+    if args.freeze_encoder and (args.encoder_from is None or warmup):
+        parser.error("--freeze-encoder needs --encoder-from and --warmup-iterations 0")
     if args.pose_only and not args.freeze_encoder:
         parser.error("--pose-only needs --freeze-encoder")
     if args.window is not None and not args.pose_only:
@@ -204,7 +142,7 @@ def parse_args(argv=None) -> argparse.Namespace:
 def build_model(args: argparse.Namespace) -> DynamicsNet:
     """The DynamicsNet of the command line, its encoder from --encoder-from if given (the
     encoder's fields from that checkpoint; ValueError if it is not a Dynamics-Net's)."""
-    fields = {field: getattr(args, field) for _, field, _, _ in MODEL_OPTIONS}
+    fields = dict(args.model_changes)
     if args.encoder_from is None:
         return DynamicsNet(DynamicsNetConfig(**fields))
     source = load_dynamics_net(args.encoder_from)

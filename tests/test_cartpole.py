@@ -743,7 +743,7 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
 
     script = [sys.executable, str(Path(__file__).parents[1] / "scripts" / "train_dynamics.py")]
     out = tmp_path / "run"
-    args = ["--data", str(cartpole_data), "--iterations", "3", "--warmup", "1"]
+    args = ["--data", str(cartpole_data), "--iterations", "3", "--warmup-iterations", "1"]
     args += ["--val-every", "2", "--batch-size", "2", "--width", "4", "--out", str(out)]
     args += ["--static-background", "--mask-supervision", "0.5", "--blend-with-labels"]
     result = subprocess.run(script + args, capture_output=True, text=True, timeout=600)
@@ -771,7 +771,7 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     # a second stage: a Recurrent transition on the first run's encoder, held fixed
     stage = ["--data", str(cartpole_data), "--iterations", "2", "--batch-size", "2"]
     stage += ["--encoder-from", str(out / "checkpoints" / "last.pt"), "--freeze-encoder"]
-    stage += ["--warmup", "0", "--transition", "recurrent", "--hidden", "8"]
+    stage += ["--warmup-iterations", "0", "--transition", "recurrent", "--hidden", "8"]
     stage += ["--out", str(tmp_path / "stage")]
     result = subprocess.run(script + stage, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
@@ -780,7 +780,15 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     assert second.config.hidden == 8 and second.transition.gru.hidden_size == 8
     for name, value in first.encoder.state_dict().items():
         assert torch.equal(value, second.encoder.state_dict()[name]), name
-    alone = ["--data", str(cartpole_data), "--freeze-encoder", "--warmup", "0", "--out", str(out)]
+    alone = [
+        "--data",
+        str(cartpole_data),
+        "--freeze-encoder",
+        "--warmup-iterations",
+        "0",
+        "--out",
+        str(out),
+    ]
     unfrozen = subprocess.run(script + alone, capture_output=True, text=True, timeout=600)
     assert unfrozen.returncode == 2 and "--freeze-encoder needs" in unfrozen.stderr
     # --pose-only: the transition alone on the encoded training split, on 3-frame windows

@@ -101,7 +101,10 @@ EVALUATE_FLOW = [
 TRAIN_DYNAMICS = [
     (["--data", "DATA", "--out", "RUN", "--iterations", "0"], "--iterations: must be 1 or more"),
     (["--data", "DATA", "--out", "RUN", "--width", "0"], "--width: must be 1 or more"),
-    (["--data", "DATA", "--out", "RUN", "--warmup", "-1"], "--warmup: must be 0 or more"),
+    (
+        ["--data", "DATA", "--out", "RUN", "--warmup-iterations", "-1"],
+        "--warmup-iterations: must be 0 or more",
+    ),
     (["--data", "DATA", "--out", "RUN", "--mask-supervision", "nan"], "--mask-supervision: "),
     (["--data", "DATA", "--out", "RUN", "--encoder-from", "missing.pt"], "--encoder-from: no such"),
     (["--data", "DATA", "--out", "README_FILE"], "--out: "),
@@ -240,3 +243,22 @@ def test_config_flags_are_derived_from_the_dataclass_fields():
     for bad in (["--steps", "0"], ["--size", "2"], ["--mode", "c"]):
         with pytest.raises(SystemExit):
             parser.parse_args(bad)
+
+
+def test_train_dynamics_flags_set_the_fields_a_recipe_names(tmp_path):
+    from learned_systems.dynamics.networks import DynamicsNetConfig
+
+    data, run = resolved(["DATA", "RUN"], tmp_path)
+    recipe = ["--data", data, "--transition", "linear", "--iterations", "1200"]
+    recipe += ["--warmup-iterations", "1200", "--lr", "5e-4", "--width", "4"]
+    recipe += ["--static-background", "--mask-supervision", "0.5", "--pose-init-std", "0.01"]
+    args = script("train_dynamics").parse_args([*recipe, "--out", run])
+    assert DynamicsNetConfig(**args.model_changes) == DynamicsNetConfig(
+        transition="linear",
+        warmup_iterations=1200,
+        width=4,
+        static_background=True,
+        mask_supervision=0.5,
+        pose_init_std=0.01,
+    )
+    assert args.learning_rate == 5e-4 and args.iterations == 1200

@@ -367,10 +367,15 @@ class DynamicsNetConfig:
     point cloud) and a pose-space transition, trained over sequences."""
 
     transition: str = "linear"
+    """The pose-space transition (`TRANSITIONS`): the thesis's "linear" (eq. 3.11) or
+    "recurrent" (a GRU over pose, velocity and control)."""
     num_masks: int = 3
+    """K, the masks and poses (background, cart, pole)."""
     width: int = 8
+    """The encoder's first conv channels."""
     fc_width: int = 64
     hidden: int = 32
+    """Width of the transition's MLP layers (and the GRU's state)."""
     alpha: float = 0.02
     acceleration_scale: float = 50.0
     """The Linear transition's c (module doc): 1/α at the default α (set it with α). With

@@ -359,7 +359,7 @@ def render(manifest: dict, root: Path, curves: Path | None = None) -> str:
         if cells:
             groups.setdefault(row.get("group", ""), []).append(cells)
         else:
-            missing.append(row["name"])
+            missing.append(f"{row['name']} ({row['group']})" if row.get("group") else row["name"])
     parts = [f"# {manifest['title']}", "", manifest.get("intro", "").strip(), ""]
     for group in sorted(groups, key=bool) or [""]:  # stable: the ungrouped rows first
         parts += [f"### {group}", ""] if group else []

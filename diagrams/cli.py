@@ -148,16 +148,16 @@ def field_docs(cls) -> dict[str, str]:
 
 
 def add_config_arguments(
-    parser: argparse.ArgumentParser, cls, types: dict, show_defaults: bool = False
+    parser: argparse.ArgumentParser, cls, types: dict, own_defaults: bool = False
 ) -> list[str]:
     """A flag for each field of the dataclass `cls` that `types` names, derived from the
-    field: `--field-name`, its help the field's docstring, its default None (the preset's
-    value stands unless the flag is given; `config_changes`). `types[name]` parses one
-    value (`positive_int`, ...), or is a list of the values allowed; a tuple field takes
-    as many values as its default holds; a bool field is a switch to the other value,
-    `--field-name` or, for a field that defaults to True, `--no-field-name`. With
-    `show_defaults` the help ends with the field's default (for a config that is not
-    drawn from presets). Returns the names, in order."""
+    field: `--field-name`, its help the field's docstring. `types[name]` parses one value
+    (`positive_int`, ...), or is a list of the values allowed; a tuple field takes as many
+    values as its default holds; a bool field is a switch to the other value,
+    `--field-name` or, for a field that defaults to True, `--no-field-name`. Each flag
+    defaults to None, so that a preset's value stands unless the flag is given
+    (`config_changes`), or, with `own_defaults` (a config not drawn from presets), to the
+    field's default, which its help then shows. Returns the names, in order."""
     hints, docs = typing.get_type_hints(cls), field_docs(cls)
     defaults = {f.name: f.default for f in dataclasses.fields(cls)}
     for name, kind in types.items():
@@ -165,24 +165,21 @@ def add_config_arguments(
             raise KeyError(f"{cls.__name__} has no field {name!r}")
         flag, default = "--" + name.replace("_", "-"), defaults[name]
         help_text = docs.get(name, "").replace("%", "%%") or None
-        if show_defaults and hints[name] is not bool:
+        if own_defaults and hints[name] is not bool:
             shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
             help_text = f"{help_text or ''} Default: {shown}.".strip()
+        keywords = {"dest": name, "help": help_text, "default": default if own_defaults else None}
         if hints[name] is bool:
             if default:
                 flag = "--no-" + name.replace("_", "-")
-                help_text = f"{name} off. {help_text or ''}".strip()
-            parser.add_argument(
-                flag, dest=name, action="store_const", const=not default, help=help_text
-            )
+                keywords["help"] = f"{name} off. {help_text or ''}".strip()
+            parser.add_argument(flag, action="store_const", const=not default, **keywords)
         elif isinstance(kind, list | tuple):
-            parser.add_argument(flag, dest=name, choices=list(kind), help=help_text)
+            parser.add_argument(flag, choices=list(kind), **keywords)
         elif isinstance(default, tuple):
-            parser.add_argument(
-                flag, dest=name, type=kind, nargs=len(default), metavar="N", help=help_text
-            )
+            parser.add_argument(flag, type=kind, nargs=len(default), metavar="N", **keywords)
         else:
-            parser.add_argument(flag, dest=name, type=kind, help=help_text)
+            parser.add_argument(flag, type=kind, **keywords)
     return list(types)
 
 

@@ -29,6 +29,7 @@ from tqdm import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
 from diagrams.cli import (
+    add_config_arguments,
     existing_file,
     finite_vector,
     nonnegative_float,
@@ -120,39 +121,23 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--perturbation", nargs="+", choices=sorted(PERTURBATIONS), default=["none"]
     )
     parser.add_argument("--steps", type=positive_int, default=200, help="control steps per task")
-    parser.add_argument("--max-speed", type=positive_float, default=1.0, help="u_max, rad/s")
-    parser.add_argument(
-        "--space",
-        choices=SPACES,
-        default=ServoConfig.space,
-        help="what gn and bp drive to the target: poses (the thesis's Algorithm 2) or "
-        "centroids (each of the encoder's masks' centroid of the cloud; ours)",
-    )
-    parser.add_argument(
-        "--speed",
-        choices=SPEED_RULES,
-        default=ServoConfig.speed,
-        help="decay: u_max along the direction, decaying near the goal (the thesis's); "
-        "step: the Gauss-Newton step's own length, at most u_max (not for bp)",
+    add_config_arguments(
+        parser,
+        ServoConfig,
+        {
+            "max_speed": positive_float,
+            "space": list(SPACES),
+            "speed": list(SPEED_RULES),
+            "decay_fraction": positive_float,
+            "controlled_joints": nonnegative_int,
+        },
+        own_defaults=True,
     )
     parser.add_argument(
         "--oracle-method",
         choices=("gn", "bp"),
         default="gn",
         help="the oracle's direction: Gauss-Newton or backprop, on the true link poses",
-    )
-    parser.add_argument(
-        "--decay-fraction",
-        type=positive_float,
-        default=ServoConfig.decay_fraction,
-        help="the speed decays linearly once the pose residual falls below this fraction "
-        "of the task's initial residual",
-    )
-    parser.add_argument(
-        "--controlled-joints",
-        type=nonnegative_int,
-        default=ServoConfig.controlled_joints,
-        help="command only the first N joints, the others held (the thesis's benchmark: 6); 0: all",
     )
     parser.add_argument(
         "--device",

@@ -94,7 +94,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument(
         "--lr", dest="learning_rate", type=positive_float, default=DynamicsTrainConfig.learning_rate
     )
-    add_config_arguments(parser, DynamicsNetConfig, MODEL_FIELDS, show_defaults=True)
+    add_config_arguments(parser, DynamicsNetConfig, MODEL_FIELDS, own_defaults=True)
     parser.add_argument(
         "--encoder-from",
         type=existing_file,

@@ -28,6 +28,7 @@ from diagrams.cli import (
     writable_file,
 )
 from diagrams.data.format import read_meta
+from diagrams.sim.sensors import DEPTH_NOISE
 from learned_systems.common.checkpoints import CheckpointError, load_flow_model
 from learned_systems.common.run_folder import read_results
 from learned_systems.flow.datasets import FlowPairs
@@ -51,6 +52,12 @@ def main(argv=None) -> int:
     parser.add_argument("--checkpoint", type=existing_file, nargs="+", required=True)
     parser.add_argument("--data", type=Path, required=True)
     parser.add_argument("--split", default="test", choices=["train", "val", "test"])
+    parser.add_argument(
+        "--depth-noise",
+        choices=sorted(DEPTH_NOISE),
+        help="the flow table on clouds with this depth noise, against the true flow (thesis "
+        "Table 2.2: scaled, SD 0.75 cm growing with depth; unscaled, SD 1.5 cm)",
+    )
     parser.add_argument(
         "--pairs", type=nonnegative_int, default=0, help="evaluate the first N pairs (0 = all)"
     )
@@ -107,7 +114,9 @@ def main(argv=None) -> int:
     if unknown:
         print(f"error: the data set has no joints {unknown}: {meta.joint_names}", file=sys.stderr)
         return 2
-    results = flow_table(models, args.data, resolution, args.split, args.pairs)
+    results = flow_table(
+        models, args.data, resolution, args.split, args.pairs, depth_noise=args.depth_noise
+    )
     timing = {}
     for name, path in paths.items():
         trained = read_results(path.parent.parent)
@@ -122,6 +131,7 @@ def main(argv=None) -> int:
     table = markdown_table(results, timing, meta.kind)
     print(table)
     report = {"split": args.split, "resolution": resolution, "flow": results, "timing": timing}
+    report["depth_noise"] = args.depth_noise
     if args.pose_geometry:
         report["pose_geometry"] = geometry_report(models, args.data, args.split, resolution, meta)
     if args.out is not None:

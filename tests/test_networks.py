@@ -1298,3 +1298,21 @@ def test_readout_script_writes_its_run_folder_and_refuses_to_overwrite(tiny_data
     no_iterations = [*command[:7], "0", "--out", str(tmp_path / "none")]  # --iterations 0
     refused = subprocess.run(no_iterations, capture_output=True, text=True)
     assert refused.returncode == 2 and "--iterations: must be 1 or more" in refused.stderr
+
+
+def test_a_depth_noise_table_scores_noisy_inputs_against_the_true_flow(tiny_data):
+    """Table 2.2's evaluation: the clouds are noisy, the targets are not. No-Motion, which
+    ignores its input, scores the same with and without the noise; a model that reads
+    its cloud does not."""
+    from learned_systems.flow.evaluation import flow_table
+    from learned_systems.flow.training import model_config
+
+    config = model_config(tiny_config(model="flow"), read_meta(tiny_data))
+    models = {"nomotion": make_model("nomotion", config), "flow": make_model("flow", config)}
+    torch.manual_seed(0)
+    for p in models["flow"].decoder.head.parameters():
+        torch.nn.init.normal_(p, std=0.1)  # a flow that depends on the cloud
+    plain = flow_table(models, tiny_data, (60, 80), "all")
+    noisy = flow_table(models, tiny_data, (60, 80), "all", depth_noise="unscaled")
+    assert noisy["nomotion"] == plain["nomotion"] and plain["nomotion"]["moving_points"] > 0
+    assert noisy["flow"]["flow_mse_cm2"] != plain["flow"]["flow_mse_cm2"]

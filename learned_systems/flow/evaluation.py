@@ -85,10 +85,21 @@ def model_label(key: str) -> str:
     return NAMES.get(name, name) + (f" ({run})" if run else "")
 
 
-def flow_table(models: dict, data_dir, resolution, split: str = "test", pairs: int = 0) -> dict:
-    """{model name: metrics} on the split (every pair, or the first `pairs`)."""
+def flow_table(
+    models: dict,
+    data_dir,
+    resolution,
+    split: str = "test",
+    pairs: int = 0,
+    depth_noise: str | None = None,
+) -> dict:
+    """{model name: metrics} on the split (every pair, or the first `pairs`); with
+    `depth_noise` (`DEPTH_NOISE`) the models see noisy clouds, as a depth sensor gives
+    them, and are scored against the true flow (thesis Table 2.2)."""
     data = preload_pairs(
-        FlowPairs(data_dir, split, resolution=resolution), pairs, desc=f"loading {split}"
+        FlowPairs(data_dir, split, resolution=resolution, depth_noise=depth_noise),
+        pairs,
+        desc=f"loading {split}",
     )
     return {name: evaluate_pairs(model, data) for name, model in models.items()}
 

@@ -1,4 +1,5 @@
-"""Argument types and checks shared by the command-line scripts (no torch here).
+"""Argument types and checks shared by the command-line scripts (no torch here), and
+flags derived from a config dataclass's fields (`add_config_arguments`).
 
 Each type raises `argparse.ArgumentTypeError`, so argparse prints a one-line error that
 names the argument and exits with code 2 before anything is built or written."""

@@ -19,7 +19,7 @@ notes: |
     separate the ball (about 30 of the 4800 points) from the table; without sharpening
     (No-Penalty) the same network reaches 14.03, Flow 13.32, Flow (Large) 11.08.
   - With three times the training and the sharpening at the thesis's rate (γ +1 per 500
-    iterations) both learn: SE3-Nets 9.68, Flow 6.53 cm². The thesis's ordering
+    iterations) all learn: SE3-Nets 9.68, No-Penalty 8.65, Flow 6.53 cm². The thesis's ordering
     (SE3-Nets 3.73 against Flow 10.1) is still inverted here; why is not measured yet.
     The thesis trained 50K iterations on 170K pairs at 240×320; these runs 9000
     iterations on 8,269 training pairs at 60×80.
@@ -113,6 +113,27 @@ rows:
   - (the SE3-Nets row's of this table)
   report: runs/table21_box/eval_9k.json
   model: flow
+  kind: boxes_single
+  group: Single box, three times the training (9000 iterations)
+- name: No-Penalty
+  change: an SE3-Net without weight sharpening, 9000 iterations
+  commands:
+  - python scripts/train.py --model nopenalty --data data/boxes_single_thesis --config cpu --num-masks
+    3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_box/nopenalty_9k
+  - python scripts/train.py --model flow_large --data data/boxes_single_thesis --config cpu --num-masks
+    3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_box/flow_large_9k
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_box/nopenalty_9k/checkpoints/last.pt runs/table21_box/flow_large_9k/checkpoints/last.pt
+    --data data/boxes_single_thesis --json runs/table21_box/eval_9k_b.json
+  report: runs/table21_box/eval_9k_b.json
+  model: nopenalty
+  kind: boxes_single
+  group: Single box, three times the training (9000 iterations)
+- name: Flow (Large)
+  change: the flow baseline at twice the width, 9000 iterations
+  commands:
+  - (the No-Penalty row's of this table)
+  report: runs/table21_box/eval_9k_b.json
+  model: flow_large
   kind: boxes_single
   group: Single box, three times the training (9000 iterations)
 - name: No-Motion

@@ -19,7 +19,7 @@ notes: |
     separate the ball (about 30 of the 4800 points) from the table; without sharpening
     (No-Penalty) the same network reaches 14.03, Flow 13.32, Flow (Large) 11.08.
   - With three times the training and the sharpening at the thesis's rate (γ +1 per 500
-    iterations) all learn: SE3-Nets 9.68, No-Penalty 8.65, Flow 6.53 cm². The thesis's ordering
+    iterations) all learn: SE3-Nets 9.68, No-Penalty 8.65, Flow 6.53, Flow (Large) 5.50 cm². The thesis's ordering
     (SE3-Nets 3.73 against Flow 10.1) is still inverted here; why is not measured yet.
     The thesis trained 50K iterations on 170K pairs at 240×320; these runs 9000
     iterations on 8,269 training pairs at 60×80.

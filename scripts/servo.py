@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses as dc
-import json
 import sys
 from pathlib import Path
 
@@ -43,7 +42,7 @@ from diagrams.cli import (
 )
 from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
 from learned_systems.common.checkpoints import CheckpointError, load_flow_model
-from learned_systems.common.run_folder import write_results
+from learned_systems.common.run_folder import results_text, write_results
 from learned_systems.flow.training import device_argument, resolve_device
 from learned_systems.visuomotor.diagnostics import encoder_bound, pose_sensitivity
 from learned_systems.visuomotor.loop import (
@@ -475,7 +474,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"run folder: {args.out}")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(output, indent=2))
+        args.json.write_text(results_text(output))
     return 0
 
 

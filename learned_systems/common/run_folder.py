@@ -133,13 +133,18 @@ def _json_safe(value):
     return value
 
 
+def results_text(results: dict) -> str:
+    """`results` as results.json's JSON text, non-finite numbers as null."""
+    return json.dumps(_json_safe(results), indent=1, default=str, allow_nan=False)
+
+
 def write_results(folder: str | Path, results: dict) -> Path:
     """Writes `results` as the folder's results.json, whole or not at all (a temporary
     file renamed over it), non-finite numbers as null; returns its path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     target, partial = folder / RESULTS_FILE, folder / f".{RESULTS_FILE}.partial"
-    partial.write_text(json.dumps(_json_safe(results), indent=1, default=str, allow_nan=False))
+    partial.write_text(results_text(results))
     os.replace(partial, target)
     return target
 

@@ -149,30 +149,43 @@ def field_docs(cls) -> dict[str, str]:
 
 
 def add_config_arguments(
-    parser: argparse.ArgumentParser, cls, types: dict, own_defaults: bool = False
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+    cls,
+    types: dict,
+    defaults=None,
+    prefix: str = "",
 ) -> list[str]:
     """A flag for each field of the dataclass `cls` that `types` names, derived from the
-    field: `--field-name`, its help the field's docstring. `types[name]` parses one value
-    (`positive_int`, ...), or is a list of the values allowed; a tuple field takes as many
-    values as its default holds; a bool field is a switch to the other value,
-    `--field-name` or, for a field that defaults to True, `--no-field-name`. Each flag
-    defaults to None, so that a preset's value stands unless the flag is given
-    (`config_changes`), or, with `own_defaults` (a config not drawn from presets), to the
-    field's default, which its help then shows. Returns the names, in order."""
+    field: `--{prefix}field-name` (`prefix` in the flag's spelling, e.g. "exact-"), its
+    help the field's docstring. `types[name]` parses one value (`positive_int`, ...), or
+    is a list of the values allowed; a tuple field takes as many values as its default
+    holds; a bool field is a switch to the other value, `--field-name` or, for a field
+    that is True by default, `--no-field-name`. Each flag defaults to None, so that a
+    preset's value stands unless the flag is given (`config_changes`), or, with
+    `defaults` (an instance of `cls`: its values, shown in the help), to that instance's
+    value. Returns the fields' names, in order."""
     hints, docs = typing.get_type_hints(cls), field_docs(cls)
-    defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+    if defaults is None:
+        values = {f.name: f.default for f in dataclasses.fields(cls)}
+    else:
+        values = {f.name: getattr(defaults, f.name) for f in dataclasses.fields(cls)}
+    dest_prefix = prefix.replace("-", "_")
     for name, kind in types.items():
         if name not in hints:
             raise KeyError(f"{cls.__name__} has no field {name!r}")
-        flag, default = "--" + name.replace("_", "-"), defaults[name]
+        flag, default = "--" + prefix + name.replace("_", "-"), values[name]
         help_text = docs.get(name, "").replace("%", "%%") or None
-        if own_defaults and hints[name] is not bool:
+        if defaults is not None and hints[name] is not bool and default is not None:
             shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
             help_text = f"{help_text or ''} Default: {shown}.".strip()
-        keywords = {"dest": name, "help": help_text, "default": default if own_defaults else None}
+        keywords = {
+            "dest": dest_prefix + name,
+            "help": help_text,
+            "default": default if defaults is not None else None,
+        }
         if hints[name] is bool:
             if default:
-                flag = "--no-" + name.replace("_", "-")
+                flag = "--" + prefix + "no-" + name.replace("_", "-")
                 keywords["help"] = f"{name} off. {help_text or ''}".strip()
             parser.add_argument(flag, action="store_const", const=not default, **keywords)
         elif isinstance(kind, list | tuple):
@@ -184,12 +197,12 @@ def add_config_arguments(
     return list(types)
 
 
-def config_changes(args: argparse.Namespace, names: list[str]) -> dict:
-    """The fields among `names` that the command line gave (`add_config_arguments`),
-    lists of values as tuples."""
+def config_changes(args: argparse.Namespace, names: list[str], prefix: str = "") -> dict:
+    """The fields among `names` that the command line gave (`add_config_arguments`, with
+    the same `prefix`), lists of values as tuples."""
     changes = {}
     for name in names:
-        value = getattr(args, name)
+        value = getattr(args, prefix.replace("-", "_") + name)
         if value is not None:
             changes[name] = tuple(value) if isinstance(value, list) else value
     return changes

@@ -34,6 +34,8 @@ from tqdm import tqdm
 
 from diagrams.cartpole.scene import DT, angle_from_upright, upright_state
 from diagrams.cli import (
+    add_config_arguments,
+    config_changes,
     existing_file,
     finite_float,
     gain,
@@ -42,10 +44,11 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from diagrams.sim.meshcat_tools import recorded_meshcat, write_run_config
 from learned_systems.common.checkpoints import load_dynamics_net
+from learned_systems.common.devices import add_device_argument, resolve_device
 from learned_systems.common.presets import preset
-from learned_systems.common.run_folder import write_results
+from learned_systems.common.run_folder import finish_run
 from learned_systems.dynamics.cartpole_control import (
     BALANCE_DEG,
     LEARNED_RATE_GAIN,
@@ -57,6 +60,7 @@ from learned_systems.dynamics.cartpole_control import (
     ground_truth_controller,
     learned_controller,
 )
+from learned_systems.dynamics.mppi import MPPIConfig
 from learned_systems.dynamics.networks import (
     SHIPPED_DYNAMICS_NET,
     SHIPPED_RECURRENT_DYNAMICS_NET,
@@ -64,6 +68,25 @@ from learned_systems.dynamics.networks import (
 )
 
 MODELS = ("ground_truth", "exact", "linear", "recurrent")
+
+MPPI_FLAGS = {
+    "ground_truth": (
+        "",
+        {"samples": positive_int, "horizon": positive_int, "temperature": positive_float},
+        "MPPI on Drake's plant (--model ground_truth)",
+    ),
+    "exact": (
+        "exact-",
+        {"samples": positive_int, "horizon": positive_int, "effective_fraction": gain},
+        "MPPI on the plant's equations in torch (--model exact)",
+    ),
+    "learned": (
+        "learned-",
+        {"samples": positive_int, "horizon": positive_int, "temperature": positive_float},
+        "MPPI in a Dynamics-Net's pose space (--model linear, recurrent)",
+    ),
+}
+"""Each MPPI preset's flags: (prefix, MPPIConfig fields, heading), defaults the preset's."""
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -79,24 +102,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=180.0,
         help="the pole's start, degrees from upright, at rest (180: hanging, a swing-up)",
     )
-    parser.add_argument(
-        "--samples", type=positive_int, default=MPPI_PRESETS["ground_truth"].samples
-    )
-    parser.add_argument(
-        "--horizon", type=positive_int, default=MPPI_PRESETS["ground_truth"].horizon
-    )
-    parser.add_argument(
-        "--temperature", type=positive_float, default=MPPI_PRESETS["ground_truth"].temperature
-    )
-    parser.add_argument("--exact-samples", type=positive_int, default=MPPI_PRESETS["exact"].samples)
-    parser.add_argument("--exact-horizon", type=positive_int, default=MPPI_PRESETS["exact"].horizon)
-    parser.add_argument(
-        "--effective-fraction",
-        type=gain,
-        default=MPPI_PRESETS["exact"].effective_fraction,
-        help="the exact model's temperature rule: an effective sample size of this fraction "
-        "of the samples",
-    )
+    for preset_name, (prefix, fields, title) in MPPI_FLAGS.items():
+        group = parser.add_argument_group(title)
+        add_config_arguments(group, MPPIConfig, fields, MPPI_PRESETS[preset_name], prefix)
     parser.add_argument(
         "--linear-checkpoint",
         type=existing_file,
@@ -110,23 +118,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="Dynamics-Net with a Recurrent transition (default: the shipped one)",
     )
     parser.add_argument(
-        "--learned-samples", type=positive_int, default=MPPI_PRESETS["learned"].samples
-    )
-    parser.add_argument(
-        "--learned-horizon", type=positive_int, default=MPPI_PRESETS["learned"].horizon
-    )
-    parser.add_argument(
-        "--learned-temperature",
-        type=positive_float,
-        default=MPPI_PRESETS["learned"].temperature,
-        help="the learned models' MPPI temperature, a fraction of the costs' spread",
-    )
-    parser.add_argument(
         "--rate-gain",
         type=gain,
         default=LEARNED_RATE_GAIN,
         help="low-pass gain in (0, 1] of the learned models' differenced pose rate (1: none)",
     )
+    add_device_argument(parser)
     parser.add_argument("--meshcat", action="store_true")
     parser.add_argument("--out", type=output_folder, metavar="DIR", help="run folder")
     return parser.parse_args(argv)
@@ -139,7 +136,7 @@ def load_networks(args) -> dict[str, DynamicsNet]:
     for model in ("linear", "recurrent"):
         if model in args.model:
             path = getattr(args, f"{model}_checkpoint")
-            network = load_dynamics_net(path)
+            network = load_dynamics_net(path, resolve_device(args.device))
             if network.config.transition != model:
                 raise ValueError(
                     f"--{model}-checkpoint {str(path)!r} holds a {network.config.transition} "
@@ -215,29 +212,10 @@ def main(argv=None) -> int:
         return 2
     meshcat = recorded_meshcat(args.meshcat)
     configs = {
-        "ground_truth": preset(
-            MPPI_PRESETS,
-            "ground_truth",
-            samples=args.samples,
-            horizon=args.horizon,
-            temperature=args.temperature,
-        ),
-        "linear": preset(
-            MPPI_PRESETS,
-            "learned",
-            samples=args.learned_samples,
-            horizon=args.learned_horizon,
-            temperature=args.learned_temperature,
-        ),
+        name: preset(MPPI_PRESETS, name, **config_changes(args, list(fields), prefix))
+        for name, (prefix, fields, _) in MPPI_FLAGS.items()
     }
-    configs["recurrent"] = configs["linear"]
-    configs["exact"] = preset(
-        MPPI_PRESETS,
-        "exact",
-        samples=args.exact_samples,
-        horizon=args.exact_horizon,
-        effective_fraction=args.effective_fraction,
-    )
+    configs["linear"] = configs["recurrent"] = configs.pop("learned")
     if args.out is not None:
         write_run_config(args.out, args, mppi={m: dc.asdict(configs[m]) for m in args.model})
     results, trajectories, rows = {}, {}, []
@@ -250,7 +228,8 @@ def main(argv=None) -> int:
             if model == "ground_truth":
                 controller, observer = ground_truth_controller(config, seed), None
             elif model == "exact":
-                controller, observer = exact_controller(config, seed), None
+                controller = exact_controller(config, seed, resolve_device(args.device))
+                observer = None
             else:
                 controller, observer = learned_controller(
                     networks[model], config, seed, args.rate_gain
@@ -275,7 +254,6 @@ def main(argv=None) -> int:
     report = table(results, args)
     print(report)
     if args.out is not None:
-        write_results(args.out, results)
         (args.out / "table.md").write_text(report + "\n")
         with open(args.out / "metrics.csv", "w", newline="") as f:
             writer = csv.writer(f)
@@ -284,9 +262,7 @@ def main(argv=None) -> int:
             )
             writer.writerows(rows)
         plot(trajectories, args.out / "trajectories.png")
-        if meshcat is not None:
-            save_recording(meshcat, args.out / "meshcat.html")
-        print(f"run folder: {args.out}")
+    finish_run(args.out, results, meshcat)
     return 0
 
 

@@ -12,7 +12,6 @@ Example:
 from __future__ import annotations
 
 import csv
-import json
 import sys
 from collections import Counter
 from pathlib import Path
@@ -30,7 +29,8 @@ from diagrams.cli import (
 from diagrams.data.format import read_meta
 from diagrams.sim.sensors import DEPTH_NOISE
 from learned_systems.common.checkpoints import CheckpointError, load_flow_model
-from learned_systems.common.run_folder import read_results
+from learned_systems.common.devices import add_device_argument, resolve_device
+from learned_systems.common.run_folder import finish_run, read_results
 from learned_systems.flow.datasets import FlowPairs
 from learned_systems.flow.evaluation import (
     flow_table,
@@ -43,6 +43,7 @@ from learned_systems.flow.evaluation import (
     moving_parts,
     pose_consistency,
     pose_geometry,
+    predict,
     rollout_errors,
 )
 
@@ -62,7 +63,9 @@ def main(argv=None) -> int:
         "--pairs", type=nonnegative_int, default=0, help="evaluate the first N pairs (0 = all)"
     )
     parser.add_argument("--horizon", type=positive_int, default=8, help="rollout steps")
-    parser.add_argument("--out", type=output_folder, help="folder for table.md and the figures")
+    parser.add_argument(
+        "--out", type=output_folder, help="folder for table.md, results.json and the figures"
+    )
     parser.add_argument("--json", type=writable_file, help="write every number here")
     parser.add_argument(
         "--only-joints",
@@ -78,11 +81,13 @@ def main(argv=None) -> int:
         "how much of each single joint's turn the transition's deltas hold "
         "(evaluation.pose_geometry)",
     )
+    add_device_argument(parser)
     args = parser.parse_args(argv)
+    device = resolve_device(args.device)
     loaded = []
     try:
         for path in args.checkpoint:
-            loaded.append((path, *load_flow_model(path)))
+            loaded.append((path, *load_flow_model(path, device=device)))
     except CheckpointError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -138,6 +143,10 @@ def main(argv=None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "table.md").write_text(table + "\n")
         data = FlowPairs(args.data, args.split, resolution=resolution)
+        longest = (max(q.frames for q in data.sequences) - 1) // data.k
+        horizon = min(args.horizon, longest)
+        if horizon < args.horizon:
+            print(f"rollouts over {horizon} steps, the most the data's sequences hold")
         report["rollouts"] = {}
         import matplotlib
 
@@ -145,11 +154,11 @@ def main(argv=None) -> int:
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(figsize=(5, 3.5))
-        steps = np.arange(1, args.horizon + 1)
+        steps = np.arange(1, horizon + 1)
         for name, model in models.items():
             if model_name(name) == "nomotion":
                 continue
-            errors = rollout_errors(model, data, args.horizon)
+            errors = rollout_errors(model, data, horizon)
             report["rollouts"][name] = {mode: e.tolist() for mode, e in errors.items()}
             ax.plot(steps, errors["cloud"], "o-", label=f"{model_label(name)} (point cloud)")
             if "pose" in errors:
@@ -198,7 +207,7 @@ def main(argv=None) -> int:
                     f"{model_label(name)}, {found['pairs']} pairs with {group} moving: "
                     f"flow error / no motion per link: {ratios}"
                 )
-            if "masks" in model(_one(data)):
+            if "masks" in predict(model, _one(data)):
                 mask_grid(model, data, args.out / f"masks_{name}.png")
                 shares = mask_link_shares(model, data)
                 parts = moving_parts(shares)
@@ -210,9 +219,7 @@ def main(argv=None) -> int:
                     f"{model_label(name)}: the moving links fall into "
                     f"{parts} of {shares.shape[1]} masks"
                 )
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=1))
+    finish_run(args.out, report, json_path=args.json)
     return 0
 
 

@@ -8,11 +8,12 @@ Examples:
   python scripts/evaluate_policy.py --checkpoint ... --episodes 1 --meshcat --realtime 1
 
 Prints each episode's return and their mean. The run folder (--out DIR) holds
-config.json, eval.csv, the MCAP log of every episode (cameras, proprioception, actions,
-reward terms), video.png (both cameras every 2 s of the first episode) and, for a pixel
-agent, predictions.png: the first episode's frames against the model's open-loop
-predictions (H context frames reconstructed from the encoder, then N imagined from the
-true actions); meshcat.html with --meshcat.
+config.json, eval.csv, results.json (the returns, their mean and std), the MCAP log of
+every episode (cameras, proprioception, actions, reward terms), video.png (both cameras
+every 2 s of the first episode) and, for a pixel agent, predictions.png: the first
+episode's frames against the model's open-loop predictions (H context frames
+reconstructed from the encoder, then N imagined from the true actions); meshcat.html
+with --meshcat.
 """
 
 from __future__ import annotations
@@ -28,8 +29,10 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
-from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from diagrams.sim.meshcat_tools import recorded_meshcat, write_run_config
 from learned_systems.common.checkpoints import load_agent
+from learned_systems.common.devices import add_device_argument, resolve_device
+from learned_systems.common.run_folder import finish_run
 from learned_systems.ivg.system import evaluate_agent
 
 
@@ -47,6 +50,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     p.add_argument("--realtime", type=nonnegative_float, default=0.0, help="target realtime rate")
     p.add_argument("--out", type=output_folder, metavar="DIR", help="run folder")
+    add_device_argument(p)
     args = p.parse_args(argv)
     if args.episodes < 1 or args.episode_steps < 1:
         p.error("--episodes and --episode-steps must be at least 1")
@@ -77,16 +81,14 @@ def main(argv=None) -> int:
         meshcat=meshcat,
         realtime=args.realtime,
         episode_steps=args.episode_steps,
+        device=resolve_device(args.device),
     )
     for k, value in enumerate(summary["returns"]):
         print(f"episode {k} (seed {args.seed + k}): return {value:.2f}")
     print(
         f"{task}: return {summary['mean']:.2f} ± {summary['std']:.2f} over {args.episodes} episodes"
     )
-    if args.out is not None:
-        if meshcat is not None:
-            save_recording(meshcat, args.out / "meshcat.html")
-        print(f"run folder: {args.out}")
+    finish_run(args.out, summary, meshcat)
     return 0
 
 

@@ -113,7 +113,7 @@ def parse_args(argv=None):
             "upright_spread": nonnegative_float,
             "push_force": positive_float,
         },
-        own_defaults=True,
+        defaults=DatasetConfig(),
     )
     parser.add_argument(
         "--stats-pairs",

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses as dc
-import json
 import sys
 import time
 from pathlib import Path
@@ -44,11 +43,13 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
+from diagrams.sim.meshcat_tools import write_run_config
 from diagrams.tabletop.env import EpisodeRecorder
 from diagrams.tabletop.policies import ScriptedPolicy
 from diagrams.tabletop.tasks import TASKS, get_task
+from learned_systems.common.devices import add_device_argument, resolve_device
 from learned_systems.common.presets import preset
-from learned_systems.common.run_folder import CsvLog, write_results
+from learned_systems.common.run_folder import CsvLog, finish_run
 from learned_systems.ivg.model import (
     PRESETS,
     IVGConfig,
@@ -197,14 +198,14 @@ def train_variant(label: str, config: IVGConfig, train, held_out, args, log: Csv
     that many updates, evaluating at the MILESTONES and at the end alone (the same rows
     on any machine). Returns the evaluation rows."""
     torch.manual_seed(args.seed)
-    learner = Learner(config)
+    learner = Learner(config, resolve_device(args.device))
     replay = ReplayBuffer(10**9, config.sequence_length, seed=args.seed)
     evaluation = ReplayBuffer(10**9, config.sequence_length, seed=args.seed + 1)
     for episode in at_size(train, config.image_size):
         replay.add(episode)
     for episode in at_size(held_out, config.image_size):
         evaluation.add(episode)
-    held_out_batch = evaluation.sample(args.eval_sequences)
+    held_out_batch = evaluation.sample(args.eval_sequences, learner.device)
     common = args.image_size // 2
     reference = reference_errors(held_out_batch, config, common)
     rows, losses, trained = [], {}, 0.0
@@ -230,7 +231,7 @@ def train_variant(label: str, config: IVGConfig, train, held_out, args, log: Csv
     with tqdm(total=total, desc=label, unit=unit) as bar:
         while not finished():
             start = time.perf_counter()
-            out = learner.update(replay.sample(config.batch_size))
+            out = learner.update(replay.sample(config.batch_size, learner.device))
             step = time.perf_counter() - start
             trained += step
             bar.update(1 if by_updates else min(step, args.seconds - bar.n))
@@ -240,7 +241,7 @@ def train_variant(label: str, config: IVGConfig, train, held_out, args, log: Csv
                 evaluate()
                 if timed:
                     next_eval += args.eval_every
-    spec = TrainSpec(task=args.task, config=config)
+    spec = TrainSpec(task=args.task, config=config, device=args.device)
     name = label.replace(",", "").replace(" ", "_").replace("(", "").replace(")", "")
     save_checkpoint(
         args.out / "checkpoints" / f"{name}.pt",
@@ -274,7 +275,6 @@ def summarise(results: dict[str, list[dict]], out: Path, common_size: int) -> di
         }
         for label, rows in results.items()
     }
-    write_results(out, summary)
     seconds = max(rows[-1]["seconds"] for rows in results.values())
     lines = [
         "| variant | updates/s | updates | reward err. (end) | image MSE x1e3, imagined (end) "
@@ -371,23 +371,22 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--only", nargs="+", help="train only these variants (labels as listed)")
     p.add_argument("--threads", type=positive_int, default=2)
     p.add_argument("--seed", type=nonnegative_int, default=0)
+    add_device_argument(p)
     p.add_argument("--out", type=output_folder, required=True)
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.image_size < 16 or args.image_size & (args.image_size - 1):
+        p.error("--image-size: must be a power of two >= 16")
+    if args.out.exists() and any(args.out.iterdir()):
+        p.error(f"--out: {args.out} exists and is not empty")
+    chosen = variants(args.image_size)
+    if unknown := set(args.only or []) - set(chosen):
+        p.error(f"--only: unknown variants {sorted(unknown)}; known: {list(chosen)}")
+    return args
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    if args.image_size < 16 or args.image_size & (args.image_size - 1):
-        print("error: --image-size must be a power of two >= 16", file=sys.stderr)
-        return 2
-    if args.out.exists() and any(args.out.iterdir()):
-        print(f"error: {args.out} exists and is not empty", file=sys.stderr)
-        return 2
     chosen = variants(args.image_size)
-    unknown = set(args.only or []) - set(chosen)
-    if unknown:
-        print(f"error: unknown variants {sorted(unknown)}; known: {list(chosen)}", file=sys.stderr)
-        return 2
     if args.only:
         chosen = {k: v for k, v in chosen.items() if k in args.only}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -397,24 +396,16 @@ def main(argv=None) -> int:
         label: preset(PRESETS, "cpu", num_rewards=len(task.channels), **overrides)
         for label, overrides in chosen.items()
     }
-    (args.out / "config.json").write_text(
-        json.dumps(
-            {
-                "args": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
-                "variants": {label: dc.asdict(c) for label, c in configs.items()},
-            },
-            indent=1,
-        )
-    )
+    write_run_config(args.out, args, variants={label: dc.asdict(c) for label, c in configs.items()})
     train, held_out = collect(args, args.out)
     log = CsvLog(args.out / "metrics.csv", list(FIELDS))
     results = {
         label: train_variant(label, config, train, held_out, args, log)
         for label, config in configs.items()
     }
-    summarise(results, args.out, args.image_size // 2)
+    summary = summarise(results, args.out, args.image_size // 2)
     plot(results, args.out / "curves.png")
-    print(f"run folder: {args.out}")
+    finish_run(args.out, summary)
     return 0
 
 

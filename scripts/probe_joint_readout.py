@@ -16,8 +16,9 @@ import sys
 from pathlib import Path
 
 from diagrams.cli import nonnegative_int, output_folder, positive_int, script_parser
+from learned_systems.common.devices import add_device_argument
+from learned_systems.common.run_folder import finish_run
 from learned_systems.flow.readout import ReadoutConfig, train_joint_readout
-from learned_systems.flow.training import device_argument
 
 
 def main(argv=None) -> int:
@@ -33,9 +34,7 @@ def main(argv=None) -> int:
         "--width", type=positive_int, default=defaults.width, help="first conv channels"
     )
     parser.add_argument("--seed", type=nonnegative_int, default=defaults.seed)
-    parser.add_argument(
-        "--device", type=device_argument, default=defaults.device, help="auto, cpu or cuda"
-    )
+    add_device_argument(parser, defaults.device)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if (args.out / "checkpoints" / "last.pt").exists():
@@ -55,7 +54,8 @@ def main(argv=None) -> int:
     print(f"{'joint':<12} {'RMSE (deg)':>10} {'spread (deg)':>12}")
     for name, rmse in result["rmse_deg"].items():
         print(f"{name:<12} {rmse:>10.2f} {result['spread_deg'][name]:>12.2f}")
-    print(f"run folder: {args.out} ({result['train_seconds']:.0f} s of training)")
+    print(f"{result['train_seconds']:.0f} s of training")
+    finish_run(args.out)
     return 0
 
 

@@ -40,10 +40,10 @@ from diagrams.cli import (
     with_negative_values,
     writable_file,
 )
-from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from diagrams.sim.meshcat_tools import recorded_meshcat, write_run_config
 from learned_systems.common.checkpoints import CheckpointError, load_flow_model
-from learned_systems.common.run_folder import results_text, write_results
-from learned_systems.flow.training import device_argument, resolve_device
+from learned_systems.common.devices import add_device_argument, resolve_device
+from learned_systems.common.run_folder import finish_run
 from learned_systems.visuomotor.diagnostics import encoder_bound, pose_sensitivity
 from learned_systems.visuomotor.loop import (
     CONTROLLERS,
@@ -130,7 +130,7 @@ def parse_args(argv=None) -> argparse.Namespace:
             "decay_fraction": positive_float,
             "controlled_joints": nonnegative_int,
         },
-        own_defaults=True,
+        defaults=ServoConfig(),
     )
     parser.add_argument(
         "--oracle-method",
@@ -138,12 +138,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         default="gn",
         help="the oracle's direction: Gauss-Newton or backprop, on the true link poses",
     )
-    parser.add_argument(
-        "--device",
-        type=device_argument,
-        default="auto",
-        help="where the networks run: auto (CUDA if available), cpu, cuda",
-    )
+    add_device_argument(parser)
     parser.add_argument(
         "--threads",
         type=positive_int,
@@ -461,7 +456,6 @@ def run(args: argparse.Namespace) -> int:
     if bound is not None:
         output["encoder_bound"] = bound
     if args.out is not None:
-        write_results(args.out, output)
         (args.out / "table.md").write_text(report + "\n")
         with open(args.out / "metrics.csv", "w", newline="") as f:
             writer = csv.writer(f)
@@ -469,12 +463,7 @@ def run(args: argparse.Namespace) -> int:
             writer.writerow(["controller", "perturbation", "task", "step", *names, "residual"])
             writer.writerows(rows)
         plot(curves, args.out / "convergence.png")
-        if meshcat is not None:
-            save_recording(meshcat, args.out / "meshcat.html")
-        print(f"run folder: {args.out}")
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(results_text(output))
+    finish_run(args.out, output, meshcat, args.json)
     return 0
 
 

@@ -21,7 +21,7 @@ from tqdm import tqdm
 from diagrams.cli import nonnegative_float, output_folder, positive_float, script_parser
 from diagrams.logs.mcap_file import LoggingError
 from diagrams.logs.mcap_logging import add_mcap_logger
-from diagrams.sim.meshcat_tools import save_recording, start_meshcat
+from diagrams.sim.meshcat_tools import save_recording, start_meshcat, write_run_config
 from diagrams.sim.motions import SinusoidalJointVelocity
 from diagrams.sim.scenarios import (
     VISUAL_VARIANTS,
@@ -30,6 +30,7 @@ from diagrams.sim.scenarios import (
     load_scenario,
 )
 from diagrams.sim.station import make_station
+from learned_systems.common.run_folder import finish_run
 
 PROGRESS_STEP = 0.1
 """Simulated seconds between progress-bar updates."""
@@ -68,7 +69,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--out",
         type=output_folder,
         metavar="DIR",
-        help="write DIR/log.mcap (and DIR/meshcat.html with --meshcat)",
+        help="run folder: config.json, log.mcap, results.json (the run's rate and final "
+        "joints) and meshcat.html with --meshcat",
     )
     parser.add_argument(
         "--log-period", type=positive_float, default=1 / 30, help="seconds between logged frames"
@@ -113,6 +115,7 @@ def main(argv=None) -> int:
     builder.Connect(motion.get_output_port(), station.GetInputPort(f"{robot}.velocity_command"))
     logger = None
     if args.out is not None:
+        write_run_config(args.out, args)
         try:
             logger = add_mcap_logger(
                 builder,
@@ -153,10 +156,19 @@ def main(argv=None) -> int:
     print(f"final joint positions (rad): {final}")
     if args.record:
         print(f"recording: {save_recording(meshcat, args.record)}")
+    results = {
+        "scenario": scenario.name,
+        "simulated_s": args.duration,
+        "wall_s": wall,
+        "realtime_factor": rate,
+        "final_joint_positions": dict(zip(joints, map(float, q), strict=True)),
+    }
     if logger is not None:
         path = logger.log.close()
         size = path.stat().st_size / 1e6
+        results["log_mb"] = size
         print(f"log: {path} ({size:.1f} MB, {size / args.duration:.1f} MB per simulated second)")
+    finish_run(args.out, results)
     return 0
 
 

@@ -9,9 +9,10 @@ Examples:
 
 The run folder (--out DIR) holds config.json (the resolved configuration), episodes.csv
 (return, final reward channels, lift height and failure per episode), steps.csv (every
-step's reward terms), rewards.png (reward per step), cameras.png (frames of the first
-episode), one MCAP log per task (images, proprioception, actions, reward terms) and
-meshcat.html with --meshcat.
+step's reward terms), results.json (each task's returns and every episode's summary; also
+--json), rewards.png (reward per step), cameras.png (frames of the first episode), one
+MCAP log per task (images, proprioception, actions, reward terms) and meshcat.html with
+--meshcat.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.cli import (
+    add_config_arguments,
+    config_changes,
     nonnegative_float,
     nonnegative_int,
     output_folder,
@@ -35,11 +38,15 @@ from diagrams.cli import (
     script_parser,
     writable_file,
 )
-from diagrams.sim.meshcat_tools import recorded_meshcat, save_recording, write_run_config
+from diagrams.sim.meshcat_tools import recorded_meshcat, write_run_config
 from diagrams.tabletop.env import EpisodeRecorder, TabletopEnv
 from diagrams.tabletop.policies import POLICIES, make_policy
 from diagrams.tabletop.scene import TabletopConfig
 from diagrams.tabletop.tasks import TASKS
+from learned_systems.common.run_folder import finish_run
+
+SCENE_FIELDS = {"episode_steps": positive_int, "image_size": positive_int}
+"""The TabletopConfig fields the command line sets."""
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -51,22 +58,21 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--policy", choices=POLICIES, default="scripted")
     parser.add_argument("--episodes", type=positive_int, default=3)
     parser.add_argument("--seed", type=nonnegative_int, default=0, help="episode i uses seed + i")
-    parser.add_argument("--episode-steps", type=positive_int, default=TabletopConfig.episode_steps)
+    scene_fields = add_config_arguments(parser, TabletopConfig, SCENE_FIELDS, TabletopConfig())
     parser.add_argument("--no-cameras", action="store_true", help="skip rendering (faster)")
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     parser.add_argument(
         "--realtime", type=nonnegative_float, default=0.0, help="target realtime rate"
     )
     parser.add_argument("--out", type=output_folder, metavar="DIR", help="run folder")
-    parser.add_argument("--json", type=writable_file, help="write the per-episode results here too")
+    parser.add_argument("--json", type=writable_file, help="write results.json's content here too")
     args = parser.parse_args(argv)
+    args.scene_changes = config_changes(args, scene_fields)
     if args.all_tasks:
         args.task = list(TASKS)
     unknown = [t for t in args.task if t not in TASKS]
     if unknown:
         parser.error(f"unknown task(s) {unknown}; known tasks: {', '.join(TASKS)}")
-    if args.episodes < 1 or args.episode_steps < 1:
-        parser.error("--episodes and --episode-steps must be at least 1")
     return args
 
 
@@ -158,7 +164,7 @@ def save_frames(frames: list[np.ndarray], path: Path) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    config = TabletopConfig(episode_steps=args.episode_steps)
+    config = TabletopConfig(**args.scene_changes)
     meshcat = recorded_meshcat(args.meshcat)
     if args.out is not None:
         write_run_config(args.out, args, tabletop_config=dc.asdict(config))
@@ -182,11 +188,19 @@ def main(argv=None) -> int:
                 recorder.close()
     bar.close()
     print(f"{'task':<22} {'episodes':>8} {'return (mean ± std)':>22} {'final reward':>13} failures")
+    tasks = {}
     for task in args.task:
         mine = [e for e in episodes if e["task"] == task]
         returns = np.array([e["return"] for e in mine])
         finals = np.array([e["final_reward"] for e in mine])
         failures = sum(e["failure"] is not None for e in mine)
+        tasks[task] = {
+            "episodes": len(mine),
+            "return_mean": float(returns.mean()),
+            "return_std": float(returns.std()),
+            "final_reward_mean": float(finals.mean()),
+            "failures": failures,
+        }
         print(
             f"{task:<22} {len(mine):>8} {returns.mean():>14.1f} ± {returns.std():<6.1f} "
             f"{finals.mean():>13.2f} {failures}"
@@ -230,12 +244,7 @@ def main(argv=None) -> int:
         plot_rewards(episodes, args.out / "rewards.png")
         if frames:
             save_frames(frames, args.out / "cameras.png")
-        if meshcat is not None:
-            save_recording(meshcat, args.out / "meshcat.html")
-        print(f"run folder: {args.out}")
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(summaries, indent=2))
+    finish_run(args.out, {"tasks": tasks, "episodes": summaries}, meshcat, args.json)
     return 0
 
 

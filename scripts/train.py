@@ -12,7 +12,6 @@ Example:
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -29,15 +28,15 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
+from learned_systems.common.devices import add_device_argument
 from learned_systems.common.presets import preset
-from learned_systems.common.run_folder import run_folder_problem, write_results
+from learned_systems.common.run_folder import finish_run, results_text, run_folder_problem
 from learned_systems.flow.losses import FLOW_BALANCES
 from learned_systems.flow.networks import MODELS
 from learned_systems.flow.training import (
     PRESETS,
     TRAINED_PARTS,
     TrainConfig,
-    device_argument,
     train,
 )
 
@@ -97,12 +96,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--depth-noise", choices=["scaled", "unscaled"])
     parser.add_argument("--association-noise", choices=["9x9", "15x15"])
     parser.add_argument("--seed", type=nonnegative_int, default=0)
-    parser.add_argument(
-        "--device",
-        type=device_argument,
-        default="auto",
-        help="auto (CUDA if available), cpu or cuda",
-    )
+    add_device_argument(parser)
     parser.add_argument(
         "--threads",
         type=positive_int,
@@ -134,8 +128,8 @@ def main(argv=None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     result["train_seconds"] = time.perf_counter() - start
-    write_results(args.out, result)
-    print(json.dumps(result))
+    print(results_text(result))
+    finish_run(args.out, result)
     return 0
 
 

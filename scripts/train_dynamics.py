@@ -23,8 +23,6 @@ command continues a stopped run exactly from its last.pt.
 from __future__ import annotations
 
 import argparse
-import dataclasses as dc
-import json
 import sys
 from pathlib import Path
 
@@ -43,7 +41,8 @@ from diagrams.cli import (
 )
 from diagrams.data.format import DatasetError
 from learned_systems.common.checkpoints import load_dynamics_net
-from learned_systems.common.run_folder import run_folder_problem
+from learned_systems.common.devices import device_argument
+from learned_systems.common.run_folder import finish_run, results_text, run_folder_problem
 from learned_systems.common.se3 import PARAMETER_SIZES
 from learned_systems.dynamics.networks import (
     TRANSITIONS,
@@ -81,47 +80,31 @@ MODEL_FIELDS = {
 each, its help the field's docstring)."""
 
 
+TRAIN_FIELDS = {
+    "iterations": positive_int,
+    "batch_size": positive_int,
+    "learning_rate": positive_float,
+    "val_every": positive_int,
+    "seed": nonnegative_int,
+    "freeze_encoder": None,
+    "pose_only": None,
+    "window": positive_int,
+    "device": device_argument,
+}
+"""The DynamicsTrainConfig fields the command line sets."""
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     parser = script_parser(__doc__)
     parser.add_argument("--data", type=Path, required=True)
-    parser.add_argument("--iterations", type=positive_int, default=DynamicsTrainConfig.iterations)
-    parser.add_argument(
-        "--batch-size",
-        type=positive_int,
-        default=DynamicsTrainConfig.batch_size,
-        help="sequences per step",
-    )
-    parser.add_argument(
-        "--lr", dest="learning_rate", type=positive_float, default=DynamicsTrainConfig.learning_rate
-    )
-    add_config_arguments(parser, DynamicsNetConfig, MODEL_FIELDS, own_defaults=True)
+    add_config_arguments(parser, DynamicsTrainConfig, TRAIN_FIELDS, DynamicsTrainConfig())
+    add_config_arguments(parser, DynamicsNetConfig, MODEL_FIELDS, DynamicsNetConfig())
     parser.add_argument(
         "--encoder-from",
         type=existing_file,
         help="start the encoder (weights and sharpening schedule) from this Dynamics-Net "
         f"checkpoint, with its {', '.join(ENCODER_FIELDS)}",
     )
-    parser.add_argument(
-        "--freeze-encoder",
-        action="store_true",
-        help="train the transition only, on the --encoder-from encoder's poses and masks "
-        "(held in eval mode); needs --warmup-iterations 0",
-    )
-    parser.add_argument(
-        "--pose-only",
-        action="store_true",
-        help="with --freeze-encoder: encode the training split once and train the transition "
-        "on its pose predictions alone (transition_pose_loss; no images per iteration)",
-    )
-    parser.add_argument(
-        "--window",
-        type=positive_int,
-        metavar="W",
-        help="with --pose-only: train on runs of W consecutive frames from random starts "
-        "(W - 2 predicted steps; MPPI's horizon + 2) instead of whole sequences",
-    )
-    parser.add_argument("--val-every", type=positive_int, default=DynamicsTrainConfig.val_every)
-    parser.add_argument("--seed", type=nonnegative_int, default=0)
     parser.add_argument("--threads", type=positive_int, default=2, help="torch CPU threads")
     parser.add_argument("--out", type=output_folder, required=True)
     parser.add_argument("--resume", action="store_true", help="continue the run in --out")
@@ -172,17 +155,15 @@ def main(argv=None) -> int:
     except (OSError, ValueError) as error:
         print(f"error: --encoder-from: {error}", file=sys.stderr)
         return 2
-    config = DynamicsTrainConfig(
-        **{field.name: getattr(args, field.name) for field in dc.fields(DynamicsTrainConfig)}
-    )
+    config = DynamicsTrainConfig(**config_changes(args, list(TRAIN_FIELDS)))
     command = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
     try:
         results = train_dynamics(model, args.data, args.out, config, args.resume, command)
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(json.dumps(results, indent=2))
-    print(f"run folder: {args.out}")
+    print(results_text(results))
+    finish_run(args.out)
     return 0
 
 

@@ -29,6 +29,8 @@ import sys
 import torch
 
 from diagrams.cli import (
+    add_config_arguments,
+    config_changes,
     nonnegative_float,
     nonnegative_int,
     output_folder,
@@ -39,10 +41,10 @@ from diagrams.cli import (
 from diagrams.tabletop.env import FEATURES_PER_OBJECT
 from diagrams.tabletop.tasks import TASKS, get_task
 from learned_systems.common.checkpoints import read_agent_checkpoint
+from learned_systems.common.devices import device_argument
 from learned_systems.common.presets import preset
-from learned_systems.common.run_folder import run_folder_problem
-from learned_systems.flow.training import device_argument
-from learned_systems.ivg.model import PRESETS
+from learned_systems.common.run_folder import finish_run, run_folder_problem
+from learned_systems.ivg.model import PRESETS, IVGConfig
 from learned_systems.ivg.training import TrainSpec, train
 
 AGENTS = {
@@ -51,6 +53,22 @@ AGENTS = {
     "mpo": {"agent": "mpo", "learning_rate": 1e-4, "policy_hidden": 200, "critic_hidden": 300},
 }
 """Each --agent's changes to the --config preset."""
+
+SPEC_FIELDS = {
+    "actors": nonnegative_int,
+    "env_steps": positive_int,
+    "hours": positive_float,
+    "warmup": nonnegative_int,
+    "update_ratio": nonnegative_float,
+    "replay_capacity": positive_int,
+    "episode_steps": positive_int,
+    "checkpoint_period": positive_float,
+    "metrics_period": positive_int,
+    "eval_episodes": nonnegative_int,
+    "seed": nonnegative_int,
+    "device": device_argument,
+}
+"""The TrainSpec fields the command line sets (a flag each, its help the field's doc)."""
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -71,32 +89,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         "in place of the imagined values; mpo: the MPO baseline (model-free; with --observations "
         "state, MPO-State), at the thesis's lr 1e-4, policy 3 x 200 and Q 3 x 300",
     )
-    p.add_argument(
-        "--policy-horizon",
-        type=nonnegative_int,
-        default=None,
-        help="N of the value gradient (default: the config's, 5); 0 = SVG(0)",
-    )
-    p.add_argument(
-        "--actors", type=nonnegative_int, default=1, help="actor processes (0: in the learner)"
-    )
-    p.add_argument("--env-steps", type=positive_int, default=100_000)
-    p.add_argument("--hours", type=positive_float, default=None, help="stop after this wall time")
-    p.add_argument(
-        "--warmup", type=nonnegative_int, default=500, help="sequences before the first update"
-    )
-    p.add_argument(
-        "--update-ratio",
-        type=nonnegative_float,
-        default=1.0,
-        help="at most this many updates per environment step (0: no limit)",
-    )
-    p.add_argument("--episode-steps", type=positive_int, default=200)
-    p.add_argument(
-        "--eval-episodes", type=nonnegative_int, default=5, help="greedy episodes at the end"
-    )
-    p.add_argument("--seed", type=nonnegative_int, default=0)
-    p.add_argument("--device", type=device_argument, default="cpu")
+    add_config_arguments(p, IVGConfig, {"policy_horizon": nonnegative_int})
+    add_config_arguments(p, TrainSpec, SPEC_FIELDS, TrainSpec())
     p.add_argument("--out", type=output_folder, required=True, help="run folder")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--transfer", help="start from this checkpoint's encoder/transition/decoder")
@@ -118,29 +112,20 @@ def main(argv=None) -> int:
         "num_rewards": len(task.channels),
     }
     overrides.update(AGENTS[args.agent])
-    if args.policy_horizon is not None:
-        overrides["policy_horizon"] = args.policy_horizon
+    overrides.update(config_changes(args, ["policy_horizon"]))
     if args.transfer:
         read_agent_checkpoint(args.transfer)  # a bad file fails before any process starts
     spec = TrainSpec(
         task=args.task,
         config=preset(PRESETS, args.config, **overrides),
-        actors=args.actors,
-        env_steps=args.env_steps,
-        wall_time=args.hours * 3600 if args.hours else float("inf"),
-        warmup_sequences=args.warmup,
-        max_update_ratio=args.update_ratio,
-        episode_steps=args.episode_steps,
-        eval_episodes=args.eval_episodes,
-        seed=args.seed,
-        device=args.device,
+        **config_changes(args, list(SPEC_FIELDS)),
     )
     try:
         run = train(spec, args.out, resume=args.resume, transfer=args.transfer)
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"run folder: {run}")
+    finish_run(run)
     return 0
 
 

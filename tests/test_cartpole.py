@@ -679,9 +679,9 @@ def test_cartpole_script_runs_ground_truth_and_exact_and_refuses_bad_input(tmp_p
     wrong_kind = ["--model", "recurrent", "--recurrent-checkpoint", str(SHIPPED_DYNAMICS_NET)]
     bad = subprocess.run([sys.executable, str(script), *wrong_kind], capture_output=True, text=True)
     assert bad.returncode == 2 and "holds a linear transition" in bad.stderr, bad.stderr
-    bad = [sys.executable, str(script), "--model", "exact", "--effective-fraction", "0"]
+    bad = [sys.executable, str(script), "--model", "exact", "--exact-effective-fraction", "0"]
     bad = subprocess.run(bad, capture_output=True, text=True)
-    assert bad.returncode == 2 and "--effective-fraction: must be in (0, 1]" in bad.stderr, (
+    assert bad.returncode == 2 and "--exact-effective-fraction: must be in (0, 1]" in bad.stderr, (
         bad.stderr
     )
     args = ["--steps", "10", "--samples", "8", "--horizon", "5", "--out", str(tmp_path)]

@@ -93,10 +93,12 @@ TRAIN_IVG = [
 EVALUATE_POLICY = [
     (["--checkpoint", "missing.pt"], "--checkpoint: no such file"),
     (["--checkpoint", "README_FILE", "--episodes", "0"], "--episodes: must be 1 or more"),
+    (["--checkpoint", "README_FILE", "--device", "tpu"], "--device: unknown device"),
 ]
 EVALUATE_FLOW = [
     (["--checkpoint", "missing.pt", "--data", "DATA"], "--checkpoint: no such file"),
     (["--checkpoint", "README_FILE", "--data", "DATA", "--horizon", "0"], "--horizon: must be 1"),
+    (["--checkpoint", "README_FILE", "--data", "DATA", "--device", "cuda:x"], "--device: unknown"),
 ]
 TRAIN_DYNAMICS = [
     (["--data", "DATA", "--out", "RUN", "--iterations", "0"], "--iterations: must be 1 or more"),
@@ -109,6 +111,7 @@ TRAIN_DYNAMICS = [
     (["--data", "DATA", "--out", "RUN", "--encoder-from", "missing.pt"], "--encoder-from: no such"),
     (["--data", "DATA", "--out", "README_FILE"], "--out: "),
     (["--data", "DATA", "--out", "RUN", "--resume"], "--resume: "),
+    (["--data", "DATA", "--out", "RUN", "--device", "tpu"], "--device: unknown device"),
 ]
 PROBE_JOINT_READOUT = [
     (["--data", "DATA", "--out", "RUN", "--iterations", "0"], "--iterations: must be 1 or more"),
@@ -126,13 +129,15 @@ MCAP_RECOVER = [
 CARTPOLE_MPPI = [
     (["--runs", "0"], "--runs: must be 1 or more"),
     (["--rate-gain", "0"], "--rate-gain: must be in (0, 1]"),
-    (["--effective-fraction", "1.5"], "--effective-fraction: must be in (0, 1]"),
+    (["--exact-effective-fraction", "1.5"], "--exact-effective-fraction: must be in (0, 1]"),
     (["--linear-checkpoint", "missing.pt"], "--linear-checkpoint: no such file"),
+    (["--device", "tpu"], "--device: unknown device"),
 ]
 IVG_REDUCTIONS = [
     (["--episodes", "0", "--out", "RUN"], "--episodes: must be 1 or more"),
     (["--seed", "-1", "--out", "RUN"], "--seed: must be 0 or more"),
     (["--out", "README_FILE"], "--out: "),
+    (["--device", "tpu", "--out", "RUN"], "--device: unknown device"),
 ]
 BENCH = [
     (["--frames", "0"], "--frames: must be 1 or more"),
@@ -250,7 +255,7 @@ def test_train_dynamics_flags_set_the_fields_a_recipe_names(tmp_path):
 
     data, run = resolved(["DATA", "RUN"], tmp_path)
     recipe = ["--data", data, "--transition", "linear", "--iterations", "1200"]
-    recipe += ["--warmup-iterations", "1200", "--lr", "5e-4", "--width", "4"]
+    recipe += ["--warmup-iterations", "1200", "--learning-rate", "5e-4", "--width", "4"]
     recipe += ["--static-background", "--mask-supervision", "0.5", "--pose-init-std", "0.01"]
     args = script("train_dynamics").parse_args([*recipe, "--out", run])
     assert DynamicsNetConfig(**args.model_changes) == DynamicsNetConfig(

@@ -298,7 +298,7 @@ def short_spec(**overrides) -> TrainSpec:
         actors=0,
         env_steps=40,
         episode_steps=20,
-        warmup_sequences=5,
+        warmup=5,
         metrics_period=1,
         eval_episodes=0,
     )

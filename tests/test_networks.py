@@ -1153,7 +1153,7 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
             "--split",
             "train",
             "--horizon",
-            "3",
+            "999",  # more steps than any sequence holds: as many as the longest one does
             "--out",
             str(out),
             "--json",
@@ -1190,7 +1190,10 @@ def test_evaluate_script_writes_the_table_and_figures(tiny_data, tmp_path):
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert refused.returncode == 2 and "has no joints ['right_w9']" in refused.stderr
-    assert len(report["rollouts"]["se3posenet@run"]["pose"]) == 3
+    pairs = FlowPairs(tiny_data, "train")
+    longest = (max(q.frames for q in pairs.sequences) - 1) // pairs.k
+    assert "the most the data's sequences hold" in result.stdout
+    assert len(report["rollouts"]["se3posenet@run"]["pose"]) == longest >= 1
     shares = np.array(report["masks"]["se3posenet@run"]["link_shares"])
     assert shares.shape == (8, 8) and 1 <= report["masks"]["se3posenet@run"]["moving_parts"] <= 7
     seen = shares.sum(1) > 0

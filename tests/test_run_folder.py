@@ -7,6 +7,7 @@ import pytest
 from learned_systems.common.run_folder import (
     RunFolder,
     RunFolderError,
+    finish_run,
     read_csv,
     run_folder_problem,
 )
@@ -68,3 +69,13 @@ def test_results_are_written_whole_with_null_for_non_finite_and_read_back(tmp_pa
     legacy.mkdir()
     (legacy / "result.json").write_text(json.dumps({"train_seconds": 3.0}))
     assert read_results(legacy) == {"train_seconds": 3.0}
+
+
+def test_a_script_ends_with_results_json_its_json_copy_and_the_folder_named(tmp_path, capsys):
+    run, copy = tmp_path / "run", tmp_path / "elsewhere" / "copy.json"
+    finish_run(run, {"error": float("nan"), "tasks": 3}, json_path=copy)
+    assert json.loads((run / "results.json").read_text()) == {"error": None, "tasks": 3}
+    assert copy.read_text() == (run / "results.json").read_text()
+    assert capsys.readouterr().out == f"run folder: {run}\n"
+    finish_run(None, {"tasks": 4}, json_path=copy)  # no run folder: the --json copy alone
+    assert json.loads(copy.read_text()) == {"tasks": 4} and capsys.readouterr().out == ""

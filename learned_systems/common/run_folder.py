@@ -157,3 +157,27 @@ def read_results(folder: str | Path) -> dict | None:
         if path.is_file():
             return json.loads(path.read_text())
     return None
+
+
+def finish_run(
+    out: str | Path | None,
+    results: dict | None = None,
+    meshcat=None,
+    json_path: str | Path | None = None,
+) -> None:
+    """A script's common end. With a run folder `out`: its results.json (`results`, if
+    given) and meshcat.html (what `meshcat`, a `recorded_meshcat`, recorded, if given),
+    then "run folder: OUT" printed; with `json_path` (a script's --json), `results`
+    written there too, as results.json holds them."""
+    if out is not None:
+        if results is not None:
+            write_results(out, results)
+        if meshcat is not None:
+            from diagrams.sim.meshcat_tools import save_recording
+
+            save_recording(meshcat, Path(out) / "meshcat.html")
+        print(f"run folder: {out}")
+    if json_path is not None and results is not None:
+        path = Path(json_path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(results_text(results))

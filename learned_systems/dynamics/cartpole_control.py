@@ -25,6 +25,7 @@ from diagrams.cartpole.scene import DT, MAX_FORCE, angle_from_upright, make_cart
 from diagrams.logs.encoders import NUMBERS
 from diagrams.logs.mcap_file import McapFile
 from diagrams.logs.mcap_logging import McapLogger, git_commit, json_stream
+from learned_systems.common.devices import module_device
 from learned_systems.dynamics.mppi import MPPI, MPPIConfig, batched_rollout
 from learned_systems.flow.networks import for_inference
 
@@ -177,7 +178,8 @@ class PoseStateEstimator(LeafSystem):
     a controller updating at the same time acts on this frame, as the ground-truth one
     acts on the true state); every DT it is kept as the previous state for the next.
 
-    It runs a copy of the model made for inference (`networks.for_inference`).
+    It runs a copy of the model made for inference (`networks.for_inference`), on the
+    model's device.
 
     Ports: inputs point_cloud (3, H, W), force (1, the control applied since the last
     frame); output state (the transition's state)."""
@@ -186,7 +188,8 @@ class PoseStateEstimator(LeafSystem):
         super().__init__()
         if not 0 < rate_gain <= 1:
             raise ValueError(f"rate_gain must be in (0, 1], not {rate_gain}")
-        self.model = for_inference(model)
+        self.device = module_device(model)
+        self.model = for_inference(model, self.device)
         self.rate_gain = rate_gain
         self._scale = model.config.control_scale
         self._cloud = self.DeclareAbstractInputPort(
@@ -212,22 +215,24 @@ class PoseStateEstimator(LeafSystem):
     @torch.no_grad()
     def _calc_state(self, context, output):
         cloud = torch.from_numpy(np.asarray(self._cloud.Eval(context), np.float32))[None]
-        pose, _ = self.model.encode(cloud)
+        pose, _ = self.model.encode(cloud.to(self.device))
         transition = self.model.transition
         if context.get_discrete_state(self._started).value()[0] == 0:
             state = transition.initial_state(pose, pose)  # at rest until a second frame
         else:
             previous = torch.from_numpy(
                 np.array(context.get_discrete_state(self._previous).value(), np.float32)
-            )[None]
+            )[None].to(self.device)
             force = torch.tensor(
-                [[self._force.Eval(context)[0] * self._scale]], dtype=torch.float32
+                [[self._force.Eval(context)[0] * self._scale]],
+                dtype=torch.float32,
+                device=self.device,
             )
             state = transition.observe(previous, force, pose)
             if self.rate_gain < 1:
                 rates = slice(transition.config.pose_dim, 2 * transition.config.pose_dim)
                 state[:, rates] = torch.lerp(previous[:, rates], state[:, rates], self.rate_gain)
-        output.SetFromVector(state[0].numpy().astype(float))
+        output.SetFromVector(state[0].cpu().numpy().astype(float))
 
     def _update(self, context, discrete_state):
         discrete_state.set_value(self._previous, self._output.Eval(context))
@@ -235,7 +240,8 @@ class PoseStateEstimator(LeafSystem):
 
 
 def encode_goal(model, state: np.ndarray) -> torch.Tensor:
-    """The pose vector of the camera's view of the cart-pole at `state` (the goal image)."""
+    """The pose vector of the camera's view of the cart-pole at `state` (the goal image),
+    on the model's device."""
     station = make_cartpole_station()
     context = station.CreateDefaultContext()
     station.GetInputPort("force").FixValue(context, [0.0])
@@ -243,7 +249,7 @@ def encode_goal(model, state: np.ndarray) -> torch.Tensor:
     plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), state)
     cloud = np.asarray(station.GetOutputPort("camera0.point_cloud").Eval(context), np.float32)
     with torch.no_grad():
-        pose, _ = model.encode(torch.from_numpy(cloud)[None])
+        pose, _ = model.encode(torch.from_numpy(cloud)[None].to(module_device(model)))
     return pose[0]
 
 
@@ -268,13 +274,15 @@ def learned_controller(
 ):
     """MPPI in the model's pose space towards the encoded upright goal image, and the
     observer that feeds it (for CartPoleLoop(..., observer=..., cameras=True)), its pose
-    rate low-passed by `rate_gain` (PoseStateEstimator)."""
+    rate low-passed by `rate_gain` (PoseStateEstimator); both run on the model's
+    device."""
     from diagrams.cartpole.scene import upright_state
     from learned_systems.dynamics.networks import pose_space_rollout
 
     goal = encode_goal(model, upright_state())
     rollout = pose_space_rollout(model.transition, goal, control_scale=model.config.control_scale)
-    controller = MPPIController(MPPI(rollout, 1, config, seed=seed), model.transition.state_dim)
+    mppi = MPPI(rollout, 1, config, module_device(model), seed=seed)
+    controller = MPPIController(mppi, model.transition.state_dim)
 
     def observer(builder, station):
         shape = tuple(station.GetOutputPort("camera0.point_cloud").Allocate().get_value().shape[1:])
@@ -335,11 +343,13 @@ sample size of 10% of the samples: on it the learned models' own setting (temper
 of the costs' spread) does not balance the pole."""
 
 
-def exact_controller(config: MPPIConfig = MPPI_PRESETS["exact"], seed: int = 0):
-    """MPPI on the true state with `ExactCartPole` rollouts, batched: the ground truth at
-    the learned models' sample counts."""
+def exact_controller(
+    config: MPPIConfig = MPPI_PRESETS["exact"], seed: int = 0, device: str | torch.device = "cpu"
+):
+    """MPPI on the true state with `ExactCartPole` rollouts, batched on `device`: the
+    ground truth at the learned models' sample counts."""
     rollout = batched_rollout(ExactCartPole(), CartPoleCost())
-    return MPPIController(MPPI(rollout, 1, config, seed=seed), 4)
+    return MPPIController(MPPI(rollout, 1, config, device, seed=seed), 4)
 
 
 class CartPoleLoop:

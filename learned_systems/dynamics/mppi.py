@@ -26,7 +26,9 @@ RolloutCost = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 @dc.dataclass
 class MPPIConfig:
     samples: int = 1000
+    """Control sequences sampled per command."""
     horizon: int = 20
+    """Steps each sampled sequence looks ahead."""
     temperature: float = 1.0
     """λ: lower is greedier (weights concentrate on the best samples)."""
     noise_sigma: float = 1.0

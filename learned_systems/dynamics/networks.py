@@ -31,6 +31,7 @@ import torch
 from torch import nn
 
 from diagrams.sim.model_assets import MODELS_DIR
+from learned_systems.common.devices import module_device
 
 SHIPPED_DYNAMICS_NET = MODELS_DIR / "checkpoints" / "dynamics_linear_cpu.pt"
 """The shipped cart-pole Dynamics-Net (Linear transition; models/checkpoints/README.md)."""
@@ -635,11 +636,12 @@ def pose_space_fit(model: DynamicsNet, data, limit: int = 200) -> dict:
     from the pose vector: R^2 of each, and the single dimension best correlated with each
     (|r|); "_arrays" holds (poses, joints)."""
     poses, joints = [], []
+    device = module_device(model)
     with torch.no_grad():
         for i in range(min(limit, len(data))):
             item = data[i]
-            p, _ = model.encode(item["clouds"])
-            poses.append(p.numpy())
+            p, _ = model.encode(item["clouds"].to(device))
+            poses.append(p.cpu().numpy())
             joints.append(item["joints"].numpy())
     P, J = np.concatenate(poses), np.concatenate(joints)
     targets = {"cart_x": J[:, 0], "pole_sin": np.sin(J[:, 1]), "pole_cos": np.cos(J[:, 1])}

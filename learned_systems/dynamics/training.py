@@ -27,6 +27,7 @@ from learned_systems.common.checkpoints import (
     read_tagged,
     save_dynamics_net,
 )
+from learned_systems.common.devices import module_device, on_device, resolve_device
 from learned_systems.common.run_folder import RunFolder, read_csv, write_results
 from learned_systems.dynamics.networks import (
     DynamicsNet,
@@ -64,20 +65,26 @@ class DynamicsTrainConfig:
     """How a Dynamics-Net is trained (its architecture and losses: DynamicsNetConfig)."""
 
     iterations: int = 1500
+    """Optimizer steps."""
     batch_size: int = 8
     """Sequences per step."""
     learning_rate: float = 1e-3
+    """Adam's step size."""
     val_every: int = 250
     """Iterations between validations, each with a checkpoint."""
     seed: int = 0
+    """Seeds the batches' order and the initial weights."""
     freeze_encoder: bool = False
-    """Train the transition only; the encoder (from an earlier run) is held in eval mode."""
+    """Train the transition only; the encoder (from an earlier run, --encoder-from) is held
+    in eval mode. Needs no warm-up (warmup_iterations 0)."""
     pose_only: bool = False
     """With freeze_encoder: encode the training split once and train the transition on
-    its pose predictions alone (no images per iteration)."""
+    its pose predictions alone (transition_pose_loss; no images per iteration)."""
     window: int | None = None
-    """With pose_only: runs of this many consecutive frames from random starts instead of
-    whole sequences."""
+    """With pose_only: runs of this many consecutive frames from random starts (W - 2
+    predicted steps; MPPI's horizon + 2) instead of whole sequences."""
+    device: str = "auto"
+    """Where the network trains: auto (CUDA if available), cpu or cuda."""
 
 
 @torch.no_grad()
@@ -85,7 +92,9 @@ def encode_split(model: DynamicsNet, data: Sequences) -> tuple[torch.Tensor, tor
     """(poses (N, T, P), the transition's controls (N, T − 1, m)) of every sequence."""
     poses, controls = [], []
     model.eval()
+    device = module_device(model)
     for batch in tqdm(torch.utils.data.DataLoader(data, 64), desc="encoding", unit="batch"):
+        batch = on_device(batch, device)
         b, t = batch["clouds"].shape[:2]
         poses.append(model.encode(batch["clouds"].flatten(0, 1))[0].view(b, t, -1))
         controls.append(model.scaled_controls(batch["controls"]))
@@ -191,6 +200,7 @@ def train_dynamics(
     ValueError for a bad window or a resume that does not match."""
     run = RunFolder(out, resume)
     out, checkpoint_path = run.path, run.last
+    device = resolve_device(config.device)
     train, val = Sequences(data_dir, "train"), Sequences(data_dir, "val")
     checked_window(config.window, train.frames)  # before the encoding pass, not after
     saved = None
@@ -200,6 +210,7 @@ def train_dynamics(
             raise ValueError(f"{checkpoint_path} holds another model: resume it with its options")
         if "sampler" not in saved:
             raise ValueError(f"{checkpoint_path} has no sampler state (an exported checkpoint)")
+    model.to(device)
     trained = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.Adam(trained, lr=config.learning_rate)
     run.write_config(
@@ -207,7 +218,7 @@ def train_dynamics(
     )
     generator = torch.Generator().manual_seed(config.seed)
     stream = LoaderStream(train, config.batch_size, generator)
-    val_batch = next(iter(torch.utils.data.DataLoader(val, 32)))
+    val_batch = on_device(next(iter(torch.utils.data.DataLoader(val, 32))), device)
     no_motion = no_motion_loss(val_batch)
     start, wall_before, rows = 0, 0.0, []
     if saved is not None:
@@ -239,7 +250,7 @@ def train_dynamics(
             losses = {"transition_pose_loss": prediction, "loss": prediction}
         else:
             losses = model.sequence_losses(
-                stream.next(),
+                on_device(stream.next(), device),
                 warmup=iteration < model.config.warmup_iterations,
                 residual_part=iteration >= model.config.residual_part_start,
             )

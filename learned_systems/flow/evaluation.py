@@ -9,6 +9,7 @@ import torch
 from diagrams.data.format import depth_from_storage
 from diagrams.sim.ground_truth import rigid_flow
 from diagrams.sim.sensors import depth_to_organized_cloud
+from learned_systems.common.devices import module_device, on_device
 from learned_systems.common.se3 import blend_transforms, compose, inverse, matrix_to_axis_angle
 from learned_systems.flow.datasets import FlowPairs
 from learned_systems.flow.losses import MOVING
@@ -136,6 +137,13 @@ def markdown_table(results: dict, timing: dict | None = None, kind: str = "baxte
     return "\n".join(rows)
 
 
+def predict(model, batch: dict) -> dict:
+    """model(batch) with the batch on the model's device, its tensors back on the CPU."""
+    with torch.no_grad():
+        out = model(on_device(batch, module_device(model)))
+    return {k: v.cpu() if torch.is_tensor(v) else v for k, v in out.items()}
+
+
 def rollout_errors(model, data: FlowPairs, horizon: int, starts: int = 32, seed: int = 0) -> dict:
     """Multi-step prediction error (flow RMSE of the accumulated motion, cm) for steps
     1..horizon, feeding predictions back; for SE3-Pose-Nets also rolled out in pose space
@@ -148,6 +156,7 @@ def rollout_errors(model, data: FlowPairs, horizon: int, starts: int = 32, seed:
     sums = {"cloud": np.zeros(horizon), "pose": np.zeros(horizon)}
     counts = np.zeros(horizon)
     pose_space = hasattr(model, "transition")
+    device = module_device(model)
     model.eval()
     for _ in range(starts):
         i = int(rng.choice(usable))
@@ -156,13 +165,12 @@ def rollout_errors(model, data: FlowPairs, horizon: int, starts: int = 32, seed:
         depth = depth_from_storage(shard["depth"][t0])
         cloud0 = depth_to_organized_cloud(depth, data.full_info)[:, ::s, ::s]
         bodies = shard["bodies"][t0, ::s, ::s].astype(np.int64)
-        x0 = torch.from_numpy(np.ascontiguousarray(cloud0))[None]
+        x0 = torch.from_numpy(np.ascontiguousarray(cloud0))[None].to(device)
         cloud, valid = x0.clone(), x0[:, 2] > 0
         with torch.no_grad():
             if pose_space:
-                poses, masks = model.encoder(
-                    x0, torch.from_numpy(shard["joint_positions"][t0]).float()[None]
-                )
+                angles = torch.from_numpy(shard["joint_positions"][t0]).float()[None]
+                poses, masks = model.encoder(x0, angles.to(device))
                 poses0 = poses
             for step in range(1, horizon + 1):
                 t = t0 + (step - 1) * k
@@ -173,12 +181,14 @@ def rollout_errors(model, data: FlowPairs, horizon: int, starts: int = 32, seed:
                 )
                 batch = {
                     "cloud": cloud,
-                    "control": torch.from_numpy(control).float()[None],
-                    "joint_angles": torch.from_numpy(shard["joint_positions"][t]).float()[None],
+                    "control": torch.from_numpy(control).float()[None].to(device),
+                    "joint_angles": torch.from_numpy(shard["joint_positions"][t])
+                    .float()[None]
+                    .to(device),
                 }
                 cloud = cloud + model(batch)["flow"]
                 truth = rigid_flow(cloud0, bodies, shard["X_CB"][t0], shard["X_CB"][t0 + step * k])
-                truth = torch.from_numpy(truth)[None]
+                truth = torch.from_numpy(truth)[None].to(device)
                 moving = (truth.norm(dim=1) > MOVING) & valid
                 counts[step - 1] += int(moving.sum())
                 sums["cloud"][step - 1] += float(
@@ -205,6 +215,7 @@ def pose_consistency(
     rng = np.random.default_rng(seed)
     s = data.stride
     joint_errors, pose_errors = [], []
+    device = module_device(model)
     model.eval()
     with torch.no_grad():
         for _ in range(pairs):
@@ -219,7 +230,7 @@ def pose_consistency(
             ]
             x = torch.from_numpy(np.ascontiguousarray(np.stack(clouds)))
             q = torch.from_numpy(shard["joint_positions"][[a, b]]).float()
-            poses, _ = model.encoder(x, q)
+            poses, _ = model.encoder(x.to(device), q.to(device))
             joint_errors.append(
                 float(np.linalg.norm(shard["joint_positions"][a] - shard["joint_positions"][b]))
             )
@@ -242,8 +253,7 @@ def mask_link_shares(model, data: FlowPairs, examples: int = 200, seed: int = 0)
     model.eval()
     for i in picks:
         item = data[int(i)]
-        with torch.no_grad():
-            masks = model({k: v[None] for k, v in item.items()})["masks"][0]
+        masks = predict(model, {k: v[None] for k, v in item.items()})["masks"][0]
         if counts is None:
             counts = np.zeros((len(data.meta.label_names), masks.shape[0]))
         valid = item["cloud"][2] > 0
@@ -283,8 +293,7 @@ def link_flow_ratios(
         if len(batch["cloud"]) == 0:
             continue
         used += len(batch["cloud"])
-        with torch.no_grad():
-            flow = model(batch)["flow"]
+        flow = predict(model, batch)["flow"]
         truth = batch["true_flow"]
         moving = (truth.norm(dim=1) > MOVING) & (batch["cloud"][:, 2] > 0)
         link = batch["labels"].long()[moving].numpy()
@@ -324,8 +333,7 @@ def pose_geometry(model, data: FlowPairs, examples: int = 3000, seed: int = 0) -
         single = single[0] if len(single) == 1 and (moved < 0.002).sum() == joints - 1 else None
         if single is None and len(offsets[1]) >= 40:
             continue
-        with torch.no_grad():
-            out = model({k: v[None] for k, v in item.items()})
+        out = predict(model, {k: v[None] for k, v in item.items()})
         if len(offsets[1]) < 40:
             for link in range(1, labels):
                 points = item["cloud"][:, item["labels"] == link]
@@ -370,9 +378,7 @@ def mask_grid(model, data: FlowPairs, path, examples: int = 6, seed: int = 0):
     model.eval()
     for column, i in enumerate(picks):
         item = data[int(i)]
-        batch = {k: v[None] for k, v in item.items()}
-        with torch.no_grad():
-            masks = model(batch)["masks"][0]
+        masks = predict(model, {k: v[None] for k, v in item.items()})["masks"][0]
         axes[0, column].imshow(item["cloud"][2].numpy(), cmap="viridis")
         axes[1, column].imshow(
             item["labels"].numpy(), cmap="tab10", vmin=0, vmax=9, interpolation="nearest"

@@ -19,10 +19,11 @@ from tqdm import tqdm
 
 from diagrams.data.format import read_meta
 from learned_systems.common.checkpoints import READOUT, READOUT_VERSION, read_tagged, save_tagged
+from learned_systems.common.devices import module_device, resolve_device
 from learned_systems.common.run_folder import RunFolder, read_csv, read_results, write_results
 from learned_systems.flow.datasets import FlowPairs
 from learned_systems.flow.networks import JointReadout
-from learned_systems.flow.training import BatchStream, preload_pairs, resolve_device
+from learned_systems.flow.training import BatchStream, preload_pairs
 
 KEYS = ("cloud", "joint_angles")
 
@@ -63,7 +64,7 @@ class ReadoutProbe:
     def joint_angles(self, clouds: torch.Tensor, batch_size: int = 128) -> torch.Tensor:
         """Joint angles (N, J) rad read from clouds (N, 3, H, W) m, on the CPU."""
         self.model.eval()
-        device = next(self.model.parameters()).device
+        device = module_device(self.model)
         with torch.no_grad():
             standardised = torch.cat(
                 [

@@ -9,7 +9,6 @@ bit-identically on the CPU: batches are drawn from per-epoch permutations seeded
 
 from __future__ import annotations
 
-import argparse
 import dataclasses as dc
 import math
 import time
@@ -23,6 +22,7 @@ from tqdm import tqdm
 
 from diagrams.data.format import read_meta
 from learned_systems.common.checkpoints import EXPORTABLE_FIELDS, load_flow_model, save_flow_model
+from learned_systems.common.devices import module_device, on_device, resolve_device
 from learned_systems.common.run_folder import RunFolder, read_csv
 from learned_systems.flow.datasets import FlowPairs
 from learned_systems.flow.losses import FLOW_BALANCES, flow_errors, training_loss
@@ -371,40 +371,15 @@ class BatchStream:
         return permutation[step * self.batch_size : (step + 1) * self.batch_size]
 
 
-def resolve_device(device: str) -> torch.device:
-    """'auto' (CUDA when available, else the CPU), 'cpu', 'cuda' or 'cuda:N'; ValueError
-    for another name, or for CUDA on a machine without it."""
-    if device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        resolved = torch.device(device)
-    except (RuntimeError, TypeError):
-        resolved = None
-    if resolved is None or resolved.type not in ("cpu", "cuda"):
-        raise ValueError(f"unknown device {device!r}: use auto, cpu or cuda")
-    if resolved.type == "cuda" and not torch.cuda.is_available():
-        raise ValueError(f"device {device!r} asked for, but this machine has no CUDA")
-    return resolved
-
-
-def device_argument(text: str) -> str:
-    """An argparse type for --device: the name, checked by `resolve_device`."""
-    try:
-        resolve_device(text)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-    return text
-
-
 def evaluate_pairs(model, pairs: dict, batch_size: int = 32) -> dict:
     """Flow MSE (cm², over points moving > 1 mm) and RMSE of a model on stacked pairs
     (on the model's device)."""
     model.eval()
-    device = next(model.parameters()).device
+    device = module_device(model)
     total, count = 0.0, 0
     with torch.no_grad():
         for start in range(0, len(pairs["cloud"]), batch_size):
-            batch = {k: v[start : start + batch_size].to(device) for k, v in pairs.items()}
+            batch = on_device({k: v[start : start + batch_size] for k, v in pairs.items()}, device)
             out = model(batch)
             s, n = flow_errors(out["flow"], batch["true_flow"], batch["cloud"][:, 2] > 0)
             total += float(s.sum())
@@ -536,7 +511,7 @@ def train(
             model.train()
             for norm in frozen_norms:  # frozen layers keep their statistics
                 norm.eval()
-            batch = {k: v.to(device) for k, v in fetch(stream.indices(iteration)).items()}
+            batch = on_device(fetch(stream.indices(iteration)), device)
             out_dict = model(batch)
             terms = training_loss(
                 out_dict,

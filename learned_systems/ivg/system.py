@@ -27,6 +27,7 @@ import torch
 from pydrake.systems.framework import LeafSystem
 from tqdm import tqdm
 
+from learned_systems.common.devices import module_device
 from learned_systems.flow.networks import for_inference
 from learned_systems.ivg.model import ACTION_SIZE, PROPRIO_SIZE, IVGModel
 
@@ -94,16 +95,17 @@ def policy_env(
     meshcat=None,
     task_id: int = 0,
     cameras: bool | None = None,
+    device: str | torch.device = "cpu",
     **config,
 ):
-    """A TabletopEnv of `task` whose diagram holds `model`'s policy (IVGPolicySystem),
-    with cameras at the agent's image size if it needs them (or if `cameras`);
+    """A TabletopEnv of `task` whose diagram holds `model`'s policy (IVGPolicySystem, on
+    `device`), with cameras at the agent's image size if it needs them (or if `cameras`);
     `config` overrides TabletopConfig fields."""
     from diagrams.tabletop.env import TabletopEnv
     from diagrams.tabletop.scene import TabletopConfig
 
     env_config = TabletopConfig(image_size=model.config.image_size, **config)
-    system = IVGPolicySystem(model, env_config.control_period, task_id)
+    system = IVGPolicySystem(model, env_config.control_period, task_id, device)
     system.set_name("ivg_policy")
     return TabletopEnv(
         task,
@@ -126,10 +128,11 @@ def evaluate_agent(
     realtime: float = 0.0,
     episode_steps: int = 200,
     progress: bool = True,
+    device: str | torch.device = "cpu",
 ) -> dict:
-    """Greedy episodes of `model`'s policy in the tabletop diagram (episode i seeded
-    seed + i). Returns the returns and their mean and std; with `out`, writes there
-    eval.csv (per episode: seed, steps, return, final reward, failure), the MCAP log of
+    """Greedy episodes of `model`'s policy (run on `device`) in the tabletop diagram
+    (episode i seeded seed + i). Returns the returns and their mean and std; with `out`,
+    writes there eval.csv (per episode: seed, steps, return, final reward, failure), the MCAP log of
     every episode (cameras, proprioception, actions, reward terms), video.png (both
     cameras every 2 s of the first episode) and, for a pixel agent, predictions.png (the
     first episode's frames against the model's open-loop predictions)."""
@@ -141,6 +144,7 @@ def evaluate_agent(
         meshcat,
         task_id,
         cameras=video or model.config.pixels,
+        device=device,
         episode_steps=episode_steps,
     )
     out = Path(out) if out is not None else None
@@ -228,19 +232,21 @@ def save_predictions(model: IVGModel, observations: list[dict], actions: list, p
     c = model.config
     length = min(c.sequence_length, len(actions))
 
+    device = module_device(model)
+
     def stacked(key):
         return torch.as_tensor(np.stack([o[key] for o in observations[:length]]))[None]
 
     obs = {"images": stacked("images").float() / 255.0, "proprio": stacked("proprio")}
     with torch.no_grad():
-        latents, _ = model.encoder(obs)
+        latents, _ = model.encoder({k: v.to(device) for k, v in obs.items()})
         h = latents[:, c.history - 1]
         imagined = [h]
         for t in range(c.history - 1, length - 1):
-            h = model.transition(h, torch.as_tensor(actions[t])[None])
+            h = model.transition(h, torch.as_tensor(actions[t], device=device)[None])
             imagined.append(h)
         sequence = torch.cat([latents[:, : c.history - 1], torch.stack(imagined, 1)], 1)
-        images = torch.sigmoid(model.decoder.image(sequence))[0]
+        images = torch.sigmoid(model.decoder.image(sequence))[0].cpu()
     fig, axes = plt.subplots(2, length, figsize=(2.0 * length, 2.4), squeeze=False)
     for t in range(length):
         for row, frame in enumerate((obs["images"][0, t], images[t])):

@@ -28,6 +28,7 @@ from __future__ import annotations
 import collections
 import dataclasses as dc
 import json
+import math
 import queue
 import time
 from pathlib import Path
@@ -47,6 +48,7 @@ from learned_systems.common.checkpoints import (
     read_tagged,
     save_tagged,
 )
+from learned_systems.common.devices import resolve_device
 from learned_systems.common.run_folder import RunFolder, read_csv, write_results
 from learned_systems.ivg.model import IVGConfig, IVGModel, losses
 from learned_systems.ivg.mpo import MPODuals
@@ -66,15 +68,16 @@ class TrainSpec:
     """Actor processes; 0 = the learner collects episodes itself."""
     env_steps: int = 100_000
     """Stop after this many environment steps in all..."""
-    wall_time: float = float("inf")
-    """... or after this many seconds."""
+    hours: float = math.inf
+    """... or after this many hours of wall time."""
     replay_capacity: int = 100_000
     """Sequences of H + N steps the replay holds."""
-    warmup_sequences: int = 500
+    warmup: int = 500
     """No update before the replay holds this many sequences."""
-    max_update_ratio: float = 1.0
+    update_ratio: float = 1.0
     """At most this many learner updates per environment step (0: no limit)."""
     episode_steps: int = 200
+    """Control steps of an episode (0.05 s each)."""
     checkpoint_period: float = 120.0
     """Seconds between checkpoints."""
     metrics_period: int = 25
@@ -82,7 +85,9 @@ class TrainSpec:
     eval_episodes: int = 5
     """Greedy episodes in the tabletop diagram at the end (learned_systems.ivg.system)."""
     seed: int = 0
+    """Seeds the weights, the replay's sampling and the actors' episodes."""
     device: str = "cpu"
+    """Where the learner runs: auto (CUDA if available), cpu or cuda."""
 
 
 # ---------------------------------------------------------------------------- replay
@@ -441,7 +446,7 @@ def train(
     folder = RunFolder(run_dir, resume)
     run, checkpoint_path = folder.path, folder.last
     torch.manual_seed(spec.seed)
-    learner = Learner(spec.config, spec.device)
+    learner = Learner(spec.config, resolve_device(spec.device))
     replay = ReplayBuffer(spec.replay_capacity, spec.config.sequence_length, spec.seed)
     counters = {"env_steps": 0, "episodes": 0, "wall_time": 0.0}
     config_name, random = "config.json", None
@@ -497,13 +502,12 @@ def train(
 
     def may_update() -> bool:
         ratio_ok = (
-            not spec.max_update_ratio
-            or learner.updates < spec.max_update_ratio * counters["env_steps"]
+            not spec.update_ratio or learner.updates < spec.update_ratio * counters["env_steps"]
         )
-        return replay.num_sequences >= spec.warmup_sequences and ratio_ok
+        return replay.num_sequences >= spec.warmup and ratio_ok
 
     def timed_out() -> bool:
-        return time.monotonic() - start >= spec.wall_time
+        return time.monotonic() - start >= spec.hours * 3600
 
     def done() -> bool:
         return counters["env_steps"] >= spec.env_steps or timed_out()
@@ -612,6 +616,7 @@ def train(
             out=run / "eval",
             episode_steps=spec.episode_steps,
             progress=progress,
+            device=spec.device,
         )
         write_results(run / "eval", summary)
     return run

@@ -20,7 +20,20 @@ notes: |
     (No-Penalty) the same network reaches 14.03, Flow 13.32, Flow (Large) 11.08.
   - With three times the training and the sharpening at the thesis's rate (γ +1 per 500
     iterations) all learn: SE3-Nets 9.68, No-Penalty 8.65, Flow 6.53, Flow (Large) 5.50 cm². The thesis's ordering
-    (SE3-Nets 3.73 against Flow 10.1) is still inverted here; why is not measured yet.
+    (SE3-Nets 3.73 against Flow 10.1) is inverted here, and the split of the error by
+    object says why (`evaluate_flow.py` with `--out runs/table21_box/eval_9k_links` on
+    the four 9000-iteration models and No-Motion: `link_flow` and `masks` in its
+    results.json). In this scene the box hardly moves: the ball's constant push (0.2-0.6
+    N) is below the box's sliding friction (0.44 N for 0.15 kg at μ 0.3), and the
+    ball's impact shifts it by a few millimetres, so nearly all of No-Motion's error is
+    the rolling ball's. No model predicts the box's motion (its error over No-Motion's:
+    SE3-Nets 1.01, No-Penalty 0.99, Flow 1.01, Flow (Large) 1.07), and on the ball the
+    flow networks do better (0.36 and 0.30 against 0.53 and 0.47). The SE3-Net's masks
+    put the box with half the background (99.6% of its pixels on one mask), and a third
+    of the ball's pixels there too (66% on the ball's own mask): at 60×80 the ball is
+    30-50 points, its rim mixing with the table. The thesis's advantage of SE3-Nets,
+    segmenting the box and moving it rigidly, has nothing to act on here; making the box
+    move needs another scene (a push above the box's friction), not more training.
     The thesis trained 50K iterations on 170K pairs at 240×320; these runs 9000
     iterations on 8,269 training pairs at 60×80.
 rows:

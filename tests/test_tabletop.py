@@ -293,9 +293,11 @@ def test_gymnasium_make_builds_the_registered_env_with_the_episode_length():
     env = gymnasium.make(
         "diagrams.tabletop.gym:structdyn/Tabletop-v0", task="Lift-R", state_only=True
     )
-    assert env.spec.max_episode_steps == 200
-    check_env(env.unwrapped, skip_render_check=True)
+    assert env.spec.max_episode_steps == 200 and env.unwrapped.render_mode is None
+    check_env(env.unwrapped)  # the render check too: a state-only env renders nothing
     env.close()
+    with pytest.raises(ValueError, match="needs the cameras"):
+        gymnasium.make("structdyn/Tabletop-v0", state_only=True, render_mode="rgb_array")
     plain = gymnasium.make("structdyn/Tabletop-v0", state_only=True)  # registered by now
     assert plain.spec.id == "structdyn/Tabletop-v0"
     plain.close()

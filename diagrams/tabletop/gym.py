@@ -39,11 +39,19 @@ class TabletopGymEnv(gym.Env):
         task: str = "Lift-R",
         config: TabletopConfig | None = None,
         state_only: bool = False,
-        render_mode: str | None = "rgb_array",
+        render_mode: str | None = "default",
     ):
+        """`render_mode`: "rgb_array" (the default with cameras) or None (the default and
+        the only mode with `state_only`, which renders nothing)."""
+        if render_mode == "default":
+            render_mode = None if state_only else "rgb_array"
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, not {render_mode!r}")
+        if render_mode is not None and state_only:
+            raise ValueError("render_mode 'rgb_array' needs the cameras, not state_only=True")
         self.render_mode = render_mode
+        if state_only:  # this instance has no render mode to offer
+            self.metadata = {**self.metadata, "render_modes": []}
         self.env = TabletopEnv(get_task(task), config, cameras=not state_only)
         size = self.env.config.image_size
         channels = len(self.env.task.channels)

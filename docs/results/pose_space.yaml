@@ -87,10 +87,16 @@ notes: |
     step rule (against 3/11 and 2/11), backprop 0/11. A longer horizon doubles the
     hand's turn, but also the translation it rides on, and the normalised 3D loss weighs
     each point's error by its whole flow: the turn's share of the loss stays where it
-    was. Together with resolution (60×80 to 240×320) and training length (4,500 to
-    18,000 iterations), which did not move the share either, this leaves the objective,
-    not the budget, as what keeps the wrist's turn out; the thesis's width (32 against
-    12) and data (800K frames against 20K) are the parts of its scale not tried here.
+    was.
+  - The thesis's width does not bring it in either (row "width 32", 60×80, one change
+    against the exact mask-mean row: every conv 32/12 as wide): w0/s0 0.06 and w1/s0
+    0.08 (against 0.07 and 0.09), the deltas hold 8% and 9% of a w0 and a w1 turn
+    (against 8% and 6%), a slightly lower flow error (0.284 against 0.309 cm²),
+    Gauss-Newton 2/11 and 4/11 with the step rule (against 3/11 and 2/11), backprop
+    0/11. With resolution (60×80 to 240×320) and training length (4,500 to 18,000
+    iterations), which did not move the share either, this leaves the objective, not
+    the budget, as what keeps the wrist's turn out; the thesis's data (800K frames
+    against 20K) is the part of its scale not tried here.
   - Why the baseline's wrist was left out (the columns "share of a joint's turn in the
     deltas" and "pose centre to its link's points"): its learned poses of the lower
     forearm and hand sat 1.6 and 1.3 m from their points, and its deltas held 57% of a
@@ -327,6 +333,15 @@ rows:
     train_run: runs/ablation/r26_mask_mean_exact_k4
     servo_run: runs/ablation/r26_mask_mean_exact_k4/servo_poses
     geometry: runs/ablation/r26_mask_mean_exact_k4/geometry.json
+  - name: poses exactly on their masks' mean points, width 32
+    change: "the exact mask-mean row at the thesis's width (first conv 32 channels, the others scaled with it, against 12): 7× the convolutions' work, one change"
+    commands:
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --mask-mean-centers --no-center-offsets --width 32 --out runs/ablation/r27_mask_mean_exact_width32
+    - python scripts/servo.py --checkpoint runs/ablation/r27_mask_mean_exact_width32/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r27_mask_mean_exact_width32/servo_poses
+    - python scripts/evaluate_flow.py --checkpoint runs/ablation/r27_mask_mean_exact_width32/checkpoints/best.pt --data data/baxter_r08_s30 --split val --pairs 64 --pose-geometry --json runs/ablation/r27_mask_mean_exact_width32/geometry.json
+    train_run: runs/ablation/r27_mask_mean_exact_width32
+    servo_run: runs/ablation/r27_mask_mean_exact_width32/servo_poses
+    geometry: runs/ablation/r27_mask_mean_exact_width32/geometry.json
   - name: poses exactly on their masks' mean points, tasks of seed 1
     change: "the exact mask-mean model (60×80) on the 11 benchmark tasks of seed 1"
     commands:
@@ -478,6 +493,13 @@ rows:
     - python scripts/servo.py --checkpoint runs/ablation/r26_mask_mean_exact_k4/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r26_mask_mean_exact_k4/servo_poses_step
     train_run: runs/ablation/r26_mask_mean_exact_k4
     servo_run: runs/ablation/r26_mask_mean_exact_k4/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, width 32, step rule, seed 0
+    change: exact mask-mean centres (60×80) at width 32, tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r27_mask_mean_exact_width32/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r27_mask_mean_exact_width32/servo_poses_step
+    train_run: runs/ablation/r27_mask_mean_exact_width32
+    servo_run: runs/ablation/r27_mask_mean_exact_width32/servo_poses_step
     group: Gauss-Newton commanding its own step (--speed step), the models above
   - name: poses exactly on their masks' mean points, 120×160, step rule, seed 0
     change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 0

@@ -123,6 +123,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=LEARNED_RATE_GAIN,
         help="low-pass gain in (0, 1] of the learned models' differenced pose rate (1: none)",
     )
+    parser.add_argument(
+        "--reset-memory",
+        action="store_true",
+        help="the Recurrent model's state started afresh at each frame from the last two "
+        "poses (its GRU memory zero, as its training rollouts start), not updated by it",
+    )
     add_device_argument(parser)
     parser.add_argument("--meshcat", action="store_true")
     parser.add_argument("--out", type=output_folder, metavar="DIR", help="run folder")
@@ -232,7 +238,7 @@ def main(argv=None) -> int:
                 observer = None
             else:
                 controller, observer = learned_controller(
-                    networks[model], config, seed, args.rate_gain
+                    networks[model], config, seed, args.rate_gain, not args.reset_memory
                 )
             loop = CartPoleLoop(
                 controller, observer, cameras=observer is not None, log_path=log, meshcat=meshcat

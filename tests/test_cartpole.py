@@ -582,17 +582,27 @@ def test_shipped_recurrent_dynamics_net_is_the_linear_ones_encoder_with_a_gru():
         assert torch.equal(value, shared[name]), name
 
 
-@pytest.mark.parametrize("rate_gain", [1.0, 0.5])
-def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(rate_gain):
+@pytest.mark.parametrize(
+    "transition, memory, rate_gain",
+    [("linear", True, 1.0), ("linear", True, 0.5), ("recurrent", True, 1.0)]
+    + [("recurrent", False, 0.5)],
+)
+def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(
+    transition, memory, rate_gain
+):
     """At each control update a controller reads the encoding of the frame of the true
     state that the ground-truth controller reads, and the rate from the frame before
     (at rest on the first): no frame of lag; with rate_gain g the rate is the low-passed
-    difference v_k = (1 - g) v_{k-1} + g (p_k - p_{k-1}) / alpha."""
+    difference v_k = (1 - g) v_{k-1} + g (p_k - p_{k-1}) / alpha. The Recurrent model's
+    GRU memory follows the frames, or stays zero without `memory`."""
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
     from learned_systems.common.checkpoints import load_dynamics_net
     from learned_systems.dynamics.cartpole_control import PoseStateEstimator, encode_goal
-    from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET
+    from learned_systems.dynamics.networks import (
+        SHIPPED_DYNAMICS_NET,
+        SHIPPED_RECURRENT_DYNAMICS_NET,
+    )
 
     class Recorder(LeafSystem):
         """What a controller updating every DT sees: the estimate and the true state."""
@@ -608,12 +618,13 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(rate_gain)
             inputs = [np.array(self.get_input_port(i).Eval(context)) for i in (0, 1)]
             self.seen.append(inputs)
 
-    model = load_dynamics_net(SHIPPED_DYNAMICS_NET)
+    shipped = {"linear": SHIPPED_DYNAMICS_NET, "recurrent": SHIPPED_RECURRENT_DYNAMICS_NET}
+    model = load_dynamics_net(shipped[transition])
     builder = DiagramBuilder()
     station = builder.AddSystem(make_cartpole_station())
     cloud = station.GetOutputPort("camera0.point_cloud")
     estimator = builder.AddSystem(
-        PoseStateEstimator(model, tuple(cloud.Allocate().get_value().shape[1:]), rate_gain)
+        PoseStateEstimator(model, tuple(cloud.Allocate().get_value().shape[1:]), rate_gain, memory)
     )
     recorder = builder.AddSystem(Recorder(model.transition.state_dim))
     builder.Connect(cloud, estimator.GetInputPort("point_cloud"))
@@ -633,7 +644,11 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(rate_gain)
         np.testing.assert_allclose(estimate[:p_dim], poses[-1], atol=1e-5)
         if k > 0:
             rate = (1 - rate_gain) * rate + rate_gain * (poses[-1] - poses[-2]) / alpha
-        np.testing.assert_allclose(estimate[p_dim:], rate, atol=1e-3)
+        np.testing.assert_allclose(estimate[p_dim : 2 * p_dim], rate, atol=1e-3)
+        hidden = estimate[2 * p_dim :]
+        assert len(hidden) == (0 if transition == "linear" else model.transition.config.hidden)
+        if transition == "recurrent":  # zero until a second frame; then as `memory` says
+            assert (np.abs(hidden).max() > 0) == (memory and k > 0)
     assert np.abs(poses[-1] - poses[0]).max() > 1e-3
     with pytest.raises(ValueError, match="rate_gain"):
         PoseStateEstimator(model, (4, 4), rate_gain=0.0)

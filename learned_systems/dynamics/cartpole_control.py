@@ -174,6 +174,10 @@ class PoseStateEstimator(LeafSystem):
     with 0.8° of angle noise, differenced, fails to balance where it balances with
     g = 0.3 (docs/results/cartpole.md).
 
+    `memory` False starts each frame's state afresh from the last two poses
+    (`initial_state`: the Recurrent model's GRU memory zero, as its training rollouts
+    start; the Linear model's state is that already) instead of `observe`.
+
     The output is the state at the current frame (direct feedthrough from the cloud, so
     a controller updating at the same time acts on this frame, as the ground-truth one
     acts on the true state); every DT it is kept as the previous state for the next.
@@ -184,10 +188,11 @@ class PoseStateEstimator(LeafSystem):
     Ports: inputs point_cloud (3, H, W), force (1, the control applied since the last
     frame); output state (the transition's state)."""
 
-    def __init__(self, model, shape: tuple[int, int], rate_gain: float = 1.0):
+    def __init__(self, model, shape: tuple[int, int], rate_gain: float = 1.0, memory: bool = True):
         super().__init__()
         if not 0 < rate_gain <= 1:
             raise ValueError(f"rate_gain must be in (0, 1], not {rate_gain}")
+        self.memory = memory
         self.device = module_device(model)
         self.model = for_inference(model, self.device)
         self.rate_gain = rate_gain
@@ -228,7 +233,10 @@ class PoseStateEstimator(LeafSystem):
                 dtype=torch.float32,
                 device=self.device,
             )
-            state = transition.observe(previous, force, pose)
+            if self.memory:
+                state = transition.observe(previous, force, pose)
+            else:
+                state = transition.initial_state(previous[:, : transition.config.pose_dim], pose)
             if self.rate_gain < 1:
                 rates = slice(transition.config.pose_dim, 2 * transition.config.pose_dim)
                 state[:, rates] = torch.lerp(previous[:, rates], state[:, rates], self.rate_gain)
@@ -271,11 +279,12 @@ def learned_controller(
     config: MPPIConfig = MPPI_PRESETS["learned"],
     seed: int = 0,
     rate_gain: float = LEARNED_RATE_GAIN,
+    memory: bool = True,
 ):
     """MPPI in the model's pose space towards the encoded upright goal image, and the
     observer that feeds it (for CartPoleLoop(..., observer=..., cameras=True)), its pose
-    rate low-passed by `rate_gain` (PoseStateEstimator); both run on the model's
-    device."""
+    rate low-passed by `rate_gain` and its memory kept or not (`memory`;
+    PoseStateEstimator); both run on the model's device."""
     from diagrams.cartpole.scene import upright_state
     from learned_systems.dynamics.networks import pose_space_rollout
 
@@ -286,7 +295,7 @@ def learned_controller(
 
     def observer(builder, station):
         shape = tuple(station.GetOutputPort("camera0.point_cloud").Allocate().get_value().shape[1:])
-        estimator = builder.AddSystem(PoseStateEstimator(model, shape, rate_gain))
+        estimator = builder.AddSystem(PoseStateEstimator(model, shape, rate_gain, memory))
         builder.Connect(
             station.GetOutputPort("camera0.point_cloud"), estimator.GetInputPort("point_cloud")
         )

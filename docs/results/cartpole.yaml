@@ -10,11 +10,24 @@ intro: |
   docs/results/cartpole.yaml` from the run folder below.
 notes: |
   Measured 2026-12-24 on a 2-core CPU machine, the runs one after another with one torch
-  thread (`OMP_NUM_THREADS=1`).
+  thread (`OMP_NUM_THREADS=1`); the two Recurrent ablations ran beside other training
+  runs, so their control rates are not comparable with the rows above.
 
   Not reached: the Recurrent Dynamics-Net does not balance, and no learned model swings
   the pole up from hanging (the thesis's Fig. 3.12 task); the thesis's 8-step horizon is
   too short for this cart-pole, so every MPPI here plans 30 steps.
+
+  Why the Recurrent model does not balance is not found yet; two causes are ruled out,
+  each one change against the shipped Recurrent row. Its predictions are not much worse
+  than the Linear model's: the open-loop pose error over the validation split of
+  `data/cartpole_wide32_4k` (`dynamics.networks.multi_step_error` on the shared frozen
+  encoder's poses) is 1.1-1.6× the Linear's at 1-30 steps ahead. Trained on the Linear
+  model's data and for its 12,000 iterations it does no better (row "Recurrent, the
+  Linear's data"; its training diverged at iteration 9,750-10,000 without gradient
+  clipping, so the checkpoint of iteration 9,750 is the one evaluated). Nor is it the
+  GRU memory that the camera-fed estimator carries over 150 steps when training rollouts
+  start from zero: started afresh at every frame (`--reset-memory`) it does not balance
+  either.
 rows:
   - name: ground truth (Drake plant)
     change: "MPPI on Drake's own cart-pole plant, one rollout after another"
@@ -39,4 +52,18 @@ rows:
     commands:
       - (the command of the first row)
     run: runs/table33_balance
+    model: recurrent
+  - name: Recurrent, the Linear's data
+    change: "the Recurrent transition trained as the Linear one: on data/cartpole_wide32_4k, 12,000 iterations of 64 (the shipped: 6,000 on data/cartpole_fall32); iteration 9,750, before its training diverged"
+    commands:
+      - python scripts/generate_data.py --scenario cartpole --frames 128000 --sequence-frames 32 --upright-fraction 0.7 --upright-forces random --upright-spread 0.3 0.15 0.6 1.0 --workers 1 --seed 0 --out data/cartpole_wide32_4k
+      - python scripts/train_dynamics.py --data data/cartpole_wide32_4k --transition recurrent --encoder-from models/checkpoints/dynamics_linear_cpu.pt --freeze-encoder --pose-only --warmup-iterations 0 --iterations 12000 --batch-size 64 --learning-rate 1e-3 --threads 1 --seed 0 --out runs/cartpole/recurrent_wide32
+      - python scripts/cartpole_mppi.py --model recurrent --recurrent-checkpoint runs/cartpole/recurrent_wide32/checkpoints/iteration_009750.pt --runs 5 --steps 150 --start-deg 8 --out runs/cartpole/recurrent_wide32_balance
+    run: runs/cartpole/recurrent_wide32_balance
+    model: recurrent
+  - name: Recurrent, memory reset each frame
+    change: "the shipped Recurrent Dynamics-Net, its state started afresh at every frame from the last two poses (--reset-memory: the GRU memory zero, as its training rollouts start)"
+    commands:
+      - python scripts/cartpole_mppi.py --model recurrent --reset-memory --runs 5 --steps 150 --start-deg 8 --out runs/cartpole/recurrent_reset_balance
+    run: runs/cartpole/recurrent_reset_balance
     model: recurrent

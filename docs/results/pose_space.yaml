@@ -93,10 +93,14 @@ notes: |
     0.08 (against 0.07 and 0.09), the deltas hold 8% and 9% of a w0 and a w1 turn
     (against 8% and 6%), a slightly lower flow error (0.284 against 0.309 cm²),
     Gauss-Newton 2/11 and 4/11 with the step rule (against 3/11 and 2/11), backprop
-    0/11. With resolution (60×80 to 240×320) and training length (4,500 to 18,000
-    iterations), which did not move the share either, this leaves the objective, not
-    the budget, as what keeps the wrist's turn out; the thesis's data (800K frames
-    against 20K) is the part of its scale not tried here.
+    0/11. Nor does five times the data (row "five times the data": 100,020 frames, the
+    same 4,500 iterations): w0/s0 0.06 and w1/s0 0.10, the deltas hold 7% and 4% of a
+    w0 and a w1 turn, Gauss-Newton 1/11 and 3/11 with the step rule, backprop 0/11.
+    With resolution (60×80 to 240×320) and training length (4,500 to 18,000
+    iterations), which did not move the share either, each part of the thesis's scale
+    has been tried alone and none lifts the wrist's share above a tenth of s0's: what
+    keeps the wrist's turn out is the objective, not the budget. The thesis's scale all
+    at once (width 32 at 240×320 on 800K frames for 50K iterations) is not tried here.
   - Why the baseline's wrist was left out (the columns "share of a joint's turn in the
     deltas" and "pose centre to its link's points"): its learned poses of the lower
     forearm and hand sat 1.6 and 1.3 m from their points, and its deltas held 57% of a
@@ -342,6 +346,16 @@ rows:
     train_run: runs/ablation/r27_mask_mean_exact_width32
     servo_run: runs/ablation/r27_mask_mean_exact_width32/servo_poses
     geometry: runs/ablation/r27_mask_mean_exact_width32/geometry.json
+  - name: poses exactly on their masks' mean points, five times the data
+    change: "the exact mask-mean row on 100,020 frames of the same generator and seed (its first 667 sequences byte-identical to the 20,010 frames') for the same 4,500 iterations of 16: 0.96 passes over its 74,928 training pairs (against 4.7 over 15,400): the data part of the thesis's scale (800K frames), one change"
+    commands:
+    - python scripts/generate_data.py --scenario baxter --frames 100000 --joint-range 0.8 --sequence-frames 30 --seed 0 --workers 2 --out data/baxter_r08_s30_100k
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30_100k --config cpu_servo --mask-mean-centers --no-center-offsets --out runs/ablation/r28_mask_mean_exact_100k
+    - python scripts/servo.py --checkpoint runs/ablation/r28_mask_mean_exact_100k/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r28_mask_mean_exact_100k/servo_poses
+    - python scripts/evaluate_flow.py --checkpoint runs/ablation/r28_mask_mean_exact_100k/checkpoints/best.pt --data data/baxter_r08_s30 --split val --pairs 64 --pose-geometry --json runs/ablation/r28_mask_mean_exact_100k/geometry.json
+    train_run: runs/ablation/r28_mask_mean_exact_100k
+    servo_run: runs/ablation/r28_mask_mean_exact_100k/servo_poses
+    geometry: runs/ablation/r28_mask_mean_exact_100k/geometry.json
   - name: poses exactly on their masks' mean points, tasks of seed 1
     change: "the exact mask-mean model (60×80) on the 11 benchmark tasks of seed 1"
     commands:
@@ -500,6 +514,13 @@ rows:
     - python scripts/servo.py --checkpoint runs/ablation/r27_mask_mean_exact_width32/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r27_mask_mean_exact_width32/servo_poses_step
     train_run: runs/ablation/r27_mask_mean_exact_width32
     servo_run: runs/ablation/r27_mask_mean_exact_width32/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, five times the data, step rule, seed 0
+    change: exact mask-mean centres (60×80) trained on the 100,020-frame set, tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r28_mask_mean_exact_100k/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r28_mask_mean_exact_100k/servo_poses_step
+    train_run: runs/ablation/r28_mask_mean_exact_100k
+    servo_run: runs/ablation/r28_mask_mean_exact_100k/servo_poses_step
     group: Gauss-Newton commanding its own step (--speed step), the models above
   - name: poses exactly on their masks' mean points, 120×160, step rule, seed 0
     change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 0

@@ -82,6 +82,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         "image; LogReader.point_clouds derives it when it is left out)",
     )
     parser.add_argument(
+        "--color",
+        action="store_true",
+        help="also log each camera's colour image on /<camera>/color (rendering colour "
+        "halves the station's real-time rate)",
+    )
+    parser.add_argument(
         "--realtime",
         type=nonnegative_float,
         default=0.0,
@@ -125,6 +131,7 @@ def main(argv=None) -> int:
                 image_period=args.log_period,
                 state_period=args.log_period,
                 point_clouds=args.point_clouds,
+                color=args.color,
             )
         except LoggingError as error:
             print(f"error: {error}", file=sys.stderr)

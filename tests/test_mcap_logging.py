@@ -74,7 +74,9 @@ def build_logged_run(path, scenario, **logger_options):
 def logged_run(tmp_path_factory):
     path = tmp_path_factory.mktemp("log") / "run.mcap"
     scenario = load_scenario("baxter")
-    diagram, station, logger, probe = build_logged_run(path, scenario, point_clouds=True)
+    diagram, station, logger, probe = build_logged_run(
+        path, scenario, point_clouds=True, color=True
+    )
     Simulator(diagram).AdvanceTo(0.3)
     assert logger.log.partial_path.exists() and not path.exists()
     logger.log.close()
@@ -126,7 +128,8 @@ def test_images_and_clouds_round_trip_bit_exactly(logged_run):
 
 
 def test_the_default_log_leaves_the_cloud_out_and_the_reader_derives_it(tmp_path):
-    """/camera0/points repeats the depth image: by default it is not logged, and
+    """Colour is logged on request only. /camera0/points repeats the depth image: by
+    default it is not logged, and
     LogReader.point_clouds derives the same points, bit for bit, from depth and
     camera_info."""
     path = tmp_path / "default.mcap"
@@ -134,7 +137,7 @@ def test_the_default_log_leaves_the_cloud_out_and_the_reader_derives_it(tmp_path
     Simulator(diagram).AdvanceTo(0.1)
     logger.log.close()
     reader = LogReader(path)
-    assert "/camera0/points" not in reader.topics()
+    assert "/camera0/points" not in reader.topics() and "/camera0/color" not in reader.topics()
     _, points, labels = reader.point_clouds("/camera0/points")
     np.testing.assert_array_equal(points, probe.samples["camera0.point_cloud"])
     _, label = reader.images("/camera0/label")

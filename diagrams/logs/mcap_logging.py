@@ -6,7 +6,8 @@ The logger system and the station's standard streams; the file itself is
 Standard topics written by `add_mcap_logger` (times are simulation time, ns):
 
   /tf                      foxglove.FrameTransforms  world -> "model/body" and "<camera>"
-  /<camera>/color          foxglove.RawImage         rgb8
+  /<camera>/color          foxglove.RawImage         rgb8 (on request: rendering colour
+                                                     costs as much as depth and labels)
   /<camera>/depth          foxglove.RawImage         32FC1, metres (inf = no return)
   /<camera>/label          foxglove.RawImage         16UC1, link labels (0 = background)
   /<camera>/camera_info    foxglove.CameraCalibration  ROS pixel convention (see below)
@@ -173,8 +174,10 @@ def station_streams(
     state_period: float = 1 / 30,
     cameras: Sequence[str] | None = None,
     point_clouds: bool = False,
+    color: bool = False,
 ) -> list[Stream]:
-    """The standard streams of a station (see the module docstring)."""
+    """The standard streams of a station (see the module docstring), colour and the
+    organized clouds only if asked for."""
     plant = station.GetSubsystemByName("plant")
     robot = station.robot_name
     joints = list(scenario.driver.joints)
@@ -218,6 +221,8 @@ def station_streams(
     for c in names:
         info = station.GetSubsystemByName(f"{c}.point_cloud").camera_info
         for kind, port_name, encoding in IMAGE_TOPICS:
+            if kind == "color" and not color:
+                continue
             streams.append(
                 Stream(
                     f"/{c}/{kind}",
@@ -261,6 +266,7 @@ def add_mcap_logger(
     state_period: float = 1 / 30,
     cameras: Sequence[str] | None = None,
     point_clouds: bool = False,
+    color: bool = False,
     chunk_size: int = 1 << 20,
     flush_period: float = 1.0,
 ) -> McapLogger:
@@ -268,10 +274,14 @@ def add_mcap_logger(
     streams, `extra_streams`, and `extra_ports` ({topic: station output port name}, logged
     as JSON arrays at state_period); returns it. `point_clouds` also logs each camera's
     organized cloud on /<camera>/points (16 bytes a pixel; off by default: it repeats the
-    depth image, and `LogReader.point_clouds` derives it from depth and camera_info).
+    depth image, and `LogReader.point_clouds` derives it from depth and camera_info);
+    `color` logs each camera's colour image on /<camera>/color (off by default: the
+    networks read depth, and rendering colour halves the station's real-time rate).
     Every problem (unknown port or camera, topic clash, unwritable path) raises
     LoggingError before any simulation starts."""
-    streams = station_streams(station, scenario, image_period, state_period, cameras, point_clouds)
+    streams = station_streams(
+        station, scenario, image_period, state_period, cameras, point_clouds, color
+    )
     for topic, port_name in (extra_ports or {}).items():
         if not station.HasOutputPort(port_name):
             raise LoggingError(f"the station has no output port {port_name!r} (for {topic!r})")

@@ -21,6 +21,7 @@ MODES = {
     "plain": "no camera, no logging",
     "camera": "camera depth+label at 30 Hz",
     "log": "MCAP logging, the default topics, 30 Hz",
+    "log_color": "MCAP logging with /camera0/color too",
     "log_clouds": "MCAP logging with /camera0/points too",
 }
 
@@ -72,8 +73,9 @@ class CameraSampler(LeafSystem):
 
 def real_time_factor(mode: str, duration: float, log_dir: Path) -> tuple[float, float]:
     """Real-time factor of the Baxter station with `mode` 'plain', 'camera' (depth and
-    label at 30 Hz), 'log' (the default MCAP topics at 30 Hz) or 'log_clouds' (those and
-    the organized cloud), and MB written per simulated second."""
+    label at 30 Hz), 'log' (the default MCAP topics at 30 Hz), 'log_color' (those and
+    the colour image) or 'log_clouds' (those and the organized cloud), and MB written
+    per simulated second."""
     builder = DiagramBuilder()
     scenario = load_scenario("baxter")
     station = builder.AddSystem(make_station(scenario))
@@ -86,7 +88,12 @@ def real_time_factor(mode: str, duration: float, log_dir: Path) -> tuple[float, 
         builder.Connect(station.GetOutputPort("camera0.label_image"), sampler.get_input_port(1))
     elif mode.startswith("log"):
         logger = add_mcap_logger(
-            builder, station, log_dir / f"{mode}.mcap", scenario, point_clouds=mode == "log_clouds"
+            builder,
+            station,
+            log_dir / f"{mode}.mcap",
+            scenario,
+            point_clouds=mode == "log_clouds",
+            color=mode == "log_color",
         )
     simulator = Simulator(builder.Build())
     simulator.Initialize()

@@ -135,14 +135,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def load_networks(args) -> dict[str, DynamicsNet]:
-    """The learned models asked for, by name; ValueError for a checkpoint that is not a
-    Dynamics-Net or whose transition is of the other kind."""
+def load_networks(args, device) -> dict[str, DynamicsNet]:
+    """The learned models asked for, by name, on `device`; ValueError for a checkpoint
+    that is not a Dynamics-Net or whose transition is of the other kind."""
     networks = {}
     for model in ("linear", "recurrent"):
         if model in args.model:
             path = getattr(args, f"{model}_checkpoint")
-            network = load_dynamics_net(path, resolve_device(args.device))
+            network = load_dynamics_net(path, device)
             if network.config.transition != model:
                 raise ValueError(
                     f"--{model}-checkpoint {str(path)!r} holds a {network.config.transition} "
@@ -211,8 +211,9 @@ def plot(trajectories: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    device = resolve_device(args.device)
     try:
-        networks = load_networks(args)
+        networks = load_networks(args, device)
     except ValueError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -234,7 +235,7 @@ def main(argv=None) -> int:
             if model == "ground_truth":
                 controller, observer = ground_truth_controller(config, seed), None
             elif model == "exact":
-                controller = exact_controller(config, seed, resolve_device(args.device))
+                controller = exact_controller(config, seed, device)
                 observer = None
             else:
                 controller, observer = learned_controller(

@@ -27,7 +27,7 @@ import torch
 from pydrake.systems.framework import LeafSystem
 from tqdm import tqdm
 
-from learned_systems.common.devices import module_device
+from learned_systems.common.devices import module_device, on_device
 from learned_systems.flow.networks import for_inference
 from learned_systems.ivg.model import ACTION_SIZE, PROPRIO_SIZE, IVGModel
 
@@ -239,7 +239,7 @@ def save_predictions(model: IVGModel, observations: list[dict], actions: list, p
 
     obs = {"images": stacked("images").float() / 255.0, "proprio": stacked("proprio")}
     with torch.no_grad():
-        latents, _ = model.encoder({k: v.to(device) for k, v in obs.items()})
+        latents, _ = model.encoder(on_device(obs, device))
         h = latents[:, c.history - 1]
         imagined = [h]
         for t in range(c.history - 1, length - 1):

@@ -48,7 +48,7 @@ from learned_systems.common.checkpoints import (
     read_tagged,
     save_tagged,
 )
-from learned_systems.common.devices import resolve_device
+from learned_systems.common.devices import on_device, resolve_device
 from learned_systems.common.run_folder import RunFolder, read_csv, write_results
 from learned_systems.ivg.model import IVGConfig, IVGModel, losses
 from learned_systems.ivg.mpo import MPODuals
@@ -141,7 +141,7 @@ class ReplayBuffer:
         if "images" in window[0][0]:
             observations["images"] = stack("images").to(device).float() / 255.0
         return {
-            "observations": {k: v.to(device) for k, v in observations.items()},
+            "observations": on_device(observations, device),
             "actions": stack("actions").float().to(device),
             "rewards": stack("rewards").float().to(device),
             "behaviour_log_prob": stack("log_prob").float().to(device),

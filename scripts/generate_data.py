@@ -4,7 +4,8 @@ motions (SE3-Pose-Nets, thesis 3.5.1) or pushed boxes (SE3-Nets, thesis 2.3.1).
 
 Resumable: run the same command again after an interruption and only the missing
 sequences are generated (byte-identical to an uninterrupted run); a larger --frames
-extends the set. Deterministic for a given --seed, whatever --workers.
+extends the set. Deterministic for a given --seed, whatever --workers (more than one runs
+the sequences as Ray workers: a local Ray, or the cluster --ray-address names).
 
 Example:
   python scripts/generate_data.py --scenario baxter --frames 20000 --out data/baxter --workers 2
@@ -30,6 +31,7 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
+from diagrams.cluster import RAY_ADDRESS_HELP, ClusterError
 from diagrams.data.common import DATA_SCENARIOS, ArmMotionConfig, DatasetConfig
 from diagrams.data.format import DatasetError, read_meta
 from diagrams.data.generation import generate_dataset
@@ -44,7 +46,13 @@ def parse_args(argv=None):
     )
     parser.add_argument("--out", type=output_folder, required=True, help="the data set folder")
     parser.add_argument("--seed", type=nonnegative_int, default=0)
-    parser.add_argument("--workers", type=positive_int, default=1, help="generator processes")
+    parser.add_argument(
+        "--workers",
+        type=positive_int,
+        default=1,
+        help="sequences generated at once: 1 in this process, more as Ray workers",
+    )
+    parser.add_argument("--ray-address", help=RAY_ADDRESS_HELP)
     parser.add_argument(
         "--sequence-frames",
         type=positive_int,
@@ -127,6 +135,8 @@ def parse_args(argv=None):
     low, high = args.config_changes.get("push_force", DatasetConfig.push_force)
     if low > high:
         parser.error(f"--push-force: LOW must not exceed HIGH, not {(low, high)}")
+    if args.ray_address and args.workers == 1:
+        parser.error("--ray-address: runs Ray workers, so it needs --workers 2 or more")
     return args
 
 
@@ -184,8 +194,10 @@ def main(argv=None) -> int:
         before = 0
         if (args.out / "meta.json").exists():
             before = read_meta(args.out).num_frames
-        meta = generate_dataset(config, args.out, args.frames, args.workers, not args.quiet)
-    except DatasetError as error:
+        meta = generate_dataset(
+            config, args.out, args.frames, args.workers, not args.quiet, args.ray_address
+        )
+    except (DatasetError, ClusterError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     wall = time.perf_counter() - start

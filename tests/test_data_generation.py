@@ -152,6 +152,19 @@ def test_resume_after_an_interruption_gives_identical_shards(dataset, tmp_path, 
         assert (tmp_path / name).read_bytes() == (dataset / name).read_bytes()
 
 
+@pytest.mark.slow
+def test_a_ray_worker_killed_mid_sequence_is_replaced_and_the_set_is_the_same(
+    dataset, tmp_path, kill_ray_task
+):
+    killer = kill_ray_task("SequenceWorker.sequence")
+    meta = generate_dataset(baxter_config(), tmp_path, 5 * FRAMES, workers=2, progress=False)
+    assert killer.killed is not None  # a worker died while generating a sequence
+    assert [s.index for s in meta.sequences] == list(range(5))
+    for i in range(5):
+        name = f"shards/seq_{i:05d}.npz"
+        assert (tmp_path / name).read_bytes() == (dataset / name).read_bytes()
+
+
 def test_other_settings_in_an_existing_folder_are_refused(dataset, tmp_path):
     with pytest.raises(DatasetError, match="other settings.*k"):
         generate_dataset(baxter_config(k=3), dataset, 5 * FRAMES, progress=False)

@@ -114,8 +114,8 @@ def read_meta(directory: str | Path) -> DatasetMeta:
         raise DatasetError(f"{str(path)!r} is not a valid meta.json: {error}") from error
 
 
-def write_shard(path: Path, arrays: dict[str, np.ndarray]) -> str:
-    """Writes a shard atomically and byte-deterministically; returns its sha256."""
+def encode_shard(arrays: dict[str, np.ndarray]) -> bytes:
+    """A shard's file contents, byte-deterministic for its arrays."""
     missing = set(SHARD_ARRAYS) - set(arrays)
     if missing:
         raise ValueError(f"shard arrays missing: {sorted(missing)}")
@@ -128,7 +128,11 @@ def write_shard(path: Path, arrays: dict[str, np.ndarray]) -> str:
             array = io.BytesIO()
             np.lib.format.write_array(array, np.ascontiguousarray(arrays[name], dtype=dtype))
             archive.writestr(info, array.getvalue(), compresslevel=1)
-    data = buffer.getvalue()
+    return buffer.getvalue()
+
+
+def write_shard(path: Path, data: bytes) -> str:
+    """Writes a shard's contents (`encode_shard`) atomically; returns their sha256."""
     temporary = path.with_suffix(".tmp")
     temporary.write_bytes(data)
     temporary.replace(path)

@@ -1,16 +1,17 @@
 """Generating a data set: its sequences rendered by the scenario's generator
-(`diagrams.data.baxter`, `diagrams.data.boxes`, `diagrams.cartpole.data`), in parallel
-workers, shard by shard.
+(`diagrams.data.baxter`, `diagrams.data.boxes`, `diagrams.cartpole.data`), shard by
+shard, in this process or in parallel Ray workers (`diagrams.cluster`: a local Ray, or a
+cluster's nodes; the shards are written by this process, so the nodes need no shared disk).
 
 Sequences are independent: sequence i is generated from the seed sequence (seed, i), so a
-data set is deterministic for its seed whatever the number of workers, and an interrupted
-run resumes by generating only the missing shards.
+data set is deterministic for its seed whatever the number of workers, an interrupted
+run resumes by generating only the missing shards, and a worker that dies is restarted and
+its sequence generated again.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
-import multiprocessing
 import time
 import warnings
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.cartpole.data import CartPoleGenerator
+from diagrams.cluster import connect
 from diagrams.data.baxter import BaxterGenerator
 from diagrams.data.boxes import BoxGenerator
 from diagrams.data.common import DatasetConfig, split_of
@@ -26,6 +28,7 @@ from diagrams.data.format import (
     DatasetError,
     DatasetMeta,
     SequenceEntry,
+    encode_shard,
     read_meta,
     shard_intact,
     write_meta,
@@ -36,6 +39,10 @@ META_WRITE_S = 2.0
 """s between rewrites of meta.json while generating."""
 
 
+def shard_name(index: int) -> str:
+    return f"seq_{index:05d}.npz"
+
+
 def make_generator(config: DatasetConfig):
     config.validate()
     if config.scenario == "cartpole":
@@ -43,30 +50,63 @@ def make_generator(config: DatasetConfig):
     return BaxterGenerator(config) if config.scenario == "baxter" else BoxGenerator(config)
 
 
-_WORKER = None
+def encoded_sequence(generator, index: int) -> tuple[int, int, bytes]:
+    """Sequence `index` of `generator`'s data set: (index, frames, shard contents)."""
+    arrays = generator.sequence(index)
+    return index, len(arrays["times"]), encode_shard(arrays)
 
 
-def _worker_init(config: DatasetConfig) -> None:
-    global _WORKER
-    _WORKER = make_generator(config)
+class SequenceWorker:
+    """Generates sequences of one data set (its generator built once): a Ray actor in
+    `RaySequences`."""
+
+    def __init__(self, config: DatasetConfig):
+        self.generator = make_generator(config)
+
+    def sequence(self, index: int) -> tuple[int, int, bytes]:
+        return encoded_sequence(self.generator, index)
 
 
-def _worker_sequence(job: tuple[int, str]) -> tuple[int, int, str]:
-    index, path = job
-    arrays = _WORKER.sequence(index)
-    digest = write_shard(Path(path), arrays)
-    return index, len(arrays["times"]), digest
+class RaySequences:
+    """`workers` SequenceWorkers on Ray, each on one CPU. A worker process that dies is
+    restarted and its sequence generated again (Ray's actor restarts and task retries);
+    an exception raised by a generator is raised here."""
+
+    def __init__(self, config: DatasetConfig, workers: int, address: str | None = None):
+        import ray
+        from ray.util import ActorPool
+
+        connect(address, workers)
+        remote = ray.remote(num_cpus=1, max_restarts=-1, max_task_retries=-1)(SequenceWorker)
+        self.actors = [remote.remote(config) for _ in range(workers)]
+        self.pool = ActorPool(self.actors)
+
+    def map(self, indices: list[int]):
+        """Yields encoded_sequence's results for `indices` as they finish."""
+        return self.pool.map_unordered(lambda actor, index: actor.sequence.remote(index), indices)
+
+    def close(self) -> None:
+        import ray
+
+        for actor in self.actors:
+            ray.kill(actor)
 
 
 def generate_dataset(
-    config: DatasetConfig, out: str | Path, frames: int, workers: int = 1, progress: bool = True
+    config: DatasetConfig,
+    out: str | Path,
+    frames: int,
+    workers: int = 1,
+    progress: bool = True,
+    ray_address: str | None = None,
 ) -> DatasetMeta:
     """Generates (or resumes, or extends) a data set of at least `frames` frames in `out`.
 
-    Sequences 0, 1, 2, ... are added in batches until the frames suffice (object scenes
-    end early when an object leaves the table, so their count is not known in advance).
-    An existing meta.json must have the same settings, else DatasetError; its shards are
-    kept and only missing ones are generated, in `workers` processes."""
+        Sequences 0, 1, 2, ... are added in batches until the frames suffice (object scenes
+        end early when an object leaves the table, so their count is not known in advance).
+        An existing meta.json must have the same settings, else DatasetError; its shards are
+        kept and only missing ones are generated: in this process with `workers = 1`, else by
+    `workers` Ray workers (`RaySequences`; on the cluster at `ray_address`, if given)."""
     config.validate()
     out = Path(out)
     (out / "shards").mkdir(parents=True, exist_ok=True)
@@ -116,38 +156,31 @@ def generate_dataset(
         rewrite is O(sequences): rewriting it per shard made 25K sequences 5x slower), so
         a run cut short regenerates the shards of its last seconds."""
         nonlocal last_write
-        file = f"shards/seq_{index:05d}.npz"
+        file = f"shards/{shard_name(index)}"
         meta.sequences.append(SequenceEntry(index, file, n, split_of(config.seed, index), digest))
         if time.monotonic() - last_write > META_WRITE_S:
             save_meta()
             last_write = time.monotonic()
         bar.update(min(n, max(frames - bar.n, 0)))
 
-    pool = None
+    workers_pool = None
     try:
         while meta.num_frames < frames:
             done = {s.index for s in meta.sequences}
             mean = meta.num_frames / len(done) if done else config.frames_per_sequence
             wanted = len(done) + int(np.ceil((frames - meta.num_frames) / max(mean, 1.0)))
-            jobs = [
-                (i, str(out / "shards" / f"seq_{i:05d}.npz"))
-                for i in range(wanted)
-                if i not in done
-            ]
+            indices = [i for i in range(wanted) if i not in done]
             if workers <= 1:
-                for index, path in jobs:
-                    arrays = generator.sequence(index)
-                    record(index, len(arrays["times"]), write_shard(Path(path), arrays))
-                continue
-            if pool is None:
-                context = multiprocessing.get_context("spawn")
-                pool = context.Pool(workers, initializer=_worker_init, initargs=(config,))
-            for result in pool.imap_unordered(_worker_sequence, jobs):
-                record(*result)
+                results = (encoded_sequence(generator, i) for i in indices)
+            else:
+                if workers_pool is None:
+                    workers_pool = RaySequences(config, workers, ray_address)
+                results = workers_pool.map(indices)
+            for index, n, data in results:
+                record(index, n, write_shard(out / "shards" / shard_name(index), data))
     finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+        if workers_pool is not None:
+            workers_pool.close()
         save_meta()
         bar.close()
     return meta

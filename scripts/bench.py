@@ -6,14 +6,15 @@ Prints: the visuomotor networks' time per call in eval mode and as the systems r
 variant (and the ratio to the primitive one), the realistic meshes' silhouette agreement
 with the undecimated meshes, and the Baxter station's real-time factor plain, with the
 30 Hz camera, and with MCAP logging (and the log's MB per simulated second),
-data-generation throughput with one and two worker processes, the visuomotor control
+data-generation throughput in one process and with two Ray workers, the visuomotor control
 loop's rate for pose-space control (SE3-Pose-Nets, Algorithm 2) against
 observation-space control (SE3-Nets, Algorithm 1), the Sawyer tabletop's environment
 steps per second (and x real time) without cameras, with both 64x64 cameras, and with
 two environment processes, the cart-pole MPPI's command rate with the simulator and its
 exact batched step against Dynamics-Nets' transitions, and the IVG learner's updates per
-second (paper and cpu configurations, and what each reduction buys) and its actors'
-environment steps per second.
+second (paper and cpu configurations, and what each reduction buys), its actors'
+environment steps per second, and the steps per second its training loop collects with
+no actor, one and two Ray actors.
 `--sections` picks some of them.
 """
 
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +84,12 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--mppi-repeats", type=positive_int, default=9, help="MPPI rounds per setting"
     )
+    parser.add_argument(
+        "--collection-steps",
+        type=positive_int,
+        default=4000,
+        help="environment steps per IVG training-loop run (actors 0, 1, 2)",
+    )
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=SECTIONS)
     args = parser.parse_args(argv)
     if "tabletop" in args.sections:
@@ -126,7 +134,7 @@ def main(argv=None) -> None:
 def ivg_section(args) -> None:
     import torch
 
-    from learned_systems.ivg.benchmarks import ivg_rates
+    from learned_systems.ivg.benchmarks import collection_rates, ivg_rates
 
     updates, actors = ivg_rates(args.repeats, args.tabletop_steps)
     print(f"IVG learner, updates per second ({torch.get_num_threads()} torch threads)")
@@ -137,6 +145,15 @@ def ivg_section(args) -> None:
     print("IVG actor, environment steps per second (Lift-R)")
     for label, rate in actors.items():
         print(f"{label:<56}{rate:>10.1f}")
+    rates = collection_rates(args.collection_steps)
+    print(
+        f"IVG training loop, environment steps per second collected ({args.collection_steps} "
+        "steps, Lift-R, cpu state agent, no updates)"
+    )
+    print(f"{'actors':<56}{'steps/s':>10}{'x learner alone':>17}")
+    for count, rate in rates.items():
+        label = "0: the learner's own episodes" if count == 0 else f"{count} Ray actor(s)"
+        print(f"{label:<56}{rate:>10.1f}{rate / rates[0]:>17.2f}")
     print()
 
 
@@ -322,8 +339,13 @@ def rtf_section(args) -> None:
 
 
 def generation_section(args) -> None:
-    print("\ndata generation, 320x240 depth + labels + poses, frames/s (x real time at 30 fps)")
-    print(f"{'scenario':<20}{'1 worker':>18}{'2 workers':>18}{'ratio':>8}")
+    from diagrams.cluster import connect
+
+    start = time.perf_counter()
+    connect(None, 2)
+    print(f"\nRay start-up (local, once per process): {time.perf_counter() - start:.1f} s")
+    print("data generation, 320x240 depth + labels + poses, frames/s (x real time at 30 fps)")
+    print(f"{'scenario':<20}{'1 process':>18}{'2 Ray workers':>18}{'ratio':>8}")
     for scenario in ("baxter", "boxes_single"):
         one = generation_rate(scenario, args.gen_frames, 1)
         two = generation_rate(scenario, args.gen_frames, 2)

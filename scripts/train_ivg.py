@@ -13,6 +13,8 @@ Examples:
       --out runs/ivg_stack                               # the thesis's set-up, for a GPU
   python scripts/train_ivg.py --task Lift-R --transfer runs/ivg_stack/checkpoints/last.pt \\
       --out runs/ivg_lift_transfer                       # thesis 4.5.7
+  python scripts/train_ivg.py --task Lift-R --observations state --actors 32 \\
+      --ray-address auto --out runs/ivg_lift_cluster     # on a running Ray cluster
 
 The run folder (see learned_systems.ivg.training) holds config.json, episodes.csv,
 metrics.csv, checkpoints/last.pt, learning_curves.png and eval/ (greedy episodes of the
@@ -38,6 +40,7 @@ from diagrams.cli import (
     positive_int,
     script_parser,
 )
+from diagrams.cluster import ClusterError
 from diagrams.tabletop.env import FEATURES_PER_OBJECT
 from diagrams.tabletop.tasks import TASKS, get_task
 from learned_systems.common.checkpoints import read_agent_checkpoint
@@ -67,6 +70,7 @@ SPEC_FIELDS = {
     "eval_episodes": nonnegative_int,
     "seed": nonnegative_int,
     "device": device_argument,
+    "ray_address": str,
 }
 """The TrainSpec fields the command line sets (a flag each, its help the field's doc)."""
 
@@ -95,6 +99,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--transfer", help="start from this checkpoint's encoder/transition/decoder")
     args = p.parse_args(argv)
+    if args.ray_address and args.actors == 0:
+        p.error("--ray-address: runs Ray actors, so it needs --actors 1 or more")
     if args.agent != "ivg" and args.policy_horizon is not None:
         p.error(f"--policy-horizon: only for --agent ivg, not {args.agent}")
     if problem := run_folder_problem(args.out, args.resume):
@@ -122,7 +128,7 @@ def main(argv=None) -> int:
     )
     try:
         run = train(spec, args.out, resume=args.resume, transfer=args.transfer)
-    except ValueError as error:
+    except (ValueError, ClusterError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     finish_run(run)

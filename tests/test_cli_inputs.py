@@ -58,6 +58,7 @@ GENERATE = [
     (["--frames", "10", "--seed", "-4", "--out", "RUN"], "--seed: must be 0 or more"),
     (["--frames", "0", "--out", "RUN"], "--frames: must be 1 or more"),
     (["--frames", "10", "--workers", "0", "--out", "RUN"], "--workers: must be 1 or more"),
+    (["--frames", "10", "--ray-address", "auto", "--out", "RUN"], "--ray-address: runs Ray"),
     (["--frames", "10", "--fps", "-30", "--out", "RUN"], "--fps: must be positive"),
     (["--frames", "10", "--out", "README_FILE"], "--out: "),
     (["--frames", "10", "--joint-range", "0", "--out", "RUN"], "--joint-range: must be positive"),
@@ -86,6 +87,7 @@ TABLETOP = [
 TRAIN_IVG = [
     (["--env-steps", "0", "--out", "RUN"], "--env-steps: must be 1 or more"),
     (["--actors", "-1", "--out", "RUN"], "--actors: must be 0 or more"),
+    (["--actors", "0", "--ray-address", "auto", "--out", "RUN"], "--ray-address: runs Ray"),
     (["--hours", "0", "--out", "RUN"], "--hours: must be positive"),
     (["--device", "cuda", "--out", "RUN"], "--device: "),
     (["--resume", "--out", "RUN"], "--resume: "),

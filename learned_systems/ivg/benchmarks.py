@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import csv
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -54,3 +57,34 @@ def ivg_rates(repeats: int, steps: int) -> tuple[dict[str, float], dict[str, flo
                     observation = env.reset(seed=1)
             actors[f"{label}: {name}"] = steps / (time.perf_counter() - start)
     return updates, actors
+
+
+def collection_rates(steps: int, actor_counts=(0, 1, 2)) -> dict[int, float]:
+    """Environment steps per second that the training loop collects (Lift-R, the cpu state
+    agent, no updates: the learner only receives) with each number of actors: 0, the
+    learner's own episodes, else Ray actors (Ray started before, so its start-up is not
+    counted). The rate is the steady one, between the first and the last episode's
+    arrival (episodes.csv)."""
+    from diagrams.cluster import connect
+    from learned_systems.ivg.model import PRESETS
+    from learned_systems.ivg.training import TrainSpec, train
+
+    connect(None, max(actor_counts))
+    config = preset(PRESETS, "cpu", pixels=False)
+    rates = {}
+    for actors in actor_counts:
+        spec = TrainSpec(
+            task="Lift-R",
+            config=config,
+            actors=actors,
+            env_steps=steps,
+            warmup=10**9,
+            eval_episodes=0,
+        )
+        with tempfile.TemporaryDirectory() as out:
+            run = train(spec, Path(out) / "run", progress=False)
+            episodes = list(csv.DictReader(open(run / "episodes.csv")))
+        first, last = episodes[0], episodes[-1]
+        collected = int(last["env_steps"]) - int(first["env_steps"])
+        rates[actors] = collected / (float(last["wall_time"]) - float(first["wall_time"]))
+    return rates

@@ -4,20 +4,20 @@ environments, a replay of H + N step sequences, and a learner.
 
     run = train(TrainSpec(task="Reach-R", config=preset(PRESETS, "cpu", pixels=False)), "runs/x")
 
-Actors are processes (spawned: no Drake or GL state is shared) when `actors >= 1`; each
-copies the learner's latest parameters (a shared-memory model, versioned) at the start of
-every episode and sends its finished episodes back through a queue. With `actors = 0` the
-learner collects episodes itself between updates (deterministic; used by the tests). The
-actor encodes the last H observations afresh at every step, as the learner encodes its
-histories, so the policy sees the same kind of latent in both.
+With `actors >= 1` the actors are Ray actors (learned_systems.ivg.actors: a local Ray, or
+a cluster's nodes), each starting every episode from the learner's latest parameters and
+returning its finished episodes. With `actors = 0` the learner collects episodes itself
+between updates (deterministic; used by the tests). The actor encodes the last H
+observations afresh at every step, as the learner encodes its histories, so the policy
+sees the same kind of latent in both.
 
 A run folder holds config.json, episodes.csv (one row per finished episode: actor,
 return, environment steps, wall time, parameter version), metrics.csv (learner losses),
 checkpoints/last.pt (model, target, optimisers, counters and, with `actors = 0`, the
 random streams) with checkpoints/replay.pt beside it (`resume=True` continues from both,
 writing config.resumed_at_<steps>.json; with `actors = 0` exactly where the run stopped,
-as if it had not: same updates, same episodes; with actor processes, whose episodes
-arrive as they finish, with the same replay but not the same timing), learning_curves.png
+as if it had not: same updates, same episodes; with actors, whose episodes arrive
+as they finish, with the same replay but not the same timing), learning_curves.png
 (return against environment steps and wall time; plot_learning_curves draws several runs
 in one figure), and eval/ (greedy episodes of the final policy in the tabletop diagram:
 eval.csv, results.json, MCAP logs, video.png, predictions.png for pixel agents).
@@ -29,13 +29,11 @@ import collections
 import dataclasses as dc
 import json
 import math
-import queue
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-import torch.multiprocessing as mp
 from tqdm import tqdm
 
 from learned_systems.common.checkpoints import (
@@ -48,7 +46,7 @@ from learned_systems.common.checkpoints import (
     read_tagged,
     save_tagged,
 )
-from learned_systems.common.devices import on_device, resolve_device
+from learned_systems.common.devices import module_device, on_device, resolve_device
 from learned_systems.common.run_folder import RunFolder, read_csv, write_results
 from learned_systems.ivg.model import IVGConfig, IVGModel, losses
 from learned_systems.ivg.mpo import MPODuals
@@ -65,7 +63,7 @@ class TrainSpec:
     task: str = "Reach-R"
     config: IVGConfig = dc.field(default_factory=IVGConfig)
     actors: int = 1
-    """Actor processes; 0 = the learner collects episodes itself."""
+    """Actors (Ray, learned_systems.ivg.actors); 0 = the learner collects episodes itself."""
     env_steps: int = 100_000
     """Stop after this many environment steps in all..."""
     hours: float = math.inf
@@ -86,8 +84,10 @@ class TrainSpec:
     """Greedy episodes in the tabletop diagram at the end (learned_systems.ivg.system)."""
     seed: int = 0
     """Seeds the weights, the replay's sampling and the actors' episodes."""
-    device: str = "cpu"
+    device: str = "auto"
     """Where the learner runs: auto (CUDA if available), cpu or cuda."""
+    ray_address: str | None = None
+    """The Ray cluster the actors run on: auto or HOST:PORT; none: a local Ray."""
 
 
 # ---------------------------------------------------------------------------- replay
@@ -169,17 +169,18 @@ class Acting:
     def __call__(self, observation: dict, task: int = 0) -> tuple[np.ndarray, np.ndarray, float]:
         """(action for the environment, raw sample, its log-probability)."""
         model = self.model
-        tensors = observation_tensors(observation, model.config)
+        device = module_device(model)
+        tensors = on_device(observation_tensors(observation, model.config), device)
         self.embeddings.append(model.encoder.embed(tensors))
-        task_onehot = model.task_onehot(torch.tensor([task]))
+        task_onehot = model.task_onehot(torch.tensor([task], device=device))
         dist = model.policy(model.encoder.window_latent(self.embeddings), task_onehot)
         if self.greedy:
             sample = dist.mean
         else:
             noise = torch.randn(dist.mean.shape, generator=self.generator)
-            sample = dist.mean + dist.stddev * noise
+            sample = dist.mean + dist.stddev * noise.to(device)
         log_prob = float(dist.log_prob(sample).sum())
-        sample = sample[0].numpy()
+        sample = sample[0].cpu().numpy()
         return np.clip(sample, -1.0, 1.0), sample, log_prob
 
 
@@ -235,40 +236,6 @@ def run_episode(env, acting, seed: int, task: int = 0, record=None) -> dict:
         "steps": len(data["actions"]),
         "failure": failure,
     }
-
-
-def actor_process(
-    index: int, spec: TrainSpec, shared: IVGModel, version, lock, episodes, stop, stream: int
-):
-    """Runs episodes until `stop` is set, sending each to `episodes`; `stream` (the run's
-    episode count at start) keeps a resumed run from repeating its scenes. An episode
-    that raises is reported ({"error": ...}) and skipped; MAX_ACTOR_ERRORS in a row end
-    the actor."""
-    torch.set_num_threads(1)
-    env = make_env(spec.task, spec.config, spec.episode_steps)
-    model = make_agent(spec.config)
-    acting = Acting(model, seed=spec.seed * 1000 + index)
-    rng = np.random.default_rng([spec.seed, index, stream])
-    count, errors = 0, 0
-    while not stop.is_set() and errors < MAX_ACTOR_ERRORS:
-        with lock:
-            model.load_state_dict(shared.state_dict())
-            params = version.value
-        task = int(rng.integers(spec.config.num_rewards))
-        seed = int(rng.integers(2**31))
-        try:
-            result = run_episode(env, acting, seed=seed, task=task)
-        except Exception as error:  # reported to the learner, which logs it
-            errors += 1
-            episodes.put({"error": f"actor {index}, episode seed {seed}: {error!r}"})
-            continue
-        errors = 0
-        result.update(actor=index, version=params, episode=count)
-        count += 1
-        episodes.put(result)
-
-
-MAX_ACTOR_ERRORS = 10
 
 
 # ---------------------------------------------------------------------------- learning
@@ -480,11 +447,13 @@ def train(
         disable=not progress,
     )
 
+    def lost(episode) -> None:
+        """An actor's episode that did not finish (learned_systems.ivg.actors.EpisodeLost)."""
+        key = "actor_restarts" if episode.actor_died else "actor_errors"
+        counters[key] = counters.get(key, 0) + 1
+        tqdm.write(f"warning: actor {episode.actor}'s episode lost: {episode.error}")
+
     def receive(result: dict) -> None:
-        if "error" in result:
-            counters["actor_errors"] = counters.get("actor_errors", 0) + 1
-            tqdm.write(f"warning: episode lost: {result['error']}")
-            return
         replay.add(result["data"])
         counters["env_steps"] += result["steps"]
         counters["episodes"] += 1
@@ -566,42 +535,21 @@ def train(
             result = run_episode(env, acting, seed=int(rng.integers(2**31)), task=task)
             receive({**result, "actor": 0, "version": learner.updates})
     else:
-        ctx = mp.get_context("spawn")
-        shared = make_agent(spec.config)
-        shared.load_state_dict(learner.model.state_dict())
-        shared.share_memory()
-        version, lock = ctx.Value("l", learner.updates), ctx.Lock()
-        episodes, stop = ctx.Queue(), ctx.Event()
-        workers = [
-            ctx.Process(
-                target=actor_process,
-                args=(k, spec, shared, version, lock, episodes, stop, counters["episodes"]),
-                daemon=True,
-            )
-            for k in range(spec.actors)
-        ]
-        for worker in workers:
-            worker.start()
+        from learned_systems.ivg.actors import EpisodeLost, RayActors
+
+        actors = RayActors(spec, learner.model, counters["episodes"])
         try:
             while not done():
-                try:
-                    while True:
-                        receive(episodes.get(block=not may_update(), timeout=1.0))
-                except queue.Empty:
-                    pass
-                if not any(w.is_alive() for w in workers):
-                    raise RuntimeError("every actor process has died; see their error output above")
+                timeout = 0.0 if may_update() else 1.0
+                for result in actors.finished(learner.updates, timeout):
+                    if isinstance(result, EpisodeLost):
+                        lost(result)
+                    else:
+                        receive(result)
                 if may_update():
                     learn_step()
-                    with lock:
-                        shared.load_state_dict(learner.model.state_dict())
-                        version.value = learner.updates
         finally:
-            stop.set()
-            for worker in workers:
-                worker.join(timeout=30)
-                if worker.is_alive():
-                    worker.terminate()
+            actors.close()
     bar.close()
     counters["updates"] = learner.updates
     checkpoint()
@@ -616,7 +564,7 @@ def train(
             out=run / "eval",
             episode_steps=spec.episode_steps,
             progress=progress,
-            device=spec.device,
+            device=learner.device,
         )
         write_results(run / "eval", summary)
     return run

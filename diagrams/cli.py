@@ -130,6 +130,14 @@ def existing_file(text: str) -> Path:
     return path
 
 
+def ray_address(text: str) -> str:
+    """A Ray cluster's address (diagrams.cluster): auto, or HOST:PORT of its head."""
+    host, _, port = text.rpartition(":")
+    if text != "auto" and not (host and port.isdigit()):
+        raise argparse.ArgumentTypeError(f"expected auto or HOST:PORT, not {text!r}")
+    return text
+
+
 def field_docs(cls) -> dict[str, str]:
     """The docstring of each field of the dataclass `cls` (the string literal under the
     field in the class body, as attribute docstrings are written), whitespace collapsed."""

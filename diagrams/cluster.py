@@ -12,11 +12,15 @@ from __future__ import annotations
 
 import logging
 import os
+import socket
 
 RAY_ADDRESS_HELP = (
     "Ray cluster to run on: auto (the one `ray start` runs on this node) or HOST:PORT; "
     "without it a local Ray starts on this machine."
 )
+
+CONNECT_TIMEOUT_S = 5.0
+"""s to wait for a cluster's head to answer before giving up (Ray itself waits minutes)."""
 
 
 class ClusterError(RuntimeError):
@@ -28,6 +32,14 @@ def connect(address: str | None = None, cpus_needed: int = 1) -> None:
     gets max(cores, `cpus_needed`) CPUs, so that as many single-CPU actors as asked for
     run even on a smaller machine, as processes would; a cluster with fewer CPUs than
     `cpus_needed` is refused (ClusterError) rather than left waiting."""
+    if address not in (None, "auto"):
+        host, _, port = address.rpartition(":")
+        try:
+            socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
+        except (OSError, ValueError) as error:
+            raise ClusterError(
+                f"no Ray cluster answers at {address!r} (HOST:PORT, or auto): {error}"
+            ) from error
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     import ray
 

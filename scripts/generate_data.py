@@ -29,9 +29,10 @@ from diagrams.cli import (
     output_folder,
     positive_float,
     positive_int,
+    ray_address,
     script_parser,
 )
-from diagrams.cluster import RAY_ADDRESS_HELP, ClusterError
+from diagrams.cluster import RAY_ADDRESS_HELP, ClusterError, connect
 from diagrams.data.common import DATA_SCENARIOS, ArmMotionConfig, DatasetConfig
 from diagrams.data.format import DatasetError, read_meta
 from diagrams.data.generation import generate_dataset
@@ -52,7 +53,7 @@ def parse_args(argv=None):
         default=1,
         help="sequences generated at once: 1 in this process, more as Ray workers",
     )
-    parser.add_argument("--ray-address", help=RAY_ADDRESS_HELP)
+    parser.add_argument("--ray-address", type=ray_address, help=RAY_ADDRESS_HELP)
     parser.add_argument(
         "--sequence-frames",
         type=positive_int,
@@ -191,6 +192,8 @@ def main(argv=None) -> int:
         return 2
     start = time.perf_counter()
     try:
+        if args.workers > 1:  # an unreachable cluster fails before anything is written
+            connect(args.ray_address, args.workers)
         before = 0
         if (args.out / "meta.json").exists():
             before = read_meta(args.out).num_frames

@@ -38,9 +38,10 @@ from diagrams.cli import (
     output_folder,
     positive_float,
     positive_int,
+    ray_address,
     script_parser,
 )
-from diagrams.cluster import ClusterError
+from diagrams.cluster import ClusterError, connect
 from diagrams.tabletop.env import FEATURES_PER_OBJECT
 from diagrams.tabletop.tasks import TASKS, get_task
 from learned_systems.common.checkpoints import read_agent_checkpoint
@@ -70,7 +71,7 @@ SPEC_FIELDS = {
     "eval_episodes": nonnegative_int,
     "seed": nonnegative_int,
     "device": device_argument,
-    "ray_address": str,
+    "ray_address": ray_address,
 }
 """The TrainSpec fields the command line sets (a flag each, its help the field's doc)."""
 
@@ -127,6 +128,8 @@ def main(argv=None) -> int:
         **config_changes(args, list(SPEC_FIELDS)),
     )
     try:
+        if spec.actors:  # an unreachable cluster fails before the run folder is made
+            connect(spec.ray_address, spec.actors)
         run = train(spec, args.out, resume=args.resume, transfer=args.transfer)
     except (ValueError, ClusterError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -59,6 +59,10 @@ GENERATE = [
     (["--frames", "0", "--out", "RUN"], "--frames: must be 1 or more"),
     (["--frames", "10", "--workers", "0", "--out", "RUN"], "--workers: must be 1 or more"),
     (["--frames", "10", "--ray-address", "auto", "--out", "RUN"], "--ray-address: runs Ray"),
+    (
+        ["--frames", "10", "--workers", "2", "--ray-address", "head", "--out", "RUN"],
+        "--ray-address: expected auto or HOST:PORT",
+    ),
     (["--frames", "10", "--fps", "-30", "--out", "RUN"], "--fps: must be positive"),
     (["--frames", "10", "--out", "README_FILE"], "--out: "),
     (["--frames", "10", "--joint-range", "0", "--out", "RUN"], "--joint-range: must be positive"),

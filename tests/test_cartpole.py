@@ -598,7 +598,7 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
     from learned_systems.common.checkpoints import load_dynamics_net
-    from learned_systems.dynamics.cartpole_control import PoseStateEstimator, encode_goal
+    from learned_systems.dynamics.cartpole_control import CameraPoses, PoseStateEstimator
     from learned_systems.dynamics.networks import (
         SHIPPED_DYNAMICS_NET,
         SHIPPED_RECURRENT_DYNAMICS_NET,
@@ -638,9 +638,9 @@ def test_pose_state_estimator_gives_a_controller_the_frame_it_acts_on(
     simulator.AdvanceTo(3.5 * DT)
     p_dim, alpha = model.transition.config.pose_dim, model.config.alpha
     assert len(recorder.seen) == 4
-    poses, rate = [], np.zeros(p_dim)
+    poses, rate, camera_poses = [], np.zeros(p_dim), CameraPoses(model)
     for k, (estimate, true_state) in enumerate(recorder.seen):
-        poses.append(encode_goal(model, true_state).numpy())
+        poses.append(camera_poses(true_state).numpy())
         np.testing.assert_allclose(estimate[:p_dim], poses[-1], atol=1e-5)
         if k > 0:
             rate = (1 - rate_gain) * rate + rate_gain * (poses[-1] - poses[-2]) / alpha
@@ -862,3 +862,28 @@ def test_dynamics_net_checkpoints_refuse_other_formats(tmp_path):
         else:
             with pytest.raises(ValueError, match=f"format version {version}"):
                 load_dynamics_net(path)
+
+
+@pytest.mark.slow
+def test_the_shipped_linear_model_answers_the_force_as_the_plant_does():
+    """From 8° at rest, ±50 N for 15 steps move the shipped Linear model's predicted poses
+    apart about as far as they move the encodings of the plant's states, and the same way
+    (its gain measured 0.94, cosine 0.998); along a plant trajectory its open-loop errors
+    are finite, and a window past the end of the trajectory is refused."""
+    from learned_systems.common.checkpoints import load_dynamics_net
+    from learned_systems.dynamics.cartpole_control import CameraPoses
+    from learned_systems.dynamics.diagnostics import errors_along, force_response, plant_states
+    from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET
+
+    model = load_dynamics_net(SHIPPED_DYNAMICS_NET).eval()
+    camera = CameraPoses(model)
+    start = upright_state() + np.array([0.0, np.deg2rad(8.0), 0.0, 0.0])
+    (response,) = force_response(model, [start], 50.0, 15, camera)
+    assert len(response["ratio"]) == len(response["cosine"]) == 15
+    assert 0.5 < response["ratio"][-1] < 2.0 and response["cosine"][-1] > 0.95
+    forces = np.zeros(31)
+    states = np.vstack([start, plant_states(start, forces[:-1])])  # state k + 1 after force k
+    (along,) = errors_along(model, states, forces, [0.2], 10, camera)
+    assert len(along["relative_error"]) == 10 and np.isfinite(along["relative_error"]).all()
+    with pytest.raises(ValueError, match="too few"):
+        errors_along(model, states, forces, [0.5], 10, camera)

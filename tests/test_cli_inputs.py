@@ -150,6 +150,13 @@ BENCH = [
     (["--duration", "inf"], "--duration: expected a finite number"),
 ]
 
+PROBE_DYNAMICS = [
+    (["--log", "missing.mcap"], "--log: no such file"),
+    (["--steps", "0"], "--steps: must be 1 or more"),
+    (["--force", "0"], "--force: must be positive"),
+    (["--out", "README_FILE"], "--out: "),
+]
+
 
 def resolved(args: list[str], tmp_path: Path) -> list[str]:
     """The arguments with the placeholders for a file, a data set and a run folder."""
@@ -172,6 +179,7 @@ def resolved(args: list[str], tmp_path: Path) -> list[str]:
     + [("evaluate_flow", *case) for case in EVALUATE_FLOW]
     + [("train_dynamics", *case) for case in TRAIN_DYNAMICS]
     + [("probe_joint_readout", *case) for case in PROBE_JOINT_READOUT]
+    + [("probe_dynamics", *case) for case in PROBE_DYNAMICS]
     + [("plot_learning_curves", *case) for case in PLOT_LEARNING_CURVES]
     + [("mcap_recover", *case) for case in MCAP_RECOVER]
     + [("cartpole_mppi", *case) for case in CARTPOLE_MPPI]

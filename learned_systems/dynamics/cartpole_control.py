@@ -247,18 +247,25 @@ class PoseStateEstimator(LeafSystem):
         discrete_state.set_value(self._started, [1.0])
 
 
-def encode_goal(model, state: np.ndarray) -> torch.Tensor:
-    """The pose vector of the camera's view of the cart-pole at `state` (the goal image),
-    on the model's device."""
-    station = make_cartpole_station()
-    context = station.CreateDefaultContext()
-    station.GetInputPort("force").FixValue(context, [0.0])
-    plant = station.GetSubsystemByName("plant")
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), state)
-    cloud = np.asarray(station.GetOutputPort("camera0.point_cloud").Eval(context), np.float32)
-    with torch.no_grad():
-        pose, _ = model.encode(torch.from_numpy(cloud)[None].to(module_device(model)))
-    return pose[0]
+class CameraPoses:
+    """A Dynamics-Net's pose vectors of the camera's view of the cart-pole at given plant
+    states (x, θ, ẋ, θ̇), on the model's device; one station, built once."""
+
+    def __init__(self, model):
+        self.model = model
+        self.station = make_cartpole_station()
+        self.context = self.station.CreateDefaultContext()
+        self.station.GetInputPort("force").FixValue(self.context, [0.0])
+        self.plant = self.station.GetSubsystemByName("plant")
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self.cloud = self.station.GetOutputPort("camera0.point_cloud")
+
+    def __call__(self, state: np.ndarray) -> torch.Tensor:
+        self.plant.SetPositionsAndVelocities(self.plant_context, state)
+        cloud = np.asarray(self.cloud.Eval(self.context), np.float32)
+        with torch.no_grad():
+            pose, _ = self.model.encode(torch.from_numpy(cloud)[None].to(module_device(self.model)))
+        return pose[0]
 
 
 MPPI_PRESETS["learned"] = MPPIConfig(
@@ -288,7 +295,7 @@ def learned_controller(
     from diagrams.cartpole.scene import upright_state
     from learned_systems.dynamics.networks import pose_space_rollout
 
-    goal = encode_goal(model, upright_state())
+    goal = CameraPoses(model)(upright_state())
     rollout = pose_space_rollout(model.transition, goal, control_scale=model.config.control_scale)
     mppi = MPPI(rollout, 1, config, module_device(model), seed=seed)
     controller = MPPIController(mppi, model.transition.state_dim)

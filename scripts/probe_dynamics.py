@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Probe cart-pole Dynamics-Nets against the plant, in each model's own pose space
 (learned_systems.dynamics.diagnostics): how the predicted poses answer a constant force
-from rest (gain and direction against the plant's), and, with --log, the open-loop
-prediction error along the states a closed loop visited.
+from rest (gain and direction against the plant's), the force under which each holds the
+pole still at each tilt (against the plant's: where a model's is zero, MPPI balances the
+pole), and, with --log, the open-loop prediction error along the states a closed loop
+visited.
 
 Example (why a model that predicts does not balance):
   python scripts/probe_dynamics.py --log runs/table33_balance/recurrent_0.mcap \
@@ -29,10 +31,18 @@ from diagrams.sim.meshcat_tools import write_run_config
 from learned_systems.common.checkpoints import CheckpointError, load_dynamics_net
 from learned_systems.common.run_folder import finish_run
 from learned_systems.dynamics.cartpole_control import CameraPoses
-from learned_systems.dynamics.diagnostics import errors_along, force_response, logged_loop
+from learned_systems.dynamics.diagnostics import (
+    errors_along,
+    force_response,
+    holding_forces,
+    logged_loop,
+)
 from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET, SHIPPED_RECURRENT_DYNAMICS_NET
 
 REPORTED_STEPS = (5, 10, 15)
+HOLDING_FORCES = np.arange(-100.0, 101.0, 5.0)
+"""N, searched for the holding forces."""
+HOLDING_STEPS = 5
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -52,6 +62,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         nargs="+",
         default=[-8.0, 8.0],
         help="pole angles from upright of the starts at rest",
+    )
+    p.add_argument(
+        "--hold-deg",
+        type=float,
+        nargs="+",
+        default=[-15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0],
+        help="pole angles from upright at which the holding forces are found",
     )
     p.add_argument("--log", type=existing_file, help="a cart-pole run's MCAP log")
     p.add_argument(
@@ -84,6 +101,14 @@ def main(argv=None) -> int:
                 for s in shown
             )
             print(f"  from {degrees:+.0f}° at rest  {cells}")
+        holding = holding_forces(model, args.hold_deg, HOLDING_FORCES, HOLDING_STEPS, camera)
+        results[str(path)]["holding_forces"] = holding
+        print(f"  the force holding the pole still over {HOLDING_STEPS} steps, model / plant")
+        for row in holding:
+            print(
+                f"  at {row['angle_deg']:+.0f}°: {row['model_force']:+.0f} N / "
+                f"{row['plant_force']:+.0f} N"
+            )
         if loop is not None:
             along = errors_along(model, *loop, args.times, args.steps, camera)
             results[str(path)]["errors_along"] = along

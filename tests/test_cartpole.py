@@ -869,10 +869,16 @@ def test_the_shipped_linear_model_answers_the_force_as_the_plant_does():
     """From 8° at rest, ±50 N for 15 steps move the shipped Linear model's predicted poses
     apart about as far as they move the encodings of the plant's states, and the same way
     (its gain measured 0.94, cosine 0.998); along a plant trajectory its open-loop errors
-    are finite, and a window past the end of the trajectory is refused."""
+    are finite, and a window past the end of the trajectory is refused; the force that
+    holds the pole still pushes under the tilt, for the model as for the plant."""
     from learned_systems.common.checkpoints import load_dynamics_net
     from learned_systems.dynamics.cartpole_control import CameraPoses
-    from learned_systems.dynamics.diagnostics import errors_along, force_response, plant_states
+    from learned_systems.dynamics.diagnostics import (
+        errors_along,
+        force_response,
+        holding_forces,
+        plant_states,
+    )
     from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET
 
     model = load_dynamics_net(SHIPPED_DYNAMICS_NET).eval()
@@ -887,3 +893,9 @@ def test_the_shipped_linear_model_answers_the_force_as_the_plant_does():
     assert len(along["relative_error"]) == 10 and np.isfinite(along["relative_error"]).all()
     with pytest.raises(ValueError, match="too few"):
         errors_along(model, states, forces, [0.5], 10, camera)
+    # at rest upright the plant needs no force; tilted, a push under the pole (measured:
+    # the plant's -10/0/+10 N at +5/0/-5 degrees, the model's -5/+10/+25 N)
+    held = holding_forces(model, [-5.0, 0.0, 5.0], np.arange(-50.0, 51.0, 5.0), 5, camera)
+    assert held[1]["plant_force"] == 0.0
+    for key in ("model_force", "plant_force"):
+        assert held[0][key] > held[2][key]

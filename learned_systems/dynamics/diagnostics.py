@@ -1,8 +1,9 @@
 """Diagnostics of a cart-pole Dynamics-Net in its own pose space, against the plant: how
-its predicted poses answer the force, and how well it predicts along the states a closed
-loop visited. Both compare the model's open-loop rollout with the model's own encodings
-of the camera's views of the plant's true states (`CameraPoses`), so that a model that
-predicts well can be told from one that controls well (thesis 3.7)."""
+its predicted poses answer the force, where it holds the pole still, and how well it
+predicts along the states a closed loop visited. Each compares the model's open-loop
+rollout with the model's own encodings of the camera's views of the plant's true states
+(`CameraPoses`), so that a model that predicts well can be told from one that controls
+well (thesis 3.7)."""
 
 from __future__ import annotations
 
@@ -62,6 +63,39 @@ def force_response(
                 "start": [float(v) for v in start],
                 "ratio": (predicted.norm(dim=-1) / actual.norm(dim=-1)).tolist(),
                 "cosine": torch.nn.functional.cosine_similarity(predicted, actual, dim=-1).tolist(),
+            }
+        )
+    return rows
+
+
+def holding_forces(
+    model,
+    angles_deg: list[float],
+    forces: np.ndarray,
+    steps: int,
+    camera: CameraPoses | None = None,
+) -> list[dict]:
+    """For each pole angle from upright (at rest, cart at 0): the constant force among
+    `forces` (N) under which the model predicts the least pose change over `steps` steps
+    (`model_force`), and the one under which the encodings of the plant's states change
+    least (`plant_force`). MPPI towards the upright image settles where the model's
+    force is zero: a model whose zero sits off upright balances the pole at that tilt,
+    pushing the cart ever faster to hold it."""
+    camera = camera or CameraPoses(model)
+    rows = []
+    for degrees in angles_deg:
+        start = np.array([0.0, np.pi + np.deg2rad(degrees), 0.0, 0.0])
+        pose = camera(start)
+        predicted, actual = [], []
+        for force in forces:
+            constant = np.full(steps, force)
+            predicted.append(float((rollout_poses(model, pose, pose, constant)[-1] - pose).norm()))
+            actual.append(float((camera(plant_states(start, constant)[-1]) - pose).norm()))
+        rows.append(
+            {
+                "angle_deg": degrees,
+                "model_force": float(forces[int(np.argmin(predicted))]),
+                "plant_force": float(forces[int(np.argmin(actual))]),
             }
         )
     return rows

@@ -28,7 +28,13 @@ notes: |
   plant's is 0 N upright (+5 N at -10°, -10 N at +5°); the Linear model's crosses zero
   between 0° and +5° (+10 N upright, -5 N at +5°), with a steeper slope (+45 to -50 N
   over ±15°), which pushes the pole back harder; the Recurrent model's is -10 N
-  upright and 0 N at -10°: its balance point is 10° off. Ruled out, one change each
+  upright and 0 N at -10°: its balance point is 10° off. The Recurrent transition trained
+  on the Linear model's data with the Linear model's own frozen encoder (row "Recurrent,
+  the Linear's data"; `probe_dynamics.py --checkpoint
+  runs/cartpole/recurrent_wide32/checkpoints/iteration_009750.pt --out
+  runs/cartpole/probe_recurrent_wide32`) has its zero at -10° as well (-20 N upright):
+  with the encoder and the data shared, the offset is the Recurrent transition's own,
+  not the data's or the encoder's. Ruled out, one change each
   against the shipped Recurrent row: its prediction error (the open-loop pose error on
   the validation split of `data/cartpole_wide32_4k` is 1.1-1.6× the Linear's at 1-30
   steps; along the states of its own failed run both models' errors are 0.3-3.4 of the

@@ -96,10 +96,14 @@ notes: |
     0/11. Nor does five times the data (row "five times the data": 100,020 frames, the
     same 4,500 iterations): w0/s0 0.06 and w1/s0 0.10, the deltas hold 7% and 4% of a
     w0 and a w1 turn, Gauss-Newton 1/11 and 3/11 with the step rule, backprop 0/11.
-    With resolution (60×80 to 240×320) and training length (4,500 to 18,000
-    iterations), which did not move the share either, each part of the thesis's scale
-    has been tried alone and none lifts the wrist's share above a tenth of s0's: what
-    keeps the wrist's turn out is the objective, not the budget. The thesis's scale all
+    Nor do the two together (row "width 32 and five times the data"): the lowest flow
+    error of the 60×80 rows (0.272 cm²), but w0/s0 0.05 and w1/s0 0.09, the deltas
+    hold 3% and 4% of a w0 and a w1 turn, Gauss-Newton 2/11 and 2/11 with the step
+    rule, backprop 0/11. With resolution (60×80 to 240×320) and training length (4,500
+    to 18,000 iterations), which did not move the share either, each part of the
+    thesis's scale has been tried alone, and two of them together, and none lifts the
+    wrist's share above a tenth of s0's: what keeps the wrist's turn out is the
+    objective, not the budget. The thesis's scale all
     at once (width 32 at 240×320 on 800K frames for 50K iterations) is not tried here.
   - Why the baseline's wrist was left out (the columns "share of a joint's turn in the
     deltas" and "pose centre to its link's points"): its learned poses of the lower
@@ -356,6 +360,15 @@ rows:
     train_run: runs/ablation/r28_mask_mean_exact_100k
     servo_run: runs/ablation/r28_mask_mean_exact_100k/servo_poses
     geometry: runs/ablation/r28_mask_mean_exact_100k/geometry.json
+  - name: poses exactly on their masks' mean points, width 32 and five times the data
+    change: "the exact mask-mean row at the thesis's width on the 100,020-frame set, the same 4,500 iterations: the two rows above together, two parts of the thesis's scale at once"
+    commands:
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30_100k --config cpu_servo --mask-mean-centers --no-center-offsets --width 32 --out runs/ablation/r29_mask_mean_exact_width32_100k
+    - python scripts/servo.py --checkpoint runs/ablation/r29_mask_mean_exact_width32_100k/checkpoints/best.pt --tasks 11 --seed 0 --controller gn bp --space poses --controlled-joints 6 --sensitivity --out runs/ablation/r29_mask_mean_exact_width32_100k/servo_poses
+    - python scripts/evaluate_flow.py --checkpoint runs/ablation/r29_mask_mean_exact_width32_100k/checkpoints/best.pt --data data/baxter_r08_s30 --split val --pairs 64 --pose-geometry --json runs/ablation/r29_mask_mean_exact_width32_100k/geometry.json
+    train_run: runs/ablation/r29_mask_mean_exact_width32_100k
+    servo_run: runs/ablation/r29_mask_mean_exact_width32_100k/servo_poses
+    geometry: runs/ablation/r29_mask_mean_exact_width32_100k/geometry.json
   - name: poses exactly on their masks' mean points, tasks of seed 1
     change: "the exact mask-mean model (60×80) on the 11 benchmark tasks of seed 1"
     commands:
@@ -521,6 +534,13 @@ rows:
     - python scripts/servo.py --checkpoint runs/ablation/r28_mask_mean_exact_100k/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r28_mask_mean_exact_100k/servo_poses_step
     train_run: runs/ablation/r28_mask_mean_exact_100k
     servo_run: runs/ablation/r28_mask_mean_exact_100k/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, width 32 and five times the data, step rule, seed 0
+    change: exact mask-mean centres (60×80) at width 32 trained on the 100,020-frame set, tasks of seed 0
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r29_mask_mean_exact_width32_100k/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r29_mask_mean_exact_width32_100k/servo_poses_step
+    train_run: runs/ablation/r29_mask_mean_exact_width32_100k
+    servo_run: runs/ablation/r29_mask_mean_exact_width32_100k/servo_poses_step
     group: Gauss-Newton commanding its own step (--speed step), the models above
   - name: poses exactly on their masks' mean points, 120×160, step rule, seed 0
     change: exact mask-mean centres at 120×160 (the shipped se3posenet_posespace_cpu.pt), tasks of seed 0

@@ -63,8 +63,9 @@ def collection_rates(steps: int, actor_counts=(0, 1, 2)) -> dict[int, float]:
     """Environment steps per second that the training loop collects (Lift-R, the cpu state
     agent, no updates: the learner only receives) with each number of actors: 0, the
     learner's own episodes, else Ray actors (Ray started before, so its start-up is not
-    counted). The rate is the steady one, between the first and the last episode's
-    arrival (episodes.csv)."""
+    counted). The rate is the steady one, between the arrival of the episode a quarter
+    of the way through and the last (episodes.csv): a fresh actor process's first
+    episodes run slower while it warms up."""
     from diagrams.cluster import connect
     from learned_systems.ivg.model import PRESETS
     from learned_systems.ivg.training import TrainSpec, train
@@ -84,7 +85,7 @@ def collection_rates(steps: int, actor_counts=(0, 1, 2)) -> dict[int, float]:
         with tempfile.TemporaryDirectory() as out:
             run = train(spec, Path(out) / "run", progress=False)
             episodes = list(csv.DictReader(open(run / "episodes.csv")))
-        first, last = episodes[0], episodes[-1]
+        first, last = episodes[len(episodes) // 4], episodes[-1]
         collected = int(last["env_steps"]) - int(first["env_steps"])
         rates[actors] = collected / (float(last["wall_time"]) - float(first["wall_time"]))
     return rates

@@ -39,10 +39,6 @@ META_WRITE_S = 2.0
 """s between rewrites of meta.json while generating."""
 
 
-def shard_name(index: int) -> str:
-    return f"seq_{index:05d}.npz"
-
-
 def make_generator(config: DatasetConfig):
     config.validate()
     if config.scenario == "cartpole":
@@ -102,10 +98,10 @@ def generate_dataset(
 ) -> DatasetMeta:
     """Generates (or resumes, or extends) a data set of at least `frames` frames in `out`.
 
-        Sequences 0, 1, 2, ... are added in batches until the frames suffice (object scenes
-        end early when an object leaves the table, so their count is not known in advance).
-        An existing meta.json must have the same settings, else DatasetError; its shards are
-        kept and only missing ones are generated: in this process with `workers = 1`, else by
+    Sequences 0, 1, 2, ... are added in batches until the frames suffice (object scenes
+    end early when an object leaves the table, so their count is not known in advance).
+    An existing meta.json must have the same settings, else DatasetError; its shards are
+    kept and only missing ones are generated: in this process with `workers = 1`, else by
     `workers` Ray workers (`RaySequences`; on the cluster at `ray_address`, if given)."""
     config.validate()
     out = Path(out)
@@ -151,19 +147,21 @@ def generate_dataset(
         meta.sequences.sort(key=lambda s: s.index)
         write_meta(out, meta)
 
-    def record(index, n, digest):
-        """Adds a written shard; meta.json is rewritten at most every META_WRITE_S (each
-        rewrite is O(sequences): rewriting it per shard made 25K sequences 5x slower), so
-        a run cut short regenerates the shards of its last seconds."""
+    def record(index, n, data):
+        """Writes a shard (`encode_shard`'s contents) and adds it; meta.json is rewritten
+        at most every META_WRITE_S (each rewrite is O(sequences): rewriting it per shard
+        made 25K sequences 5x slower), so a run cut short regenerates the shards of its
+        last seconds."""
         nonlocal last_write
-        file = f"shards/{shard_name(index)}"
+        file = f"shards/seq_{index:05d}.npz"
+        digest = write_shard(out / file, data)
         meta.sequences.append(SequenceEntry(index, file, n, split_of(config.seed, index), digest))
         if time.monotonic() - last_write > META_WRITE_S:
             save_meta()
             last_write = time.monotonic()
         bar.update(min(n, max(frames - bar.n, 0)))
 
-    workers_pool = None
+    parallel = None
     try:
         while meta.num_frames < frames:
             done = {s.index for s in meta.sequences}
@@ -173,14 +171,14 @@ def generate_dataset(
             if workers <= 1:
                 results = (encoded_sequence(generator, i) for i in indices)
             else:
-                if workers_pool is None:
-                    workers_pool = RaySequences(config, workers, ray_address)
-                results = workers_pool.map(indices)
-            for index, n, data in results:
-                record(index, n, write_shard(out / "shards" / shard_name(index), data))
+                if parallel is None:
+                    parallel = RaySequences(config, workers, ray_address)
+                results = parallel.map(indices)
+            for result in results:
+                record(*result)
     finally:
-        if workers_pool is not None:
-            workers_pool.close()
+        if parallel is not None:
+            parallel.close()
         save_meta()
         bar.close()
     return meta

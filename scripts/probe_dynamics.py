@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-from diagrams.cartpole.scene import upright_state
+from diagrams.cartpole.scene import angle_from_upright, upright_state
 from diagrams.cli import (
     existing_file,
     nonnegative_float,
@@ -36,6 +36,7 @@ from learned_systems.dynamics.diagnostics import (
     force_response,
     holding_forces,
     logged_loop,
+    window_start,
 )
 from learned_systems.dynamics.networks import SHIPPED_DYNAMICS_NET, SHIPPED_RECURRENT_DYNAMICS_NET
 
@@ -82,6 +83,12 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     starts = [upright_state() + np.array([0.0, np.deg2rad(d), 0.0, 0.0]) for d in args.start_deg]
     loop = logged_loop(args.log) if args.log else None
+    try:  # a window past the log's end is refused before any model runs
+        for time_s in args.times if loop is not None else []:
+            window_start(time_s, len(loop[0]), args.steps)
+    except ValueError as error:
+        print(f"error: --times: {error}", file=sys.stderr)
+        return 2
     if args.out is not None:
         write_run_config(args.out, args)
     results, shown = {}, [s for s in REPORTED_STEPS if s <= args.steps] or [args.steps]
@@ -114,7 +121,7 @@ def main(argv=None) -> int:
             results[str(path)]["errors_along"] = along
             print(f"  along {args.log}: open-loop error / encoded motion")
             for row in along:
-                angle = np.rad2deg(row["state"][1] - np.pi)
+                angle = np.rad2deg(angle_from_upright(row["state"][1]))
                 cells = "  ".join(f"step {s}: {row['relative_error'][s - 1]:.2f}" for s in shown)
                 print(f"  t = {row['time_s']:.1f} s ({angle:+.0f}°)  {cells}")
     finish_run(args.out, results)

@@ -7,10 +7,12 @@ well (thesis 3.7)."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
 
-from diagrams.cartpole.scene import DT
+from diagrams.cartpole.scene import DT, upright_state
 from learned_systems.dynamics.cartpole_control import CameraPoses, ExactCartPole
 
 
@@ -30,9 +32,15 @@ def rollout_poses(
     return torch.stack(poses)
 
 
+@functools.cache
+def exact_cartpole() -> ExactCartPole:
+    """The plant's exact step, built once (it reads the plant: 0.1 s a build)."""
+    return ExactCartPole()
+
+
 def plant_states(start: np.ndarray, forces: np.ndarray) -> np.ndarray:
     """The plant's states (T, 4) after each of `forces` (T,) from `start` (ExactCartPole)."""
-    exact, state, states = ExactCartPole(), torch.tensor(start, dtype=torch.float64)[None], []
+    exact, state, states = exact_cartpole(), torch.tensor(start, dtype=torch.float64)[None], []
     for force in forces:
         state = exact(state, torch.tensor([[float(force)]], dtype=torch.float64))
         states.append(state[0].numpy())
@@ -84,7 +92,7 @@ def holding_forces(
     camera = camera or CameraPoses(model)
     rows = []
     for degrees in angles_deg:
-        start = np.array([0.0, np.pi + np.deg2rad(degrees), 0.0, 0.0])
+        start = upright_state() + np.array([0.0, np.deg2rad(degrees), 0.0, 0.0])
         pose = camera(start)
         predicted, actual = [], []
         for force in forces:
@@ -99,6 +107,19 @@ def holding_forces(
             }
         )
     return rows
+
+
+def window_start(time_s: float, num_states: int, horizon: int) -> int:
+    """The index of the state at `time_s` (s) of a log of `num_states` states every DT,
+    from which a `horizon`-step window fits (it needs the state before it too);
+    ValueError if none does."""
+    k = int(round(time_s / DT))
+    if not 1 <= k <= num_states - horizon - 1:
+        raise ValueError(
+            f"time {time_s} s: the log holds {num_states} states of {DT} s, too few for "
+            f"a {horizon}-step window there"
+        )
+    return k
 
 
 def errors_along(
@@ -118,12 +139,7 @@ def errors_along(
     camera = camera or CameraPoses(model)
     rows = []
     for time_s in times:
-        k = int(round(time_s / DT))
-        if not 1 <= k <= len(states) - horizon - 1:
-            raise ValueError(
-                f"time {time_s} s: the log holds {len(states)} states of {DT} s, too few for "
-                f"a {horizon}-step window there"
-            )
+        k = window_start(time_s, len(states), horizon)
         pose = camera(states[k])
         predicted = rollout_poses(model, camera(states[k - 1]), pose, forces[k : k + horizon])
         true = torch.stack([camera(s) for s in states[k + 1 : k + horizon + 1]])

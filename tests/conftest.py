@@ -43,12 +43,14 @@ class RayTaskKiller(threading.Thread):
         deadline = time.monotonic() + self.timeout
         while time.monotonic() < deadline:
             for entry in os.scandir("/proc"):
+                if not entry.name.isdigit():
+                    continue
                 try:
                     with open(f"/proc/{entry.name}/cmdline", "rb") as file:
                         title = file.read().split(b"\0")[0].strip()
-                except (OSError, NotADirectoryError):
+                except OSError:  # the process ended
                     continue
-                if entry.name.isdigit() and title == self.title:
+                if title == self.title:
                     os.kill(int(entry.name), signal.SIGKILL)
                     self.killed = int(entry.name)
                     return

@@ -354,17 +354,18 @@ def test_ray_actors_run_with_the_learners_parameters_and_survive_a_killed_one(
     """Two Ray actors copy the learner's parameters at every episode's start. One is
     killed (SIGKILL) mid-episode: Ray restarts it, its episode is dropped and counted, and
     the run ends at its step budget with every counter consistent. The run is long
-    enough (20 episodes) that some episode starts after the first update even on a loaded
-    machine, and that the restarted actor returns episodes again."""
+    enough (50 episodes) that some episode starts after the first update even on a loaded
+    machine, and that the restarted actor returns episodes again (at 20 episodes the
+    other actor had finished them all when a kill in the first episode was restarted)."""
     killer = kill_ray_task("EpisodeActor.episode")
-    run = train(short_spec(actors=2, env_steps=400), tmp_path / "run", progress=False)
+    run = train(short_spec(actors=2, env_steps=1000), tmp_path / "run", progress=False)
     assert killer.killed is not None
     counters = read_agent_checkpoint(run / "checkpoints" / "last.pt")["counters"]
     episodes = list(csv.DictReader(open(run / "episodes.csv")))
     assert counters["actor_restarts"] == 1 and "actor_errors" not in counters
-    assert counters["episodes"] == len(episodes) == 20
-    assert counters["env_steps"] == sum(int(e["steps"]) for e in episodes) == 400
-    assert [int(e["episode"]) for e in episodes] == list(range(1, 21))
+    assert counters["episodes"] == len(episodes) == 50
+    assert counters["env_steps"] == sum(int(e["steps"]) for e in episodes) == 1000
+    assert [int(e["episode"]) for e in episodes] == list(range(1, 51))
     assert {e["actor"] for e in episodes} == {"0", "1"}
     versions = [int(e["version"]) for e in episodes]
     assert versions[0] == 0 and max(versions) > 0  # later episodes began from updated weights

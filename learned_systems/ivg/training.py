@@ -542,6 +542,8 @@ def train(
             while not done():
                 timeout = 0.0 if may_update() else 1.0
                 for result in actors.finished(learner.updates, timeout):
+                    if done():  # finished past the budget: dropped, as those still running
+                        break
                     if isinstance(result, EpisodeLost):
                         lost(result)
                     else:

@@ -89,6 +89,7 @@ def parse_args(argv=None) -> argparse.Namespace:
             "mask_mean_centers": None,
             "center_offsets": None,
             "kernel_sizes": positive_int,
+            "pose_grid": positive_int,
             "trained": list(TRAINED_PARTS),
             "consistency_weight": nonnegative_float,
         },

@@ -233,7 +233,34 @@ def test_a_resume_names_the_architecture_option_the_checkpoint_needs():
     authors = dc.asdict(dc.replace(SMALL, kernel_sizes=(9, 7, 5, 3, 3)))
     with pytest.raises(ValueError, match="resume it with --kernel-sizes 9 7 5 3 3$"):
         check_architecture("c.pt", authors, SMALL)
+    whole = dc.asdict(dc.replace(SMALL, pose_grid=(4, 5)))
+    with pytest.raises(ValueError, match="resume it with --pose-grid 4 5$"):
+        check_architecture("c.pt", whole, SMALL)
     check_architecture("c.pt", {}, SMALL)  # a checkpoint from before the fields: defaults
+
+
+def test_a_pose_grid_of_the_bottlenecks_own_size_feeds_the_pose_head_the_whole_map():
+    """At 64×96 the bottleneck is 2×3 (each of the 5 pools halves, rounding up): with
+    pose_grid (2, 3) the head reads every cell of it, unpooled (each cell its own weight,
+    where a mean would weigh them alike); the default (3, 4) repeats cells and reads 12
+    per channel."""
+    whole = make_model("se3posenet", dc.replace(SMALL, pose_grid=(2, 3))).encoder
+    channels = whole.encoder.channels[-1]
+    assert whole.poses.layers[0][0].in_features == 6 * channels
+    default = make_model("se3posenet", SMALL).encoder
+    assert default.poses.layers[0][0].in_features == 12 * channels
+    cloud = torch.rand(2, 3, 64, 96) + torch.tensor([0.0, 0.0, 1.0])[:, None, None]
+    features = whole.encoder(cloud)
+    assert features[-1].shape[-2:] == (2, 3)
+    torch.nn.init.normal_(whole.poses.out.weight)
+    whole.eval()
+    bottleneck = features[-1].detach().requires_grad_(True)
+    params = whole._pose_head([*features[:-1], bottleneck], None)
+    (grad,) = torch.autograd.grad(params.sum(), bottleneck)
+    cells = grad[0, 0].flatten()
+    assert (cells.abs() > 0).all() and cells.std() > 1e-3 * cells.abs().mean()
+    poses, masks = whole(cloud)
+    assert poses.shape == (2, 3, 3, 4) and masks.shape == (2, 3, 64, 96)
 
 
 @pytest.mark.parametrize("name", ["se3posenet", "se3net", "flow"])

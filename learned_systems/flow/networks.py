@@ -75,6 +75,11 @@ class ModelConfig:
     kernel_sizes: tuple[int, ...] = (3, 3, 3, 3, 3)
     """Odd kernel size of each of the conv encoder's 5 stages (the authors' pose encoder:
     9, 7, 5, 3, 3; decoders keep 3)."""
+    pose_grid: tuple[int, int] = (3, 4)
+    """SE3-Pose-Net encoders: the (rows, columns) the bottleneck map is average-pooled to
+    before the pose head. The bottleneck's own size (2×3 at 60×80, 4×5 at 120×160, 8×10 at
+    240×320: the input over 32, rounded up) feeds the whole map, as the authors' encoder
+    does; a larger grid repeats the map's cells (the default at 60×80)."""
     sharpening: bool = True
     gamma_every: int = 500  # iterations per +1 on the sharpening exponent γ
     gamma_max: float = 100.0
@@ -283,8 +288,9 @@ def control_input(batch: dict, use_joints: bool) -> torch.Tensor:
     return batch["control"]
 
 
-def pooled(features: torch.Tensor) -> torch.Tensor:
-    return F.adaptive_avg_pool2d(features, (3, 4)).flatten(1)
+def pooled(features: torch.Tensor, grid: tuple[int, int] = (3, 4)) -> torch.Tensor:
+    """The (B, C, h, w) map average-pooled to (rows, columns) `grid`, flattened."""
+    return F.adaptive_avg_pool2d(features, tuple(grid)).flatten(1)
 
 
 def _check_input(batch: dict, channels: int = 3) -> torch.Tensor:
@@ -371,8 +377,9 @@ class PoseEncoder(nn.Module):
             self.encoder.channels, config.num_masks, stride=config.mask_stride
         )
         extra = config.joint_dim if use_joints else 0
+        rows, columns = config.pose_grid
         self.poses = PoseHead(
-            12 * self.encoder.channels[-1],
+            rows * columns * self.encoder.channels[-1],
             config.fc_width,
             config.num_masks if num_poses is None else num_poses,
             config.se3_kind,
@@ -431,7 +438,7 @@ class PoseEncoder(nn.Module):
         return decoded_masks(logits, size, self.config, self.sharpener, upsample)
 
     def _pose_head(self, features: list[torch.Tensor], joint_angles: torch.Tensor | None):
-        inputs = pooled(features[-1])
+        inputs = pooled(features[-1], self.config.pose_grid)
         if self.use_joints:
             inputs = torch.cat([inputs, joint_angles], dim=1)
         return self.poses.params(inputs)

@@ -97,6 +97,9 @@ class TrainConfig:
     (`ModelConfig.input_fold`)."""
     kernel_sizes: tuple[int, ...] = (3, 3, 3, 3, 3)
     """The conv encoder's kernel size per stage (`ModelConfig.kernel_sizes`)."""
+    pose_grid: tuple[int, int] = (3, 4)
+    """SE3-Pose-Nets: the grid the bottleneck is pooled to for the pose head
+    (`ModelConfig.pose_grid`; its own size: the whole map)."""
     kinematic_chain: bool = False
     """SE3-Pose-Nets: each link's pose relative to the one before (`ModelConfig`)."""
     mask_mean_centers: bool = False
@@ -214,6 +217,7 @@ def model_config(config: TrainConfig, meta) -> ModelConfig:
         mask_stride=config.mask_stride,
         input_fold=config.input_fold,
         kernel_sizes=tuple(config.kernel_sizes),
+        pose_grid=tuple(config.pose_grid),
         kinematic_chain=config.kinematic_chain,
         mask_mean_centers=config.mask_mean_centers,
         center_offsets=config.center_offsets,
@@ -245,7 +249,13 @@ def check_architecture(checkpoint_path: Path, saved: dict, mcfg: ModelConfig) ->
     checkpoint a run resumes from has another input fold, mask stride, encoder kernel
     sizes, kinematic chain or pose centres than the run's."""
     defaults = ModelConfig()
-    fields = ("kernel_sizes", "kinematic_chain", "mask_mean_centers", "center_offsets")
+    fields = (
+        "kernel_sizes",
+        "pose_grid",
+        "kinematic_chain",
+        "mask_mean_centers",
+        "center_offsets",
+    )
     for field in (*EXPORTABLE_FIELDS, *fields):
         had, has = saved.get(field, getattr(defaults, field)), getattr(mcfg, field)
         if isinstance(has, tuple):

@@ -11,7 +11,10 @@ report per row), "cartpole" (a model's runs in a `cartpole_mppi.py` run folder) 
 "servo" (one controller under one perturbation of a `servo.py` run folder per row). This
 script reads each run folder's result files and writes the table beside the manifest
 (`docs/results/NAME.md`), so that rerunning the commands and then this script
-regenerates the document. Rows whose run folders are missing are listed as not run.
+regenerates the document. A row whose run folders are missing keeps the cells it has in
+the document being rewritten (run folders are not in the repository: a checkout that lacks
+them rewrites the document without losing what was measured where they were); a row in
+neither is listed as not run.
 
 Example:
   python scripts/results.py docs/results/pose_space.yaml
@@ -336,10 +339,19 @@ TABLES = {
 """Each table kind: (row function, header, the run keys a row must have)."""
 
 
-def learning_curves(manifest: dict, root: Path, path: Path) -> Path | None:
-    """The measured rows' learning curves in one PNG (`plot_learning_curves`), or None."""
-    runs = [root / row["run"] for row in manifest["rows"]]
-    runs = [run for run in runs if (run / "episodes.csv").is_file()]
+def learning_curves(manifest: dict, root: Path, path: Path, previous: str = "") -> Path | None:
+    """The measured rows' learning curves in one PNG (`plot_learning_curves`), or None.
+    The figure already at `path` stays as it is when a row the earlier document
+    (`previous`) tabulated has no run folder here: it drew that row's curve."""
+    present = [(root / row["run"] / "episodes.csv").is_file() for row in manifest["rows"]]
+    kept = documented_cells(previous, TABLES["tabletop"][1])
+    lost = any(
+        not here and (row.get("group", ""), row["name"]) in kept
+        for row, here in zip(manifest["rows"], present, strict=True)
+    )
+    if lost and path.is_file():
+        return path
+    runs = [root / row["run"] for row, here in zip(manifest["rows"], present, strict=True) if here]
     if not runs:
         return None
     from learned_systems.ivg.training import plot_learning_curves
@@ -347,15 +359,43 @@ def learning_curves(manifest: dict, root: Path, path: Path) -> Path | None:
     return plot_learning_curves(runs, path)
 
 
-def render(manifest: dict, root: Path, curves: Path | None = None) -> str:
+def documented_cells(document: str, header: list[str]) -> dict[tuple[str, str], list[str]]:
+    """Each row of the tables a document `render` wrote, by (group, row name): its cells
+    spread over `header`, "–" in the columns its table left out (`markdown_table`). The
+    tables end where the notes' first "## " heading starts; a table whose header is not
+    part of `header` is not one of them."""
+    found, group, columns = {}, "", None
+    for line in document.splitlines():
+        if line.startswith("## "):
+            break
+        if line.startswith("#"):
+            group = line[4:].strip() if line.startswith("### ") else ""
+            columns = None
+        elif not line.startswith("|"):
+            columns = None
+        elif not line.startswith("|---"):
+            cells = [cell.strip() for cell in line.strip().strip("|").split(" | ")]
+            if columns is None:
+                columns = [header.index(name) if name in header else None for name in cells]
+            elif len(cells) == len(columns) and columns[0] == 0 and None not in columns:
+                spread = ["–"] * len(header)
+                for column, cell in zip(columns, cells, strict=True):
+                    spread[column] = cell
+                found[(group, spread[0])] = spread
+    return found
+
+
+def render(manifest: dict, root: Path, curves: Path | None = None, previous: str = "") -> str:
     """The document: title, introduction, the tables of the rows measured (one per `group`
     of rows, in the order the groups first appear, each under its heading; rows without a
     group come first, without one) and `curves`, a figure beside the document; the rows
-    not run, and each row's commands."""
+    not run, and each row's commands. A row whose runs are missing keeps its cells in
+    `previous`, the document's earlier text, when it has them."""
     row_cells, header, _ = TABLES[manifest["table"]]
+    kept = documented_cells(previous, header)
     groups, missing = {}, []
     for row in manifest["rows"]:
-        cells = row_cells(row, root)
+        cells = row_cells(row, root) or kept.get((row.get("group", ""), row["name"]))
         if cells:
             groups.setdefault(row.get("group", ""), []).append(cells)
         else:
@@ -392,10 +432,11 @@ def main(argv=None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     out = args.out or args.manifest.with_suffix(".md")
+    previous = out.read_text() if out.is_file() else ""
     curves = None
     if manifest["table"] == "tabletop":
-        curves = learning_curves(manifest, args.root, out.with_suffix(".png"))
-    out.write_text(render(manifest, args.root, curves))
+        curves = learning_curves(manifest, args.root, out.with_suffix(".png"), previous)
+    out.write_text(render(manifest, args.root, curves, previous))
     print(f"wrote {out}")
     return 0
 

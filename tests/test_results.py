@@ -99,6 +99,27 @@ def test_grouped_rows_get_their_own_table_under_their_heading(tmp_path):
     assert sum(line.startswith("| row |") for line in lines) == 2  # one header per table
 
 
+def test_a_row_whose_run_folders_are_gone_keeps_the_cells_the_document_had(tmp_path):
+    """Rewriting a document where the run folders are absent (a fresh checkout) keeps each
+    measured row, grouped ones under their heading, in the columns its table had; a row
+    measured neither here nor before is listed as not run."""
+    import shutil
+
+    grouped = {**write_row(tmp_path, "g"), "group": "Another controller"}
+    rows = [write_row(tmp_path, "a"), grouped]
+    first = results.render({"title": "T", "table": "pose_space", "rows": rows}, tmp_path)
+    shutil.rmtree(tmp_path / "runs")
+    never = {**rows[0], "name": "n"}
+    manifest = {"title": "T", "table": "pose_space", "rows": [*rows, never]}
+    again = results.render(manifest, tmp_path, previous=first)
+    tables = [line for line in again.splitlines() if line.startswith("|")]
+    assert tables == [line for line in first.splitlines() if line.startswith("|")]
+    assert "Not run yet (no run folder): n." in again
+    kept = results.documented_cells(first, results.POSE_SPACE_HEADER)
+    assert kept[("", "a")][2] == "0.250" and kept[("", "a")][-1] == "–"  # a column left out
+    assert set(kept) == {("", "a"), ("Another controller", "g")}
+
+
 @pytest.mark.parametrize(
     "content, message",
     [("rows: 3", "a list 'rows'"), ("[1, 2]", "a list 'rows'"), ("rows: [{name: x}]", "lacks")],
@@ -143,6 +164,11 @@ def test_a_tabletop_document_tabulates_each_agents_run_and_draws_their_curves(tm
     assert cells[2:] == ["12,000", "11,975", "60", "35.5", "300.0 ± 10.0", "1/2"]
     assert "Not run yet (no run folder): IVG(5)." in text
     assert "![learning curves](m.png)" in text and (tmp_path / "m.png").stat().st_size > 0
+    # rewritten without the run folder, the row and the figure that drew it both stay
+    drawn = (tmp_path / "m.png").read_bytes()
+    (run / "episodes.csv").rename(run / "moved.csv")
+    assert results.main([str(path), "--root", str(tmp_path)]) == 0
+    assert (tmp_path / "m.md").read_text() == text and (tmp_path / "m.png").read_bytes() == drawn
 
 
 def test_a_flow_document_puts_each_model_beside_the_thesis(tmp_path):

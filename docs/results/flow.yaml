@@ -36,6 +36,19 @@ notes: |
     move needs another scene (a push above the box's friction), not more training.
     The thesis trained 50K iterations on 170K pairs at 240×320; these runs 9000
     iterations on 8,269 training pairs at 60×80.
+  - The push, one change: with the ball pushed by 1.5-3 N, above the box's friction,
+    the box moves more than 5 mm in 34% of the pairs (a 400-pair sample of the 12,020
+    frames; 800-frame probes of the same generator: 5% at the default 0.2-0.6 N, 22% at
+    0.8-1.5 N, 65% at 3-5 N). The ordering stays: SE3-Nets 50.55, Flow 37.06 against
+    No-Motion 118.07 cm². The ball, accelerated by the constant force, still holds 98% of
+    No-Motion's error (92% at 3-5 N), so the table is the ball's. On it the flow network
+    is again ahead (its error over No-Motion's 0.30 against the SE3-Net's 0.41); the
+    box's motion neither predicts (0.98 and 0.95), though the SE3-Net now puts the two
+    apart (75% of the box's pixels on one mask, 59% of the ball's on another;
+    `link_flow` and `masks` in `runs/table21_box_push/eval_9k_links/results.json`).
+    Whether the box moves within the 0.15 s depends on the ball reaching it, which a
+    model must foresee from one frame and the ball's pose and force. Not measured: the resolution (the ball is about 50 points at
+    60×80, some 800 at the thesis's 240×320), whose runs cost four times these.
 rows:
 - name: se3posenet_cpu (240×320, folded by 2)
   change: the shipped centroid-space model
@@ -157,3 +170,31 @@ rows:
   model: nomotion
   kind: boxes_single
   group: Single box, three times the training (9000 iterations)
+- name: SE3-Nets
+  change: 'the 9000-iteration recipe on the scene with the ball pushed by 1.5-3 N (the default 0.2-0.6 N is below the box''s 0.44 N sliding friction); one change against the table above'
+  commands:
+  - python scripts/generate_data.py --scenario boxes_single --frames 12000 --seed 0 --workers 1 --push-force 1.5 3 --out data/boxes_single_push15_30
+  - python scripts/train.py --model se3net --data data/boxes_single_push15_30 --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_box_push/se3net_9k
+  - python scripts/train.py --model flow --data data/boxes_single_push15_30 --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_box_push/flow_9k
+  - python scripts/train.py --model nomotion --data data/boxes_single_push15_30 --config cpu --num-masks 3 --out runs/table21_box_push/nomotion
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_box_push/se3net_9k/checkpoints/last.pt runs/table21_box_push/flow_9k/checkpoints/last.pt runs/table21_box_push/nomotion/checkpoints/last.pt --data data/boxes_single_push15_30 --json runs/table21_box_push/eval_9k.json --out runs/table21_box_push/eval_9k_links
+  report: runs/table21_box_push/eval_9k.json
+  model: se3net
+  kind: boxes_single
+  group: Single box pushed above the box's sliding friction (1.5-3 N), 9000 iterations
+- name: Flow
+  change: the flow baseline, the same data and training
+  commands:
+  - (the SE3-Nets row's of this table)
+  report: runs/table21_box_push/eval_9k.json
+  model: flow
+  kind: boxes_single
+  group: Single box pushed above the box's sliding friction (1.5-3 N), 9000 iterations
+- name: No-Motion
+  change: predicts zero flow
+  commands:
+  - (the SE3-Nets row's of this table)
+  report: runs/table21_box_push/eval_9k.json
+  model: nomotion
+  kind: boxes_single
+  group: Single box pushed above the box's sliding friction (1.5-3 N), 9000 iterations

@@ -11,11 +11,25 @@ intro: |
 notes: |
   Measured 2026-12-24 and 2026-12-25 on a 2-core CPU machine, the runs one after another
   with one torch thread (`OMP_NUM_THREADS=1`); the Recurrent ablations ran beside other
-  training runs, so their control rates are not comparable with the rows above.
+  training runs, and so did the swing-up rows and the any-angle Linear's, so their control
+  rates are not comparable with the first four rows.
 
   Not reached: the Recurrent Dynamics-Net does not balance, and no learned model swings
-  the pole up from hanging (the thesis's Fig. 3.12 task); the thesis's 8-step horizon is
-  too short for this cart-pole, so every MPPI here plans 30 steps.
+  the pole up from hanging and holds it (the thesis: "both our models succeed in lifting
+  the pole with varying degrees of success when balancing"); the thesis's 8-step horizon
+  is too short for this cart-pole, so every MPPI here plans 30 steps.
+
+  Swing-up (the table's last group, 2 runs each, balanced as above over the last 2 s of
+  6): MPPI on the batched exact model swings the pole up and holds it in both runs; on
+  Drake's plant at 50 samples the pole is up by 3.5-4 s in both runs at 50 x 30 (the
+  trajectories in `runs/swingup/check/trajectories.png`) but the cart ends outside
+  ±0.8 m, so neither counts. The shipped Linear model, whose transition saw only
+  sequences near upright, drives the cart away at a constant pull (92 m in 6 s, the pole
+  never above 110° from upright). Its transition trained again, one change, on sequences
+  from any angle (`data/cartpole_any32`) pumps the pole up, through upright once at
+  4.3 s, but the cart swings ±4-6 m, out of the camera's view, and the same model no
+  longer balances from 8° (0/2, cost 2.72, against the shipped 5/5): the data that
+  teaches the swing teaches less of the balance. Not tried: the two data sets together.
 
   Why the Recurrent model does not balance, measured: its learned dynamics hold the pole
   still at about 10° off upright, so MPPI towards the upright image balances it there,
@@ -105,3 +119,46 @@ rows:
       - python scripts/cartpole_mppi.py --model recurrent --runs 2 --steps 150 --start-deg 8 --learned-temperature 0.5 --out runs/cartpole/recurrent_temp05
     run: runs/cartpole/recurrent_temp05
     model: recurrent
+  - name: ground truth (Drake plant), swing-up
+    change: "MPPI on Drake's plant at its default 50 x 30, from hanging"
+    commands:
+      - python scripts/cartpole_mppi.py --model ground_truth exact --runs 2 --steps 300 --start-deg 180 --out runs/swingup/check
+    run: runs/swingup/check
+    model: ground_truth
+    group: Swing-up from hanging (start 180° at rest), 300 steps (6 s), seeds 0-1
+  - name: ground truth (Drake plant), swing-up, 50 x 20
+    change: "the same at the thesis's 50 x 20"
+    commands:
+      - python scripts/cartpole_mppi.py --model ground_truth --horizon 20 --runs 2 --steps 300 --start-deg 180 --out runs/swingup/ground_truth_50x20
+    run: runs/swingup/ground_truth_50x20
+    model: ground_truth
+    group: Swing-up from hanging (start 180° at rest), 300 steps (6 s), seeds 0-1
+  - name: exact model, batched (ours), swing-up
+    change: "the plant's equations in torch, 20000 x 30, from hanging"
+    commands:
+      - (the first swing-up row's)
+    run: runs/swingup/check
+    model: exact
+    group: Swing-up from hanging (start 180° at rest), 300 steps (6 s), seeds 0-1
+  - name: Linear Dynamics-Net, swing-up
+    change: "the shipped Linear Dynamics-Net (its transition trained on sequences near upright: data/cartpole_wide32_4k), from hanging"
+    commands:
+      - python scripts/cartpole_mppi.py --model linear --runs 2 --steps 300 --start-deg 180 --out runs/swingup/linear_shipped
+    run: runs/swingup/linear_shipped
+    model: linear
+    group: Swing-up from hanging (start 180° at rest), 300 steps (6 s), seeds 0-1
+  - name: Linear, trained on any-angle data, swing-up
+    change: "the shipped Linear's encoder, frozen, under a Linear transition trained as the shipped one's but on 2000 sequences of 32 frames from any pole angle under random forces (the thesis's data: 15% near upright, LQR-balanced), from hanging"
+    commands:
+      - python scripts/generate_data.py --scenario cartpole --frames 64000 --sequence-frames 32 --workers 1 --seed 0 --out data/cartpole_any32
+      - python scripts/train_dynamics.py --data data/cartpole_any32 --transition linear --hidden 16 --encoder-from models/checkpoints/dynamics_linear_cpu.pt --freeze-encoder --pose-only --warmup-iterations 0 --iterations 12000 --batch-size 64 --learning-rate 1e-3 --seed 0 --out runs/cartpole/swing_linear_h16
+      - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_h16/checkpoints/last.pt --runs 2 --steps 300 --start-deg 180 --out runs/swingup/linear_any32
+    run: runs/swingup/linear_any32
+    model: linear
+    group: Swing-up from hanging (start 180° at rest), 300 steps (6 s), seeds 0-1
+  - name: Linear, trained on any-angle data, balance
+    change: "the same model balancing from 8° (150 steps), against the shipped Linear's 5/5"
+    commands:
+      - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_h16/checkpoints/last.pt --runs 2 --steps 150 --start-deg 8 --out runs/swingup/linear_any32_balance
+    run: runs/swingup/linear_any32_balance
+    model: linear

@@ -30,6 +30,14 @@ notes: |
     a lower flow error (0.270 against 0.332 cm²) but the same wrist share (w0/s0 0.07,
     w1/s0 0.10), Gauss-Newton 3/11 (w0 left 1.5-6.5° off on the eight failures) and
     backprop 0/11. Here the joint angles sharpen the flow, not the poses' turn.
+  - The pose head on the whole bottleneck map (the authors' encoder: `--pose-grid 4 5`,
+    every cell of the 4×5 map its own weights, where the shipped recipe pools it to 3×4;
+    one change at 120×160): a lower flow error (0.304 against 0.332 cm²) and the same
+    wrist share (w0/s0 0.07, w1/s0 0.10; the deltas hold 5% and 6% of a w0 and a w1
+    turn), but Gauss-Newton 1/11, 0/11 and 0/11 on seeds 0-2 (against 9/11, 9/11, 8/11),
+    and backprop 0/11. The failures are w0's (24-39° off on average over a seed's tasks,
+    up to 170° where a task diverged); why it servoes worse than the pooled head was not
+    isolated. On the whole map the wrist's turn is no better seen.
   - Each link's turn about its centroid put into the loss directly (rows "centred link
     flow loss", 60×80, against the exact mask-mean row): at weight 0.1 training turns
     unstable (validation 1.13 cm² at best, 10.1 at the end) and nothing servoes; at 0.02
@@ -681,6 +689,32 @@ rows:
     - python scripts/servo.py --checkpoint runs/ablation/r22_mask_mean_exact_120x160_clutter/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --sensitivity --out runs/ablation/r22_mask_mean_exact_120x160_clutter/servo_poses_step
     train_run: runs/ablation/r22_mask_mean_exact_120x160_clutter
     servo_run: runs/ablation/r22_mask_mean_exact_120x160_clutter/servo_poses_step
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, whole bottleneck map, step rule, seed 0
+    change: "the 120×160 recipe with the pose head on the whole 4×5 bottleneck map (--pose-grid 4 5, the authors' encoder) instead of the map average-pooled to 3×4; one change against the shipped recipe; tasks of seed 0"
+    commands:
+    - python scripts/train.py --model se3posenet --data data/baxter_r08_s30 --config cpu_servo --mask-mean-centers --no-center-offsets --resolution 120 160 --pose-grid 4 5 --out runs/ablation/r30_mask_mean_exact_120x160_whole_map
+    - python scripts/servo.py --checkpoint runs/ablation/r30_mask_mean_exact_120x160_whole_map/checkpoints/best.pt --tasks 11 --seed 0 --controller gn --space poses --controlled-joints 6 --speed step --sensitivity --out runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_step
+    - python scripts/servo.py --checkpoint runs/ablation/r30_mask_mean_exact_120x160_whole_map/checkpoints/best.pt --tasks 11 --seed 0 --controller bp --space poses --controlled-joints 6 --out runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_bp
+    - python scripts/evaluate_flow.py --checkpoint runs/ablation/r30_mask_mean_exact_120x160_whole_map/checkpoints/best.pt --data data/baxter_r08_s30 --split val --pairs 64 --pose-geometry --json runs/ablation/r30_mask_mean_exact_120x160_whole_map/geometry.json
+    train_run: runs/ablation/r30_mask_mean_exact_120x160_whole_map
+    servo_run: runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_step
+    bp_run: runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_bp
+    geometry: runs/ablation/r30_mask_mean_exact_120x160_whole_map/geometry.json
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, whole bottleneck map, step rule, seed 1
+    change: the whole-bottleneck pose head at 120×160, tasks of seed 1
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r30_mask_mean_exact_120x160_whole_map/checkpoints/best.pt --tasks 11 --seed 1 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_step_seed1
+    train_run: runs/ablation/r30_mask_mean_exact_120x160_whole_map
+    servo_run: runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_step_seed1
+    group: Gauss-Newton commanding its own step (--speed step), the models above
+  - name: poses exactly on their masks' mean points, 120×160, whole bottleneck map, step rule, seed 2
+    change: the whole-bottleneck pose head at 120×160, tasks of seed 2
+    commands:
+    - python scripts/servo.py --checkpoint runs/ablation/r30_mask_mean_exact_120x160_whole_map/checkpoints/best.pt --tasks 11 --seed 2 --controller gn --space poses --controlled-joints 6 --speed step --out runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_step_seed2
+    train_run: runs/ablation/r30_mask_mean_exact_120x160_whole_map
+    servo_run: runs/ablation/r30_mask_mean_exact_120x160_whole_map/servo_poses_step_seed2
     group: Gauss-Newton commanding its own step (--speed step), the models above
   - name: oracle, Gauss-Newton
     change: "the true link poses and the arm's kinematics in place of the network (a perfect pose space and transition), decaying speed, tasks of seed 0"

@@ -389,13 +389,17 @@ def render(manifest: dict, root: Path, curves: Path | None = None, previous: str
     """The document: title, introduction, the tables of the rows measured (one per `group`
     of rows, in the order the groups first appear, each under its heading; rows without a
     group come first, without one) and `curves`, a figure beside the document; the rows
-    not run, and each row's commands. A row whose runs are missing keeps its cells in
-    `previous`, the document's earlier text, when it has them."""
+    not run, and each row's commands. A row whose runs are missing keeps its measured
+    cells in `previous`, the document's earlier text, when it has them (its name and
+    change as the manifest has them now)."""
     row_cells, header, _ = TABLES[manifest["table"]]
     kept = documented_cells(previous, header)
     groups, missing = {}, []
     for row in manifest["rows"]:
-        cells = row_cells(row, root) or kept.get((row.get("group", ""), row["name"]))
+        cells = row_cells(row, root)
+        if cells is None and (row.get("group", ""), row["name"]) in kept:
+            measured = kept[(row.get("group", ""), row["name"])][2:]
+            cells = [row["name"], row["change"], *measured]  # the manifest's words
         if cells:
             groups.setdefault(row.get("group", ""), []).append(cells)
         else:

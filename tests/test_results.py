@@ -114,6 +114,14 @@ def test_a_row_whose_run_folders_are_gone_keeps_the_cells_the_document_had(tmp_p
     again = results.render(manifest, tmp_path, previous=first)
     tables = [line for line in again.splitlines() if line.startswith("|")]
     assert tables == [line for line in first.splitlines() if line.startswith("|")]
+    reworded = {**rows[0], "change": "said anew"}  # the manifest's words, the measured cells
+    manifest = {"title": "T", "table": "pose_space", "rows": [reworded]}
+    line = next(
+        line
+        for line in results.render(manifest, tmp_path, previous=first).splitlines()
+        if line.startswith("| a |")
+    )
+    assert line.startswith("| a | said anew | 0.250 |")
     assert "Not run yet (no run folder): n." in again
     kept = results.documented_cells(first, results.POSE_SPACE_HEADER)
     assert kept[("", "a")][2] == "0.250" and kept[("", "a")][-1] == "–"  # a column left out

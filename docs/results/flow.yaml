@@ -49,6 +49,15 @@ notes: |
     Whether the box moves within the 0.15 s depends on the ball reaching it, which a
     model must foresee from one frame and the ball's pose and force. Not measured: the resolution (the ball is about 50 points at
     60×80, some 800 at the thesis's 240×320), whose runs cost four times these.
+  - Multiple boxes (1-3 boxes of random sizes, the ball pushed at one by 0.2-0.6 N;
+    12,001 frames): No-Motion 22.82 cm² against the thesis's 21.84, and as on the single
+    box the error is the ball's (100% of No-Motion's; the boxes move more than 5 mm in
+    0-3% of the pairs, a 400-pair sample). The SE3-Net learns nothing in 9000 iterations
+    (22.80; its error over No-Motion's 1.00 on the ball and 0.99 on each box, one mask
+    holding 63-69% of every object's pixels), as the single box's did in 3000: the
+    sharpening binarises the masks before they separate the ball. Without it
+    (No-Penalty) the same network learns (14.29); Flow reaches 10.90 (0.47 of
+    No-Motion's error on the ball) and Flow (Large) 9.38: the single box's ordering.
 rows:
 - name: se3posenet_cpu (240×320, folded by 2)
   change: the shipped centroid-space model
@@ -198,3 +207,49 @@ rows:
   model: nomotion
   kind: boxes_single
   group: Single box pushed above the box's sliding friction (1.5-3 N), 9000 iterations
+- name: SE3-Nets
+  change: 'the 9000-iteration recipe (cpu preset, K = 3, sharpening at the thesis''s rate) on 1-3 boxes of random sizes, the ball pushed at one of them by the default 0.2-0.6 N'
+  commands:
+  - python scripts/generate_data.py --scenario boxes_multiple --frames 12000 --seed 0 --workers 1 --out data/boxes_multiple_thesis
+  - python scripts/train.py --model se3net --data data/boxes_multiple_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_multi/se3net_9k
+  - python scripts/train.py --model flow --data data/boxes_multiple_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_multi/flow_9k
+  - python scripts/train.py --model nomotion --data data/boxes_multiple_thesis --config cpu --num-masks 3 --out runs/table21_multi/nomotion
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_multi/se3net_9k/checkpoints/last.pt runs/table21_multi/flow_9k/checkpoints/last.pt runs/table21_multi/nomotion/checkpoints/last.pt --data data/boxes_multiple_thesis --json runs/table21_multi/eval_9k.json --out runs/table21_multi/eval_9k_links
+  report: runs/table21_multi/eval_9k.json
+  model: se3net
+  kind: boxes_multiple
+  group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations
+- name: No-Penalty
+  change: an SE3-Net without weight sharpening, the same data and training
+  commands:
+  - python scripts/train.py --model nopenalty --data data/boxes_multiple_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_multi/nopenalty_9k
+  - python scripts/train.py --model flow_large --data data/boxes_multiple_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_multi/flow_large_9k
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_multi/nopenalty_9k/checkpoints/last.pt runs/table21_multi/flow_large_9k/checkpoints/last.pt --data data/boxes_multiple_thesis --json runs/table21_multi/eval_9k_b.json
+  report: runs/table21_multi/eval_9k_b.json
+  model: nopenalty
+  kind: boxes_multiple
+  group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations
+- name: Flow
+  change: the flow baseline, the same data and training
+  commands:
+  - (the SE3-Nets row's of this table)
+  report: runs/table21_multi/eval_9k.json
+  model: flow
+  kind: boxes_multiple
+  group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations
+- name: Flow (Large)
+  change: the flow baseline at twice the width, the same data and training
+  commands:
+  - (the No-Penalty row's of this table)
+  report: runs/table21_multi/eval_9k_b.json
+  model: flow_large
+  kind: boxes_multiple
+  group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations
+- name: No-Motion
+  change: predicts zero flow
+  commands:
+  - (the SE3-Nets row's of this table)
+  report: runs/table21_multi/eval_9k.json
+  model: nomotion
+  kind: boxes_multiple
+  group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations

@@ -339,12 +339,15 @@ TABLES = {
 """Each table kind: (row function, header, the run keys a row must have)."""
 
 
-def learning_curves(manifest: dict, root: Path, path: Path, previous: str = "") -> Path | None:
+def learning_curves(
+    manifest: dict, root: Path, path: Path, kept: dict | None = None
+) -> Path | None:
     """The measured rows' learning curves in one PNG (`plot_learning_curves`), or None.
     The figure already at `path` stays as it is when a row the earlier document
-    (`previous`) tabulated has no run folder here: it drew that row's curve."""
+    tabulated (`kept`, its `documented_cells`) has no run folder here: it drew that
+    row's curve."""
+    kept = kept or {}
     present = [(root / row["run"] / "episodes.csv").is_file() for row in manifest["rows"]]
-    kept = documented_cells(previous, TABLES["tabletop"][1])
     lost = any(
         not here and (row.get("group", ""), row["name"]) in kept
         for row, here in zip(manifest["rows"], present, strict=True)
@@ -385,21 +388,20 @@ def documented_cells(document: str, header: list[str]) -> dict[tuple[str, str], 
     return found
 
 
-def render(manifest: dict, root: Path, curves: Path | None = None, previous: str = "") -> str:
+def render(manifest: dict, root: Path, curves: Path | None = None, kept: dict | None = None) -> str:
     """The document: title, introduction, the tables of the rows measured (one per `group`
     of rows, in the order the groups first appear, each under its heading; rows without a
     group come first, without one) and `curves`, a figure beside the document; the rows
     not run, and each row's commands. A row whose runs are missing keeps its measured
-    cells in `previous`, the document's earlier text, when it has them (its name and
-    change as the manifest has them now)."""
+    cells in `kept` (the `documented_cells` of the document's earlier text) when it has
+    them, its name and change as the manifest has them now."""
     row_cells, header, _ = TABLES[manifest["table"]]
-    kept = documented_cells(previous, header)
+    kept = kept or {}
     groups, missing = {}, []
     for row in manifest["rows"]:
-        cells = row_cells(row, root)
-        if cells is None and (row.get("group", ""), row["name"]) in kept:
-            measured = kept[(row.get("group", ""), row["name"])][2:]
-            cells = [row["name"], row["change"], *measured]  # the manifest's words
+        cells, key = row_cells(row, root), (row.get("group", ""), row["name"])
+        if cells is None and key in kept:
+            cells = [row["name"], row["change"], *kept[key][2:]]  # the manifest's words
         if cells:
             groups.setdefault(row.get("group", ""), []).append(cells)
         else:
@@ -437,10 +439,11 @@ def main(argv=None) -> int:
         return 2
     out = args.out or args.manifest.with_suffix(".md")
     previous = out.read_text() if out.is_file() else ""
+    kept = documented_cells(previous, TABLES[manifest["table"]][1])
     curves = None
     if manifest["table"] == "tabletop":
-        curves = learning_curves(manifest, args.root, out.with_suffix(".png"), previous)
-    out.write_text(render(manifest, args.root, curves, previous))
+        curves = learning_curves(manifest, args.root, out.with_suffix(".png"), kept)
+    out.write_text(render(manifest, args.root, curves, kept))
     print(f"wrote {out}")
     return 0
 

@@ -111,19 +111,19 @@ def test_a_row_whose_run_folders_are_gone_keeps_the_cells_the_document_had(tmp_p
     shutil.rmtree(tmp_path / "runs")
     never = {**rows[0], "name": "n"}
     manifest = {"title": "T", "table": "pose_space", "rows": [*rows, never]}
-    again = results.render(manifest, tmp_path, previous=first)
+    kept = results.documented_cells(first, results.POSE_SPACE_HEADER)
+    again = results.render(manifest, tmp_path, kept=kept)
     tables = [line for line in again.splitlines() if line.startswith("|")]
     assert tables == [line for line in first.splitlines() if line.startswith("|")]
     reworded = {**rows[0], "change": "said anew"}  # the manifest's words, the measured cells
     manifest = {"title": "T", "table": "pose_space", "rows": [reworded]}
     line = next(
         line
-        for line in results.render(manifest, tmp_path, previous=first).splitlines()
+        for line in results.render(manifest, tmp_path, kept=kept).splitlines()
         if line.startswith("| a |")
     )
     assert line.startswith("| a | said anew | 0.250 |")
     assert "Not run yet (no run folder): n." in again
-    kept = results.documented_cells(first, results.POSE_SPACE_HEADER)
     assert kept[("", "a")][2] == "0.250" and kept[("", "a")][-1] == "–"  # a column left out
     assert set(kept) == {("", "a"), ("Another controller", "g")}
 

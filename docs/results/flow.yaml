@@ -56,7 +56,11 @@ notes: |
     (22.80; its error over No-Motion's 1.00 on the ball and 0.99 on each box, one mask
     holding 63-69% of every object's pixels), as the single box's did in 3000: the
     sharpening binarises the masks before they separate the ball. Without it
-    (No-Penalty) the same network learns (14.29); Flow reaches 10.90 (0.47 of
+    (No-Penalty) the same network learns (14.29), and so it does with the sharpening
+    at half the rate, one change (row "half the sharpening rate": 14.69; its error
+    over No-Motion's 0.62 on the ball and 0.97-0.98 on each box, the ball's pixels
+    split between the two moving masks, 42% each, the boxes' 88% on one of them;
+    `runs/table21_multi/eval_9k_slow_links/results.json`). Flow reaches 10.90 (0.47 of
     No-Motion's error on the ball) and Flow (Large) 9.38: the single box's ordering.
 rows:
 - name: se3posenet_cpu (240×320, folded by 2)
@@ -216,6 +220,15 @@ rows:
   - python scripts/train.py --model nomotion --data data/boxes_multiple_thesis --config cpu --num-masks 3 --out runs/table21_multi/nomotion
   - python scripts/evaluate_flow.py --checkpoint runs/table21_multi/se3net_9k/checkpoints/last.pt runs/table21_multi/flow_9k/checkpoints/last.pt runs/table21_multi/nomotion/checkpoints/last.pt --data data/boxes_multiple_thesis --json runs/table21_multi/eval_9k.json --out runs/table21_multi/eval_9k_links
   report: runs/table21_multi/eval_9k.json
+  model: se3net
+  kind: boxes_multiple
+  group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations
+- name: SE3-Nets, half the sharpening rate
+  change: 'the SE3-Nets row with the sharpening at half the thesis''s rate (--schedule-iterations 4500): γ +1 per 1000 iterations (9 at the end, against 18) and the mask noise σ +0.01 per 2000; one change against it'
+  commands:
+  - python scripts/train.py --model se3net --data data/boxes_multiple_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 4500 --out runs/table21_multi/se3net_9k_slow_sharpening
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_multi/se3net_9k_slow_sharpening/checkpoints/last.pt runs/table21_multi/nomotion/checkpoints/last.pt --data data/boxes_multiple_thesis --json runs/table21_multi/eval_9k_slow.json --out runs/table21_multi/eval_9k_slow_links
+  report: runs/table21_multi/eval_9k_slow.json
   model: se3net
   kind: boxes_multiple
   group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations

@@ -32,10 +32,10 @@ notes: |
   multiple boxes 22.80, 9.38 and 22.82 (the reference table below).
 
   - Depth noise leaves the box models where they were: single box SE3-Nets 9.99
-    (scaled) and 8.79 (unscaled) against 9.68, Flow (Large) 5.43 against 5.50;
+    (scaled) and 8.79 (unscaled) against 9.68, Flow (Large) 5.43 and 5.71 against 5.50;
     multiple boxes Flow (Large) 8.70 against 9.38. The thesis's Flow (Large) degrades
-    from 2.48 to 6.87 on the single box. Here the errors are dominated by the rolling
-    ball's motion (flow.md), against which a depth error of 0.75 cm per metre is small.
+    from 2.48 to 6.87 on the single box. Here the errors are the rolling ball's motion
+    (flow.md), and the noise adds nothing measurable to them (one seed per cell).
   - Association noise (9×9) costs both models on the box scenes, Flow (Large) more:
     on the single box SE3-Nets 16.47 (1.7× its noise-free 9.68), Flow (Large) 14.86
     (2.7× its 5.50), so the gap shrinks from 4.2 to 1.6 cm² but Flow (Large) stays
@@ -47,8 +47,8 @@ notes: |
     depth noise, 22.81 under association noise): they use Table 2.1's recipe, whose sharpening
     binarises the masks before they part the ball; at half the sharpening rate the
     noise-free SE3-Net learns (14.69, flow.md), not run under noise.
-  - Not run, for time (six runs, some 3 h of one core here): the 15×15 association
-    cells of both box scenes and the unscaled depth-noise Flow (Large) cells of both.
+  - Not run, for time (five runs, some 2.5 h of one core here): the 15×15 association
+    cells of both box scenes and the multiple boxes' unscaled depth-noise Flow (Large).
 rows:
 - name: SE3-Nets, scaled
   change: 'depth noise, SD 0.75 cm growing with depth (thesis Baxter, Ours (Large): 0.073)'

@@ -96,7 +96,15 @@ TRAIN_FIELDS = {
 
 def parse_args(argv=None) -> argparse.Namespace:
     parser = script_parser(__doc__)
-    parser.add_argument("--data", type=Path, required=True)
+    parser.add_argument(
+        "--data",
+        type=Path,
+        nargs="+",
+        required=True,
+        help="one data set, or several of the same scene and camera trained on as one "
+        "(their splits joined in the order given: the validation batch is the first 32 "
+        "validation sequences)",
+    )
     add_config_arguments(parser, DynamicsTrainConfig, TRAIN_FIELDS, DynamicsTrainConfig())
     add_config_arguments(parser, DynamicsNetConfig, MODEL_FIELDS, DynamicsNetConfig())
     parser.add_argument(
@@ -137,6 +145,14 @@ def build_model(args: argparse.Namespace) -> DynamicsNet:
     return model
 
 
+def _plain_option(value):
+    """A parsed option as config.json records it: paths as strings, one data set unlisted
+    (as a single --data always was)."""
+    if isinstance(value, list) and all(isinstance(v, Path) for v in value):
+        return str(value[0]) if len(value) == 1 else [str(v) for v in value]
+    return str(value) if isinstance(value, Path) else value
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -156,7 +172,7 @@ def main(argv=None) -> int:
         print(f"error: --encoder-from: {error}", file=sys.stderr)
         return 2
     config = DynamicsTrainConfig(**config_changes(args, list(TRAIN_FIELDS)))
-    command = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+    command = {k: _plain_option(v) for k, v in vars(args).items()}
     try:
         results = train_dynamics(model, args.data, args.out, config, args.resume, command)
     except ValueError as error:

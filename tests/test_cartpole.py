@@ -302,6 +302,31 @@ def test_cartpole_sequences_carry_exact_multi_step_flow(cartpole_data):
     assert torch.all(item["controls"].abs() <= MAX_FORCE)
 
 
+def test_sequences_serve_several_data_sets_as_one(cartpole_data, tmp_path):
+    """Two data sets of one scene and camera are served one after the other, each sequence
+    as its own set serves it; a set whose camera differs is refused, naming the field."""
+    import json
+    import shutil
+
+    from diagrams.data.format import DatasetError
+    from learned_systems.flow.datasets import Sequences
+
+    copy = tmp_path / "copy"
+    shutil.copytree(cartpole_data, copy)
+    one, two = Sequences(cartpole_data, "all"), Sequences([cartpole_data, copy], "all")
+    assert len(two) == 2 * len(one) and two.frames == one.frames
+    for i in (0, len(one) - 1):
+        for key, value in one[i].items():
+            assert torch.equal(two[len(one) + i][key], value), key
+    meta = json.loads((copy / "meta.json").read_text())
+    meta["intrinsics"]["fx"] *= 2
+    (copy / "meta.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="intrinsics"):
+        Sequences([cartpole_data, copy], "all")
+    with pytest.raises(DatasetError, match="no data set"):
+        Sequences([], "all")
+
+
 def test_dynamics_net_losses_are_finite_and_train_every_part(cartpole_data):
     from learned_systems.dynamics.networks import DynamicsNet, DynamicsNetConfig
     from learned_systems.flow.datasets import Sequences
@@ -806,12 +831,19 @@ def test_train_dynamics_script_writes_its_run_folder(cartpole_data, tmp_path):
     ]
     unfrozen = subprocess.run(script + alone, capture_output=True, text=True, timeout=600)
     assert unfrozen.returncode == 2 and "--freeze-encoder needs" in unfrozen.stderr
-    # --pose-only: the transition alone on the encoded training split, on 3-frame windows
+    # --pose-only: the transition alone on the encoded training split, on 3-frame windows,
+    # of two data sets as one (here the same set twice)
     pose_only = stage[:-1] + [str(tmp_path / "pose_only"), "--pose-only", "--window", "3"]
+    pose_only[pose_only.index("--data") + 1 : pose_only.index("--data") + 2] = [
+        str(cartpole_data),
+        str(cartpole_data),
+    ]
     result = subprocess.run(script + pose_only, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     errors = json.loads((tmp_path / "pose_only" / "results.json").read_text())
     assert len(errors["val_pose_error_by_step"]) == 3  # 5-frame sequences: 3 predicted steps
+    recorded = json.loads((tmp_path / "pose_only" / "config.json").read_text())["data"]
+    assert recorded == [str(cartpole_data)] * 2
     too_long = stage[:-1] + [str(tmp_path / "too_long"), "--pose-only", "--window", "6"]
     too_long = subprocess.run(script + too_long, capture_output=True, text=True, timeout=600)
     assert too_long.returncode == 2 and "--window must be 3 .. 5" in too_long.stderr

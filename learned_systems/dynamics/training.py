@@ -186,18 +186,19 @@ def _metric_row(row: dict) -> dict:
 
 def train_dynamics(
     model: DynamicsNet,
-    data_dir: str | Path,
+    data_dir: str | Path | list[str | Path],
     out: str | Path,
     config: DynamicsTrainConfig,
     resume: bool = False,
     run_options: dict | None = None,
 ) -> dict:
-    """Trains `model` on the data set's sequences into the run folder `out` (see the module
-    doc); returns the results (also in results.json). `resume`: continue the run whose
-    checkpoints/last.pt is in `out` (the model must have its config); without it a folder
-    that holds a run is refused. `run_options`: what config.json records beside the two
-    configs (the command line). Raises DatasetError for a missing or damaged data set,
-    ValueError for a bad window or a resume that does not match."""
+    """Trains `model` on the data set's sequences (several data sets' as one: `Sequences`)
+    into the run folder `out` (see the module doc); returns the results (also in
+    results.json). `resume`: continue the run whose checkpoints/last.pt is in `out` (the
+    model must have its config); without it a folder that holds a run is refused.
+    `run_options`: what config.json records beside the two configs (the command line).
+    Raises DatasetError for a missing or damaged data set, ValueError for a bad window or a
+    resume that does not match."""
     run = RunFolder(out, resume)
     out, checkpoint_path = run.path, run.last
     device = resolve_device(config.device)

@@ -175,16 +175,41 @@ class Sequences(torch.utils.data.Dataset):
         joints    (T, J)                the true joint positions (for evaluation only)
         labels    (H, W) int64          link labels of frame `anchor`
 
-    Sequences are served whole (every shard must have the same number of frames)."""
+    Sequences are served whole (every shard must have the same number of frames).
+    `directory` may name several data sets of one scene and camera (`SHARED_FIELDS`
+    equal): their sequences of the split are served one set after the other, as one."""
 
-    def __init__(self, directory: str | Path, split: str = "train", anchor: int = 1):
-        self.directory = Path(directory)
-        self.meta = read_meta(self.directory)
+    SHARED_FIELDS = ("kind", "width", "height", "intrinsics", "body_labels", "control_names")
+    """What data sets served together must agree on."""
+
+    def __init__(
+        self, directory: str | Path | list[str | Path], split: str = "train", anchor: int = 1
+    ):
+        directories = [directory] if isinstance(directory, (str, Path)) else list(directory)
+        if not directories:
+            raise DatasetError("no data set given")
         if split not in ("train", "val", "test", "all"):
             raise DatasetError(f"split must be train, val, test or all, not {split!r}")
-        self.sequences = [s for s in self.meta.sequences if split == "all" or s.split == split]
+        self.directories = [Path(d) for d in directories]
+        metas = [read_meta(d) for d in self.directories]
+        self.meta = metas[0]
+        for other, meta in zip(self.directories[1:], metas[1:], strict=True):
+            differing = [f for f in self.SHARED_FIELDS if getattr(meta, f) != getattr(self.meta, f)]
+            if differing:
+                raise DatasetError(
+                    f"{other} differs from {self.directories[0]} in {', '.join(differing)}: "
+                    "they cannot be served as one"
+                )
+        self._sources = [
+            (d, meta, s)
+            for d, meta in zip(self.directories, metas, strict=True)
+            for s in meta.sequences
+            if split == "all" or s.split == split
+        ]
+        self.sequences = [s for _, _, s in self._sources]
+        names = ", ".join(str(d) for d in self.directories)
         if not self.sequences:
-            raise DatasetError(f"{self.directory} has no {split} sequences")
+            raise DatasetError(f"{names} has no {split} sequences")
         lengths = {s.frames for s in self.sequences}
         if len(lengths) != 1:
             raise DatasetError(f"sequences differ in length ({sorted(lengths)}): cannot batch")
@@ -202,8 +227,8 @@ class Sequences(torch.utils.data.Dataset):
         return len(self.sequences)
 
     def __getitem__(self, item: int) -> dict[str, torch.Tensor]:
-        entry = self.sequences[item]
-        shard = read_shard(self.directory / entry.file, self.meta, entry)
+        directory, meta, entry = self._sources[item]
+        shard = read_shard(directory / entry.file, meta, entry)
         clouds = np.stack(
             [depth_to_organized_cloud(depth_from_storage(d), self.info) for d in shard["depth"]]
         )

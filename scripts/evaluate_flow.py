@@ -31,8 +31,9 @@ from diagrams.sim.sensors import DEPTH_NOISE
 from learned_systems.common.checkpoints import CheckpointError, load_flow_model
 from learned_systems.common.devices import add_device_argument, resolve_device
 from learned_systems.common.run_folder import finish_run, read_results
-from learned_systems.flow.datasets import FlowPairs
+from learned_systems.flow.datasets import ASSOCIATION_NOISE, FlowPairs
 from learned_systems.flow.evaluation import (
+    association_targets,
     flow_table,
     link_flow_ratios,
     markdown_table,
@@ -58,6 +59,13 @@ def main(argv=None) -> int:
         choices=sorted(DEPTH_NOISE),
         help="the flow table on clouds with this depth noise, against the true flow (thesis "
         "Table 2.2: scaled, SD 0.75 cm growing with depth; unscaled, SD 1.5 cm)",
+    )
+    parser.add_argument(
+        "--association-noise",
+        choices=sorted(ASSOCIATION_NOISE),
+        help="also score the flow targets this association noise makes of the split against "
+        "the true flow, as a model (targets_NOISE: what fitting those targets exactly scores; "
+        "thesis Table 2.3)",
     )
     parser.add_argument(
         "--pairs", type=nonnegative_int, default=0, help="evaluate the first N pairs (0 = all)"
@@ -122,6 +130,10 @@ def main(argv=None) -> int:
     results = flow_table(
         models, args.data, resolution, args.split, args.pairs, depth_noise=args.depth_noise
     )
+    if args.association_noise:
+        results[f"targets_{args.association_noise}"] = association_targets(
+            args.data, resolution, args.association_noise, args.split, args.pairs
+        )
     timing = {}
     for name, path in paths.items():
         trained = read_results(path.parent.parent)
@@ -137,6 +149,7 @@ def main(argv=None) -> int:
     print(table)
     report = {"split": args.split, "resolution": resolution, "flow": results, "timing": timing}
     report["depth_noise"] = args.depth_noise
+    report["association_noise"] = args.association_noise
     if args.pose_geometry:
         report["pose_geometry"] = geometry_report(models, args.data, args.split, resolution, meta)
     if args.out is not None:

@@ -257,6 +257,27 @@ def test_noise_options_change_inputs_or_targets_only(dataset):
         FlowPairs(dataset, "all", depth_noise="loud")
 
 
+def test_association_targets_score_the_noisy_targets_against_the_true_flow(dataset):
+    """The targets' flow MSE is the sum over moving points (true flow > 1 mm, valid depth)
+    of |noisy target − true flow|² in cm² over their count, summed here pair by pair; the
+    re-association moves some targets, but the arm's parts span many windows, so the
+    targets keep most of the motion: their error is above 0 and below No-Motion's."""
+    from learned_systems.flow.evaluation import association_targets
+
+    data = FlowPairs(dataset, "all", association_noise="9x9")
+    total = no_motion = count = 0.0
+    for i in range(len(data)):
+        item = data[i]
+        moving = (item["true_flow"].norm(dim=0) > 1e-3) & (item["cloud"][2] > 0)
+        total += ((item["flow"] - item["true_flow"]) * 100).pow(2).sum(0)[moving].sum().item()
+        no_motion += (item["true_flow"] * 100).pow(2).sum(0)[moving].sum().item()
+        count += moving.sum().item()
+    result = association_targets(dataset, None, "9x9", split="all")
+    assert result["moving_points"] == count > 0
+    assert result["flow_mse_cm2"] == pytest.approx(total / count, rel=1e-5)
+    assert 0 < result["flow_mse_cm2"] < 0.5 * no_motion / count
+
+
 def test_box_sequences_push_boxes():
     config = DatasetConfig(scenario="boxes_multiple", frames_per_sequence=20, fps=20.0, k=3)
     s = make_generator(config).sequence(2)

@@ -11,9 +11,9 @@ from diagrams.sim.ground_truth import rigid_flow
 from diagrams.sim.sensors import depth_to_organized_cloud
 from learned_systems.common.devices import module_device, on_device
 from learned_systems.common.se3 import blend_transforms, compose, inverse, matrix_to_axis_angle
-from learned_systems.flow.datasets import FlowPairs
-from learned_systems.flow.losses import MOVING
-from learned_systems.flow.training import evaluate_pairs, preload_pairs
+from learned_systems.flow.datasets import ASSOCIATION_NOISE, FlowPairs
+from learned_systems.flow.losses import MOVING, flow_errors
+from learned_systems.flow.training import evaluate_pairs, flow_metrics, preload_pairs
 
 THESIS = {
     # data set kind -> [(row label, {model: value})]: thesis Table 2.1 (flow MSE) and, for
@@ -70,6 +70,7 @@ NAMES = {
     "flow_ja": "Flow +JA",
     "flow_large": "Flow (Large)",
     "nomotion": "No-Motion",
+    **{f"targets_{noise}": f"Targets ({noise})" for noise in ASSOCIATION_NOISE},
 }
 
 
@@ -103,6 +104,22 @@ def flow_table(
         desc=f"loading {split}",
     )
     return {name: evaluate_pairs(model, data) for name, model in models.items()}
+
+
+def association_targets(
+    data_dir, resolution, noise: str, split: str = "test", pairs: int = 0
+) -> dict:
+    """The flow targets that association noise `noise` (`ASSOCIATION_NOISE`, thesis Table
+    2.3) makes of the split's pairs, scored as a model's flow is against the true flow: what
+    a model that fitted those training targets exactly would score."""
+    data = preload_pairs(
+        FlowPairs(data_dir, split, resolution=resolution, association_noise=noise),
+        pairs,
+        desc=f"loading {split} ({noise} targets)",
+        keys=("cloud", "flow", "true_flow"),
+    )
+    sums, counts = flow_errors(data["flow"], data["true_flow"], data["cloud"][:, 2] > 0)
+    return flow_metrics(float(sums.sum()), int(counts.sum()))
 
 
 def markdown_table(results: dict, timing: dict | None = None, kind: str = "baxter") -> str:

@@ -394,6 +394,12 @@ def evaluate_pairs(model, pairs: dict, batch_size: int = 32) -> dict:
             s, n = flow_errors(out["flow"], batch["true_flow"], batch["cloud"][:, 2] > 0)
             total += float(s.sum())
             count += int(n.sum())
+    return flow_metrics(total, count)
+
+
+def flow_metrics(total: float, count: int) -> dict:
+    """The flow table's entry from `losses.flow_errors`' sums over the pairs: MSE (cm²),
+    RMSE (cm) and the moving points counted."""
     mse = total / max(count, 1)
     return {"flow_mse_cm2": mse, "flow_rmse_cm": float(np.sqrt(mse)), "moving_points": count}
 

@@ -162,3 +162,18 @@ rows:
       - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_h16/checkpoints/last.pt --runs 2 --steps 150 --start-deg 8 --out runs/swingup/linear_any32_balance
     run: runs/swingup/linear_any32_balance
     model: linear
+  - name: Linear, trained on both data sets, swing-up
+    change: "the shipped Linear's encoder, frozen, under a Linear transition trained as the shipped one's but on its near-upright data and the any-angle data together (data/cartpole_wide32_4k and data/cartpole_any32, 6000 sequences of 32 frames), from hanging"
+    commands:
+      - (data/cartpole_wide32_4k as in the row "Recurrent, the Linear's data", data/cartpole_any32 as in the row "Linear, trained on any-angle data, swing-up")
+      - python scripts/train_dynamics.py --data data/cartpole_wide32_4k data/cartpole_any32 --transition linear --hidden 16 --encoder-from models/checkpoints/dynamics_linear_cpu.pt --freeze-encoder --pose-only --warmup-iterations 0 --iterations 12000 --batch-size 64 --learning-rate 1e-3 --seed 0 --out runs/cartpole/swing_linear_both
+      - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_both/checkpoints/last.pt --runs 2 --steps 300 --start-deg 180 --out runs/swingup/linear_both
+    run: runs/swingup/linear_both
+    model: linear
+    group: Swing-up from hanging (start 180° at rest), 300 steps (6 s), seeds 0-1
+  - name: Linear, trained on both data sets, balance
+    change: "the same model balancing from 8° (150 steps, 5 runs), against the shipped Linear's 5/5"
+    commands:
+      - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_both/checkpoints/last.pt --runs 5 --steps 150 --start-deg 8 --out runs/swingup/linear_both_balance
+    run: runs/swingup/linear_both_balance
+    model: linear

@@ -202,6 +202,17 @@ rows:
   model: flow_large
   kind: noise
   group: Table 2.2, depth noise, multiple boxes (9000 iterations)
+- name: SE3-Nets, multiple boxes, scaled, half-rate sharpening
+  change: 'depth noise, SD 0.75 cm growing with depth, with the sharpening at half the thesis''s rate (--schedule-iterations 4500: the recipe under which the noise-free SE3-Net learns, flow.md)'
+  commands:
+  - python scripts/train.py --model se3net --data data/boxes_multiple_thesis --config cpu --num-masks
+    3 --iterations 9000 --schedule-iterations 4500 --depth-noise scaled --out runs/table22_boxes/se3net_depth_scaled_slow_sharpening
+  - python scripts/evaluate_flow.py --checkpoint runs/table22_boxes/se3net_depth_scaled_slow_sharpening/checkpoints/last.pt
+    --data data/boxes_multiple_thesis --depth-noise scaled --json runs/table22_boxes/eval_scaled_slow_sharpening.json
+  report: runs/table22_boxes/eval_scaled_slow_sharpening.json
+  model: se3net
+  kind: noise
+  group: Table 2.2, depth noise, multiple boxes (9000 iterations)
 - name: SE3-Nets, multiple boxes, unscaled
   change: 'depth noise, SD 1.5 cm, not scaled by depth (thesis Multiple Boxes, Ours (Large): 3.56)'
   commands:
@@ -224,6 +235,17 @@ rows:
   model: flow_large
   kind: noise
   group: Table 2.2, depth noise, multiple boxes (9000 iterations)
+- name: SE3-Nets, multiple boxes, unscaled, half-rate sharpening
+  change: 'depth noise, SD 1.5 cm, not scaled by depth, with the sharpening at half the thesis''s rate (--schedule-iterations 4500: the recipe under which the noise-free SE3-Net learns, flow.md)'
+  commands:
+  - python scripts/train.py --model se3net --data data/boxes_multiple_thesis --config cpu --num-masks
+    3 --iterations 9000 --schedule-iterations 4500 --depth-noise unscaled --out runs/table22_boxes/se3net_depth_unscaled_slow_sharpening
+  - python scripts/evaluate_flow.py --checkpoint runs/table22_boxes/se3net_depth_unscaled_slow_sharpening/checkpoints/last.pt
+    --data data/boxes_multiple_thesis --depth-noise unscaled --json runs/table22_boxes/eval_unscaled_slow_sharpening.json
+  report: runs/table22_boxes/eval_unscaled_slow_sharpening.json
+  model: se3net
+  kind: noise
+  group: Table 2.2, depth noise, multiple boxes (9000 iterations)
 - name: SE3-Nets, single box, 9x9
   change: 'association noise, 9×9 window, ±10 cm (thesis Single Box, Ours (Large): 1.79)'
   commands:
@@ -232,7 +254,7 @@ rows:
   - python scripts/train.py --model flow_large --data data/boxes_single_thesis --config cpu --num-masks
     3 --iterations 9000 --schedule-iterations 9000 --association-noise 9x9 --out runs/table23_box/flow_large_association_9x9
   - python scripts/evaluate_flow.py --checkpoint runs/table23_box/se3net_association_9x9/checkpoints/last.pt
-    runs/table23_box/flow_large_association_9x9/checkpoints/last.pt --data data/boxes_single_thesis --json
+    runs/table23_box/flow_large_association_9x9/checkpoints/last.pt --data data/boxes_single_thesis --association-noise 9x9 --json
     runs/table23_box/eval_9x9.json
   report: runs/table23_box/eval_9x9.json
   model: se3net
@@ -246,6 +268,14 @@ rows:
   model: flow_large
   kind: noise
   group: Table 2.3, association noise, single box (9000 iterations)
+- name: Targets, single box, 9x9
+  change: 'the training targets themselves, association noise 9×9 window, ±10 cm: what a model fitting them exactly scores (evaluate_flow.py --association-noise, on the test pairs)'
+  commands:
+  - (the SE3-Nets row's evaluation)
+  report: runs/table23_box/eval_9x9.json
+  model: targets_9x9
+  kind: noise
+  group: Table 2.3, association noise, single box (9000 iterations)
 - name: SE3-Nets, single box, 15x15
   change: 'association noise, 15×15 window, ±20 cm (thesis Single Box, Ours (Large): 2.80)'
   commands:
@@ -254,7 +284,7 @@ rows:
   - python scripts/train.py --model flow_large --data data/boxes_single_thesis --config cpu --num-masks
     3 --iterations 9000 --schedule-iterations 9000 --association-noise 15x15 --out runs/table23_box/flow_large_association_15x15
   - python scripts/evaluate_flow.py --checkpoint runs/table23_box/se3net_association_15x15/checkpoints/last.pt
-    runs/table23_box/flow_large_association_15x15/checkpoints/last.pt --data data/boxes_single_thesis
+    runs/table23_box/flow_large_association_15x15/checkpoints/last.pt --data data/boxes_single_thesis --association-noise 15x15
     --json runs/table23_box/eval_15x15.json
   report: runs/table23_box/eval_15x15.json
   model: se3net
@@ -268,6 +298,14 @@ rows:
   model: flow_large
   kind: noise
   group: Table 2.3, association noise, single box (9000 iterations)
+- name: Targets, single box, 15x15
+  change: 'the training targets themselves, association noise 15×15 window, ±20 cm: what a model fitting them exactly scores (evaluate_flow.py --association-noise, on the test pairs)'
+  commands:
+  - (the SE3-Nets row's evaluation)
+  report: runs/table23_box/eval_15x15.json
+  model: targets_15x15
+  kind: noise
+  group: Table 2.3, association noise, single box (9000 iterations)
 - name: SE3-Nets, multiple boxes, 9x9
   change: 'association noise, 9×9 window, ±10 cm (thesis Multiple Boxes, Ours (Large): 1.05)'
   commands:
@@ -276,7 +314,7 @@ rows:
   - python scripts/train.py --model flow_large --data data/boxes_multiple_thesis --config cpu --num-masks
     3 --iterations 9000 --schedule-iterations 9000 --association-noise 9x9 --out runs/table23_boxes/flow_large_association_9x9
   - python scripts/evaluate_flow.py --checkpoint runs/table23_boxes/se3net_association_9x9/checkpoints/last.pt
-    runs/table23_boxes/flow_large_association_9x9/checkpoints/last.pt --data data/boxes_multiple_thesis
+    runs/table23_boxes/flow_large_association_9x9/checkpoints/last.pt --data data/boxes_multiple_thesis --association-noise 9x9
     --json runs/table23_boxes/eval_9x9.json
   report: runs/table23_boxes/eval_9x9.json
   model: se3net
@@ -290,6 +328,25 @@ rows:
   model: flow_large
   kind: noise
   group: Table 2.3, association noise, multiple boxes (9000 iterations)
+- name: Targets, multiple boxes, 9x9
+  change: 'the training targets themselves, association noise 9×9 window, ±10 cm: what a model fitting them exactly scores (evaluate_flow.py --association-noise, on the test pairs)'
+  commands:
+  - (the SE3-Nets row's evaluation)
+  report: runs/table23_boxes/eval_9x9.json
+  model: targets_9x9
+  kind: noise
+  group: Table 2.3, association noise, multiple boxes (9000 iterations)
+- name: SE3-Nets, multiple boxes, 9x9, half-rate sharpening
+  change: 'association noise, 9×9 window, ±10 cm, with the sharpening at half the thesis''s rate (--schedule-iterations 4500: the recipe under which the noise-free SE3-Net learns, flow.md)'
+  commands:
+  - python scripts/train.py --model se3net --data data/boxes_multiple_thesis --config cpu --num-masks
+    3 --iterations 9000 --schedule-iterations 4500 --association-noise 9x9 --out runs/table23_boxes/se3net_association_9x9_slow_sharpening
+  - python scripts/evaluate_flow.py --checkpoint runs/table23_boxes/se3net_association_9x9_slow_sharpening/checkpoints/last.pt
+    --data data/boxes_multiple_thesis --json runs/table23_boxes/eval_9x9_slow_sharpening.json
+  report: runs/table23_boxes/eval_9x9_slow_sharpening.json
+  model: se3net
+  kind: noise
+  group: Table 2.3, association noise, multiple boxes (9000 iterations)
 - name: SE3-Nets, multiple boxes, 15x15
   change: 'association noise, 15×15 window, ±20 cm (thesis Multiple Boxes, Ours (Large): 2.48)'
   commands:
@@ -298,7 +355,7 @@ rows:
   - python scripts/train.py --model flow_large --data data/boxes_multiple_thesis --config cpu --num-masks
     3 --iterations 9000 --schedule-iterations 9000 --association-noise 15x15 --out runs/table23_boxes/flow_large_association_15x15
   - python scripts/evaluate_flow.py --checkpoint runs/table23_boxes/se3net_association_15x15/checkpoints/last.pt
-    runs/table23_boxes/flow_large_association_15x15/checkpoints/last.pt --data data/boxes_multiple_thesis
+    runs/table23_boxes/flow_large_association_15x15/checkpoints/last.pt --data data/boxes_multiple_thesis --association-noise 15x15
     --json runs/table23_boxes/eval_15x15.json
   report: runs/table23_boxes/eval_15x15.json
   model: se3net
@@ -310,6 +367,25 @@ rows:
   - (the row above's)
   report: runs/table23_boxes/eval_15x15.json
   model: flow_large
+  kind: noise
+  group: Table 2.3, association noise, multiple boxes (9000 iterations)
+- name: Targets, multiple boxes, 15x15
+  change: 'the training targets themselves, association noise 15×15 window, ±20 cm: what a model fitting them exactly scores (evaluate_flow.py --association-noise, on the test pairs)'
+  commands:
+  - (the SE3-Nets row's evaluation)
+  report: runs/table23_boxes/eval_15x15.json
+  model: targets_15x15
+  kind: noise
+  group: Table 2.3, association noise, multiple boxes (9000 iterations)
+- name: SE3-Nets, multiple boxes, 15x15, half-rate sharpening
+  change: 'association noise, 15×15 window, ±20 cm, with the sharpening at half the thesis''s rate (--schedule-iterations 4500: the recipe under which the noise-free SE3-Net learns, flow.md)'
+  commands:
+  - python scripts/train.py --model se3net --data data/boxes_multiple_thesis --config cpu --num-masks
+    3 --iterations 9000 --schedule-iterations 4500 --association-noise 15x15 --out runs/table23_boxes/se3net_association_15x15_slow_sharpening
+  - python scripts/evaluate_flow.py --checkpoint runs/table23_boxes/se3net_association_15x15_slow_sharpening/checkpoints/last.pt
+    --data data/boxes_multiple_thesis --json runs/table23_boxes/eval_15x15_slow_sharpening.json
+  report: runs/table23_boxes/eval_15x15_slow_sharpening.json
+  model: se3net
   kind: noise
   group: Table 2.3, association noise, multiple boxes (9000 iterations)
 
@@ -335,6 +411,14 @@ rows:
   - (docs/results/flow.yaml, row "Flow (Large)" of the multiple boxes)
   report: runs/table21_multi/eval_9k_b.json
   model: flow_large
+  kind: noise
+  group: 'Reference: no noise'
+- name: SE3-Nets, multiple boxes, no noise, half-rate sharpening
+  change: 'the same with the sharpening at half the thesis''s rate (--schedule-iterations 4500)'
+  commands:
+  - (docs/results/flow.yaml, row "SE3-Nets, half the sharpening rate" of the multiple boxes)
+  report: runs/table21_multi/eval_9k_slow.json
+  model: se3net
   kind: noise
   group: 'Reference: no noise'
 - name: No-Motion, multiple boxes

@@ -11,8 +11,8 @@ intro: |
 notes: |
   Measured 2026-12-24 and 2026-12-25 on a 2-core CPU machine, the runs one after another
   with one torch thread (`OMP_NUM_THREADS=1`); the Recurrent ablations ran beside other
-  training runs, and so did the swing-up rows and the any-angle Linear's, so their control
-  rates are not comparable with the first four rows.
+  training runs, and so did the swing-up rows and the any-angle and both-sets Linear's, so
+  their control rates are not comparable with the first four rows.
 
   Not reached: the Recurrent Dynamics-Net does not balance, and no learned model swings
   the pole up from hanging and holds it (the thesis: "both our models succeed in lifting
@@ -29,7 +29,13 @@ notes: |
   from any angle (`data/cartpole_any32`) pumps the pole up, through upright once at
   4.3 s, but the cart swings ±4-6 m, out of the camera's view, and the same model no
   longer balances from 8° (0/2, cost 2.72, against the shipped 5/5): the data that
-  teaches the swing teaches less of the balance. Not tried: the two data sets together.
+  teaches the swing teaches less of the balance. The two data sets together (one
+  change against the any-angle row: `train_dynamics.py --data` given both, 6000
+  sequences) give the balance back (5/5, cost 0.04, the shipped 0.03) and lose the
+  swing: from hanging the pole never comes within 85° of upright while MPPI drives the
+  cart away, 49 m in 6 s in one run (`runs/swingup/linear_both/trajectories.png`).
+  About half of those sequences start near upright (70% of the 4000, 15% of the 2000);
+  whether a smaller share would keep both was not measured.
 
   Why the Recurrent model does not balance, measured: its learned dynamics hold the pole
   still at about 10° off upright, so MPPI towards the upright image balances it there,

@@ -48,7 +48,7 @@ notes: |
     No-Motion's error at 9×9 and 0.73-0.74 at 15×15 (single box 6.26 and 13.62,
     multiple boxes 7.91 and 16.75). The window is in the served image's pixels: 9×9 at
     60×80 spans what 36×36 does at the thesis's 240×320, wider than the ball (30-50
-    points at 60×80), so most of the ball's points take a static neighbour's zero flow
+    points at 60×80), so many of the ball's points take a static neighbour's zero flow
     and at 15×15 the targets keep about a quarter of the motion. These runs are
     noisier than the thesis's setting. The Baxter's parts are larger than the windows,
     and its SE3-Net changes little under them (0.74 and 0.68 against 0.62).

@@ -33,7 +33,6 @@ from learned_systems.common.devices import add_device_argument, resolve_device
 from learned_systems.common.run_folder import finish_run, read_results
 from learned_systems.flow.datasets import ASSOCIATION_NOISE, FlowPairs
 from learned_systems.flow.evaluation import (
-    association_targets,
     flow_table,
     link_flow_ratios,
     markdown_table,
@@ -128,12 +127,14 @@ def main(argv=None) -> int:
         print(f"error: the data set has no joints {unknown}: {meta.joint_names}", file=sys.stderr)
         return 2
     results = flow_table(
-        models, args.data, resolution, args.split, args.pairs, depth_noise=args.depth_noise
+        models,
+        args.data,
+        resolution,
+        args.split,
+        args.pairs,
+        depth_noise=args.depth_noise,
+        association_noise=args.association_noise,
     )
-    if args.association_noise:
-        results[f"targets_{args.association_noise}"] = association_targets(
-            args.data, resolution, args.association_noise, args.split, args.pairs
-        )
     timing = {}
     for name, path in paths.items():
         trained = read_results(path.parent.parent)

@@ -145,14 +145,6 @@ def build_model(args: argparse.Namespace) -> DynamicsNet:
     return model
 
 
-def _plain_option(value):
-    """A parsed option as config.json records it: paths as strings, one data set unlisted
-    (as a single --data always was)."""
-    if isinstance(value, list) and all(isinstance(v, Path) for v in value):
-        return str(value[0]) if len(value) == 1 else [str(v) for v in value]
-    return str(value) if isinstance(value, Path) else value
-
-
 def main(argv=None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
@@ -172,7 +164,9 @@ def main(argv=None) -> int:
         print(f"error: --encoder-from: {error}", file=sys.stderr)
         return 2
     config = DynamicsTrainConfig(**config_changes(args, list(TRAIN_FIELDS)))
-    command = {k: _plain_option(v) for k, v in vars(args).items()}
+    # config.json (RunFolder.write_config writes paths as strings): one data set unlisted,
+    # as a single --data always was
+    command = {**vars(args), "data": args.data[0] if len(args.data) == 1 else args.data}
     try:
         results = train_dynamics(model, args.data, args.out, config, args.resume, command)
     except ValueError as error:

@@ -257,12 +257,12 @@ def test_noise_options_change_inputs_or_targets_only(dataset):
         FlowPairs(dataset, "all", depth_noise="loud")
 
 
-def test_association_targets_score_the_noisy_targets_against_the_true_flow(dataset):
+def test_flow_table_scores_association_noise_targets_against_the_true_flow(dataset):
     """The targets' flow MSE is the sum over moving points (true flow > 1 mm, valid depth)
     of |noisy target − true flow|² in cm² over their count, summed here pair by pair; the
     re-association moves some targets, but the arm's parts span many windows, so the
     targets keep most of the motion: their error is above 0 and below No-Motion's."""
-    from learned_systems.flow.evaluation import association_targets
+    from learned_systems.flow.evaluation import flow_table
 
     data = FlowPairs(dataset, "all", association_noise="9x9")
     total = no_motion = count = 0.0
@@ -272,7 +272,7 @@ def test_association_targets_score_the_noisy_targets_against_the_true_flow(datas
         total += ((item["flow"] - item["true_flow"]) * 100).pow(2).sum(0)[moving].sum().item()
         no_motion += (item["true_flow"] * 100).pow(2).sum(0)[moving].sum().item()
         count += moving.sum().item()
-    result = association_targets(dataset, None, "9x9", split="all")
+    result = flow_table({}, dataset, None, "all", association_noise="9x9")["targets_9x9"]
     assert result["moving_points"] == count > 0
     assert result["flow_mse_cm2"] == pytest.approx(total / count, rel=1e-5)
     assert 0 < result["flow_mse_cm2"] < 0.5 * no_motion / count

@@ -94,32 +94,31 @@ def flow_table(
     split: str = "test",
     pairs: int = 0,
     depth_noise: str | None = None,
+    association_noise: str | None = None,
 ) -> dict:
     """{model name: metrics} on the split (every pair, or the first `pairs`); with
     `depth_noise` (`DEPTH_NOISE`) the models see noisy clouds, as a depth sensor gives
-    them, and are scored against the true flow (thesis Table 2.2)."""
+    them, and are scored against the true flow (thesis Table 2.2). With
+    `association_noise` (`ASSOCIATION_NOISE`, Table 2.3) the table also scores, as
+    "targets_NOISE", the flow targets that noise makes of the same pairs against the true
+    flow: what a model that fitted those training targets exactly would score (the
+    models' inputs and scores are the same either way)."""
     data = preload_pairs(
-        FlowPairs(data_dir, split, resolution=resolution, depth_noise=depth_noise),
+        FlowPairs(
+            data_dir,
+            split,
+            resolution=resolution,
+            depth_noise=depth_noise,
+            association_noise=association_noise,
+        ),
         pairs,
         desc=f"loading {split}",
     )
-    return {name: evaluate_pairs(model, data) for name, model in models.items()}
-
-
-def association_targets(
-    data_dir, resolution, noise: str, split: str = "test", pairs: int = 0
-) -> dict:
-    """The flow targets that association noise `noise` (`ASSOCIATION_NOISE`, thesis Table
-    2.3) makes of the split's pairs, scored as a model's flow is against the true flow: what
-    a model that fitted those training targets exactly would score."""
-    data = preload_pairs(
-        FlowPairs(data_dir, split, resolution=resolution, association_noise=noise),
-        pairs,
-        desc=f"loading {split} ({noise} targets)",
-        keys=("cloud", "flow", "true_flow"),
-    )
-    sums, counts = flow_errors(data["flow"], data["true_flow"], data["cloud"][:, 2] > 0)
-    return flow_metrics(float(sums.sum()), int(counts.sum()))
+    results = {name: evaluate_pairs(model, data) for name, model in models.items()}
+    if association_noise is not None:
+        sums, counts = flow_errors(data["flow"], data["true_flow"], data["cloud"][:, 2] > 0)
+        results[f"targets_{association_noise}"] = flow_metrics(float(sums.sum()), int(counts.sum()))
+    return results
 
 
 def markdown_table(results: dict, timing: dict | None = None, kind: str = "baxter") -> str:

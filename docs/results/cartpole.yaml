@@ -34,8 +34,29 @@ notes: |
   sequences) give the balance back (5/5, cost 0.04, the shipped 0.03) and lose the
   swing: from hanging the pole never comes within 85° of upright while MPPI drives the
   cart away, 49 m in 6 s in one run (`runs/swingup/linear_both/trajectories.png`).
-  About half of those sequences start near upright (70% of the 4000, 15% of the 2000);
-  whether a smaller share would keep both was not measured.
+  About half of those sequences start near upright (70% of the 4000, 15% of the 2000).
+  A third near upright (one change against the both-sets row: 1000 near-upright
+  sequences, the first quarter of the 4000, with the 2000 from any angle) keeps neither:
+  balance 2/5 (cost 0.05), and from hanging the pole comes within 59-60° of upright
+  while the cart runs off, 37-39 m in 6 s.
+
+  Why no learned model swings up, measured (`metrics.csv` of each swing-up run, and
+  `scripts/probe_dynamics.py --checkpoint models/checkpoints/dynamics_linear_cpu.pt
+  runs/cartpole/swing_linear_h16/checkpoints/last.pt
+  runs/cartpole/swing_linear_mix1k/checkpoints/last.pt
+  runs/cartpole/swing_linear_both/checkpoints/last.pt --start-deg 180 --log
+  runs/swingup/linear_mix1k/linear_0.mcap --times 0.1 0.3 0.5 --out
+  runs/cartpole/probe_swing`): in every learned swing-up run the cart leaves the
+  camera's view (|x| > 0.68 m) within 23-26 steps (0.46-0.52 s), before the pole has
+  come within 127° of upright; from then on the encoder does not see the cart. The
+  exact model's swing-ups keep the cart within 0.59 and 0.65 m throughout. The learned
+  transitions answer a constant ±50 N from hanging at rest as the plant does (gain
+  0.89-1.30, cosine 0.92-0.99 over 5-15 steps, all four models), but along the states
+  the closed loop visits in its first 0.5 s their open-loop prediction error is 0.10-0.83
+  of the encoded motion (mostly 0.4-0.8): MPPI plans the swing on predictions half
+  wrong, and its first pushes take the cart out of view. The data do hold such states
+  (about 11% of their frames have the cart out of view, |x| up to 1.8 m, |ẋ| up to
+  3.8 m/s), but MPPI takes the cart to 5-49 m and 6-20 m/s, far outside them.
 
   Why the Recurrent model does not balance, measured: its learned dynamics hold the pole
   still at about 10° off upright, so MPPI towards the upright image balances it there,
@@ -182,4 +203,19 @@ rows:
     commands:
       - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_both/checkpoints/last.pt --runs 5 --steps 150 --start-deg 8 --out runs/swingup/linear_both_balance
     run: runs/swingup/linear_both_balance
+    model: linear
+  - name: Linear, a third near upright, swing-up
+    change: "the both-sets row with 1000 near-upright sequences (data/cartpole_wide32_1k: the first 1000 of data/cartpole_wide32_4k, byte for byte) instead of 4000, beside the 2000 from any angle: a third of the sequences near upright, against about half; one change"
+    commands:
+      - python scripts/generate_data.py --scenario cartpole --frames 32000 --sequence-frames 32 --upright-fraction 0.7 --upright-forces random --upright-spread 0.3 0.15 0.6 1.0 --workers 1 --seed 0 --out data/cartpole_wide32_1k
+      - python scripts/train_dynamics.py --data data/cartpole_wide32_1k data/cartpole_any32 --transition linear --hidden 16 --encoder-from models/checkpoints/dynamics_linear_cpu.pt --freeze-encoder --pose-only --warmup-iterations 0 --iterations 12000 --batch-size 64 --learning-rate 1e-3 --seed 0 --threads 1 --out runs/cartpole/swing_linear_mix1k
+      - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_mix1k/checkpoints/last.pt --runs 2 --steps 300 --start-deg 180 --out runs/swingup/linear_mix1k
+    run: runs/swingup/linear_mix1k
+    model: linear
+    group: Swing-up from hanging (start 180° at rest), 300 steps (6 s), seeds 0-1
+  - name: Linear, a third near upright, balance
+    change: "the same model balancing from 8° (150 steps, 5 runs), against the shipped Linear's 5/5"
+    commands:
+      - python scripts/cartpole_mppi.py --model linear --linear-checkpoint runs/cartpole/swing_linear_mix1k/checkpoints/last.pt --runs 5 --steps 150 --start-deg 8 --out runs/swingup/linear_mix1k_balance
+    run: runs/swingup/linear_mix1k_balance
     model: linear

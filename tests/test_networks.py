@@ -87,7 +87,8 @@ def rigid_boxes(batch: int = 8, seed: int = 0) -> dict:
 
 
 @pytest.mark.parametrize(
-    "name", ["se3posenet", "se3net", "nopenalty", "flow", "flow_large", "se3net_ja"]
+    "name",
+    ["se3posenet", "se3net", "se3net_large", "nopenalty", "flow", "flow_large", "se3net_ja"],
 )
 def test_initial_models_predict_zero_flow(name):
     model = make_model(name, SMALL).eval()

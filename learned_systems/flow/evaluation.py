@@ -23,6 +23,7 @@ THESIS = {
             "thesis Table 2.1 MSE (Baxter)",
             {
                 "se3net": 0.074,
+                "se3net_large": 0.057,
                 "nopenalty": 0.074,
                 "flow": 0.11,
                 "flow_large": 0.063,
@@ -46,6 +47,7 @@ THESIS = {
             "thesis Table 2.1 MSE (single box)",
             {
                 "se3net": 3.73,
+                "se3net_large": 1.65,
                 "nopenalty": 4.39,
                 "flow": 10.1,
                 "flow_large": 2.48,
@@ -56,7 +58,14 @@ THESIS = {
     "boxes_multiple": [
         (
             "thesis Table 2.1 MSE (multiple boxes)",
-            {"se3net": 3.22, "nopenalty": 2.83, "flow": 6.2, "flow_large": 1.69, "nomotion": 21.84},
+            {
+                "se3net": 3.22,
+                "se3net_large": 1.29,
+                "nopenalty": 2.83,
+                "flow": 6.2,
+                "flow_large": 1.69,
+                "nomotion": 21.84,
+            },
         ),
     ],
 }
@@ -65,6 +74,7 @@ NAMES = {
     "se3posenet_ja": "SE3-Pose-Nets +JA",
     "se3net": "SE3-Nets",
     "se3net_ja": "SE3-Nets +JA",
+    "se3net_large": "SE3-Nets (Large)",
     "nopenalty": "No-Penalty",
     "flow": "Flow",
     "flow_ja": "Flow +JA",

@@ -537,6 +537,7 @@ MODELS = {
     "se3posenet_ja": (SE3PoseNet, {}, True),
     "se3net": (SE3Net, {}, False),
     "se3net_ja": (SE3Net, {}, True),
+    "se3net_large": (SE3Net, {"width_scale": 2}, False),
     "nopenalty": (SE3Net, {"sharpening": False}, False),
     "flow": (FlowNet, {}, False),
     "flow_ja": (FlowNet, {}, True),

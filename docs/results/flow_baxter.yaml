@@ -39,6 +39,17 @@ notes: |
     that day (commit 28fb5bf) trains the bit-identical seed-0 model on this data
     (validation 1.97585 cm² at 3000 iterations in both), so no change since then caused
     the difference.
+  - Table 2.1's six rows on the Baxter (last table; measured 2026-12-25, two runs at a
+    time on the same machine, one torch thread each): SE3-Nets 0.616, SE3-Nets (Large)
+    0.641, No-Penalty 0.587, Flow 1.250, Flow (Large) 1.089, No-Motion 6.266 cm². The
+    SE3-Net and Flow runs, trained again beside the others, reproduce the lr-3e-4 seed-0
+    cells above to the third decimal. Every SE3-Net variant is ahead of both flow
+    networks, as in the thesis, except that the thesis's Flow (Large) (0.063) is ahead
+    of its small SE3-Net (0.074). Twice the width does not help the SE3-Net at this
+    budget (0.641 against 0.616; the thesis's Large: 0.057 against 0.074) and helps
+    Flow a little (1.089 against 1.250); without sharpening the SE3-Net is slightly
+    better (0.587), where the thesis has the two equal (0.074). One seed each: gaps of
+    a few hundredths are not claims.
 rows:
   - name: SE3-Nets
     change: "the cpu preset"
@@ -224,3 +235,52 @@ rows:
     report: runs/table31/eval_lr3e-4.json
     model: flow@flow_seed2_lr3e-4
     group: "Seeds 0-2 of SE3-Nets and Flow at learning rate 3e-4 (each run's last.pt)"
+  - name: SE3-Nets
+    change: "the cpu preset (lr 3e-4), seed 0, trained again beside the rows below"
+    commands:
+      - python scripts/generate_data.py --scenario baxter --frames 20000 --joint-range 0.8 --seed 0 --workers 1 --out data/baxter_r08
+      - python scripts/train.py --model se3net --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/se3net
+      - python scripts/train.py --model se3net_large --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/se3net_large
+      - python scripts/train.py --model nopenalty --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/nopenalty
+      - python scripts/train.py --model flow --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/flow
+      - python scripts/train.py --model flow_large --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/flow_large
+      - python scripts/train.py --model nomotion --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/nomotion
+      - python scripts/evaluate_flow.py --checkpoint runs/table21_baxter/se3net/checkpoints/last.pt runs/table21_baxter/se3net_large/checkpoints/last.pt runs/table21_baxter/nopenalty/checkpoints/last.pt runs/table21_baxter/flow/checkpoints/last.pt runs/table21_baxter/flow_large/checkpoints/last.pt runs/table21_baxter/nomotion/checkpoints/last.pt --data data/baxter_r08 --json runs/table21_baxter/eval.json
+    report: runs/table21_baxter/eval.json
+    model: se3net
+    group: "Table 2.1's six rows on the Baxter: the cpu preset (lr 3e-4), seed 0, each run's last.pt"
+  - name: SE3-Nets (Large)
+    change: "the SE3-Net at twice the width (se3net_large: 4× the parameters; the thesis's Ours (Large) is deeper, about 6×)"
+    commands:
+      - (the commands of the first row of this table)
+    report: runs/table21_baxter/eval.json
+    model: se3net_large
+    group: "Table 2.1's six rows on the Baxter: the cpu preset (lr 3e-4), seed 0, each run's last.pt"
+  - name: No-Penalty
+    change: "an SE3-Net without weight sharpening"
+    commands:
+      - (the commands of the first row of this table)
+    report: runs/table21_baxter/eval.json
+    model: nopenalty
+    group: "Table 2.1's six rows on the Baxter: the cpu preset (lr 3e-4), seed 0, each run's last.pt"
+  - name: Flow
+    change: "the flow baseline"
+    commands:
+      - (the commands of the first row of this table)
+    report: runs/table21_baxter/eval.json
+    model: flow
+    group: "Table 2.1's six rows on the Baxter: the cpu preset (lr 3e-4), seed 0, each run's last.pt"
+  - name: Flow (Large)
+    change: "the flow baseline at twice the width (2.8× the SE3-Net's parameters; the thesis's about 8×)"
+    commands:
+      - (the commands of the first row of this table)
+    report: runs/table21_baxter/eval.json
+    model: flow_large
+    group: "Table 2.1's six rows on the Baxter: the cpu preset (lr 3e-4), seed 0, each run's last.pt"
+  - name: No-Motion
+    change: "predicts zero flow"
+    commands:
+      - (the commands of the first row of this table)
+    report: runs/table21_baxter/eval.json
+    model: nomotion
+    group: "Table 2.1's six rows on the Baxter: the cpu preset (lr 3e-4), seed 0, each run's last.pt"

@@ -62,6 +62,22 @@ notes: |
     split between the two moving masks, 42% each, the boxes' 88% on one of them;
     `runs/table21_multi/eval_9k_slow_links/results.json`). Flow reaches 10.90 (0.47 of
     No-Motion's error on the ball) and Flow (Large) 9.38: the single box's ordering.
+  - The SE3-Net at twice the width (rows "SE3-Nets (Large)", `se3net_large`, measured
+    2026-12-25, two runs at a time with one torch thread each, 39-40 min a run; 4× the
+    SE3-Net's parameters, where the thesis's Ours (Large) has about 6× and more layers)
+    learns nothing on either box scene with the 9000-iteration recipe: single box 18.41
+    (No-Motion 18.43), multiple boxes 22.78 (22.82), its validation error level at
+    No-Motion's throughout. Its masks split the image by region, not by object: the
+    ball's pixels are spread over the masks as the background's are (single box: 64%,
+    33%, 4% against the background's 62%, 37%, 1%), so no mask moves the ball alone
+    (`evaluate_flow.py --out runs/table21_box/eval_9k_large_links`, `masks` in its
+    results.json). At half the sharpening rate, one change, the single box's stays
+    there too (18.39; the ball's pixels 87% on the background's mask): unlike the small
+    SE3-Net (9.68 at the thesis's rate, 14.69 at half it on the multiple boxes), the
+    wider network does not find the ball in 9000 iterations at lr 3e-4. Why was not
+    isolated (the learning rate, the iterations, the initialisation); the thesis trains
+    its Large for 50-75K iterations. The multiple boxes' Large at half the rate was
+    not run.
 rows:
 - name: se3posenet_cpu (240×320, folded by 2)
   change: the shipped centroid-space model
@@ -154,6 +170,24 @@ rows:
   model: flow
   kind: boxes_single
   group: Single box, three times the training (9000 iterations)
+- name: SE3-Nets (Large)
+  change: 'the SE3-Nets row''s network at twice the width (se3net_large: 4× the parameters; the thesis''s Ours (Large) is deeper, about 6×), the same data and training'
+  commands:
+  - python scripts/train.py --model se3net_large --data data/boxes_single_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_box/se3net_large_9k
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_box/se3net_large_9k/checkpoints/last.pt runs/table21_box/nomotion/checkpoints/last.pt --data data/boxes_single_thesis --json runs/table21_box/eval_9k_large.json --out runs/table21_box/eval_9k_large_links
+  report: runs/table21_box/eval_9k_large.json
+  model: se3net_large
+  kind: boxes_single
+  group: Single box, three times the training (9000 iterations)
+- name: SE3-Nets (Large), half the sharpening rate
+  change: 'the row above with the sharpening at half the thesis''s rate (--schedule-iterations 4500); one change against it'
+  commands:
+  - python scripts/train.py --model se3net_large --data data/boxes_single_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 4500 --out runs/table21_box/se3net_large_9k_slow_sharpening
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_box/se3net_large_9k_slow_sharpening/checkpoints/last.pt runs/table21_box/nomotion/checkpoints/last.pt --data data/boxes_single_thesis --json runs/table21_box/eval_9k_large_slow.json --out runs/table21_box/eval_9k_large_slow_links
+  report: runs/table21_box/eval_9k_large_slow.json
+  model: se3net_large
+  kind: boxes_single
+  group: Single box, three times the training (9000 iterations)
 - name: No-Penalty
   change: an SE3-Net without weight sharpening, 9000 iterations
   commands:
@@ -230,6 +264,15 @@ rows:
   - python scripts/evaluate_flow.py --checkpoint runs/table21_multi/se3net_9k_slow_sharpening/checkpoints/last.pt runs/table21_multi/nomotion/checkpoints/last.pt --data data/boxes_multiple_thesis --json runs/table21_multi/eval_9k_slow.json --out runs/table21_multi/eval_9k_slow_links
   report: runs/table21_multi/eval_9k_slow.json
   model: se3net
+  kind: boxes_multiple
+  group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations
+- name: SE3-Nets (Large)
+  change: 'the SE3-Nets row''s network at twice the width (se3net_large: 4× the parameters; the thesis''s Ours (Large) is deeper, about 6×), the same data and training'
+  commands:
+  - python scripts/train.py --model se3net_large --data data/boxes_multiple_thesis --config cpu --num-masks 3 --iterations 9000 --schedule-iterations 9000 --out runs/table21_multi/se3net_large_9k
+  - python scripts/evaluate_flow.py --checkpoint runs/table21_multi/se3net_large_9k/checkpoints/last.pt runs/table21_multi/nomotion/checkpoints/last.pt --data data/boxes_multiple_thesis --json runs/table21_multi/eval_9k_large.json --out runs/table21_multi/eval_9k_large_links
+  report: runs/table21_multi/eval_9k_large.json
+  model: se3net_large
   kind: boxes_multiple
   group: Multiple boxes (thesis Table 2.1, multiple boxes), 9000 iterations
 - name: No-Penalty

@@ -50,6 +50,14 @@ notes: |
     Flow a little (1.089 against 1.250); without sharpening the SE3-Net is slightly
     better (0.587), where the thesis has the two equal (0.074). One seed each: gaps of
     a few hundredths are not claims.
+  - Table 3.1's SE3-Pose-Nets on the same set (last table; the same recipe and seed,
+    12-13 min each): SE3-Pose-Nets 0.491 cm², the lowest of every model here, and
+    SE3-Pose-Nets +JA 0.573. The thesis has joint angles help it (0.027 → 0.017 RMSE);
+    here they do not (one seed, at this budget), as for Flow at lr 1e-3 above, while
+    they help the SE3-Net (1.299 → 0.972 at lr 1e-3).
+  - Table 3.1's real-robot row (0.209, 0.200, 0.182, 0.170, 0.201, 0.193 cm) cannot be
+    measured here: it needs the real Baxter and its recorded RGB-D data, and this
+    project has only the simulated arm.
 rows:
   - name: SE3-Nets
     change: "the cpu preset"
@@ -284,3 +292,19 @@ rows:
     report: runs/table21_baxter/eval.json
     model: nomotion
     group: "Table 2.1's six rows on the Baxter: the cpu preset (lr 3e-4), seed 0, each run's last.pt"
+  - name: SE3-Pose-Nets
+    change: "the SE3-Pose-Net (thesis ch. 3), the cpu preset (lr 3e-4), seed 0, on the same set"
+    commands:
+      - python scripts/train.py --model se3posenet --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/se3posenet
+      - python scripts/train.py --model se3posenet_ja --data data/baxter_r08 --config cpu --seed 0 --out runs/table21_baxter/se3posenet_ja
+      - python scripts/evaluate_flow.py --checkpoint runs/table21_baxter/se3posenet/checkpoints/last.pt runs/table21_baxter/se3posenet_ja/checkpoints/last.pt runs/table21_baxter/nomotion/checkpoints/last.pt --data data/baxter_r08 --json runs/table21_baxter/eval_table31.json
+    report: runs/table21_baxter/eval_table31.json
+    model: se3posenet
+    group: "Table 3.1's SE3-Pose-Nets on the same set: the cpu preset (lr 3e-4), seed 0, each run's last.pt"
+  - name: SE3-Pose-Nets +JA
+    change: "the SE3-Pose-Net whose encoder also gets the joint angles (se3posenet_ja)"
+    commands:
+      - (the commands of the row above)
+    report: runs/table21_baxter/eval_table31.json
+    model: se3posenet_ja
+    group: "Table 3.1's SE3-Pose-Nets on the same set: the cpu preset (lr 3e-4), seed 0, each run's last.pt"

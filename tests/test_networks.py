@@ -99,6 +99,19 @@ def test_initial_models_predict_zero_flow(name):
         torch.testing.assert_close(out["masks"].sum(1), torch.ones(8, 16, 16))
 
 
+@pytest.mark.parametrize("small, large", [("se3net", "se3net_large"), ("flow", "flow_large")])
+def test_large_models_are_the_small_ones_twice_as_wide(small, large):
+    """The thesis's "Large" rows: every layer of the small network, twice its channels."""
+    small_net, large_net = make_model(small, SMALL), make_model(large, SMALL)
+    assert type(small_net) is type(large_net)
+    assert large_net.config.width == 2 * SMALL.width
+    assert large_net.config.fc_width == 2 * SMALL.fc_width
+    small_shapes = [p.shape for p in small_net.parameters()]
+    large_shapes = [p.shape for p in large_net.parameters()]
+    assert len(small_shapes) == len(large_shapes)  # the same layers
+    assert large_net.encoder.channels == [2 * c for c in small_net.encoder.channels]
+
+
 @pytest.mark.parametrize("shape", [(2, 3, 6, 8), (1, 4, 5, 7), (1, 1, 1, 1)])
 def test_max_pool_without_gradients_is_max_pool2d(shape):
     x = torch.randn(*shape)

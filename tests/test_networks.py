@@ -106,9 +106,7 @@ def test_large_models_are_the_small_ones_twice_as_wide(small, large):
     assert type(small_net) is type(large_net)
     assert large_net.config.width == 2 * SMALL.width
     assert large_net.config.fc_width == 2 * SMALL.fc_width
-    small_shapes = [p.shape for p in small_net.parameters()]
-    large_shapes = [p.shape for p in large_net.parameters()]
-    assert len(small_shapes) == len(large_shapes)  # the same layers
+    assert len(list(small_net.parameters())) == len(list(large_net.parameters()))  # same layers
     assert large_net.encoder.channels == [2 * c for c in small_net.encoder.channels]
 
 

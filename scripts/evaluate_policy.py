@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Evaluate a trained IVG agent: its policy runs as a LeafSystem in the Sawyer tabletop
-diagram (learned_systems.ivg.system), greedy (the Gaussian's mean).
+diagram (learned_systems.ivg.system), greedy (the Gaussian's mean) or, with --sample,
+sampling the Gaussian as the training episodes do (episode i's noise seeded seed + i).
 
 Examples:
   python scripts/evaluate_policy.py --checkpoint runs/ivg_reach/checkpoints/last.pt \\
       --episodes 10 --out runs/ivg_reach/eval
+  python scripts/evaluate_policy.py --checkpoint runs/ivg_reach/checkpoints/last.pt \\
+      --episodes 10 --sample --out runs/ivg_reach/eval_sampled
   python scripts/evaluate_policy.py --checkpoint ... --episodes 1 --meshcat --realtime 1
 
 Prints each episode's return and their mean. The run folder (--out DIR) holds
@@ -46,6 +49,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--episodes", type=positive_int, default=10)
     p.add_argument("--episode-steps", type=positive_int, default=200)
     p.add_argument("--seed", type=nonnegative_int, default=10_000, help="episode i uses seed + i")
+    p.add_argument(
+        "--sample",
+        action="store_true",
+        help="sample the policy's Gaussian (the training episodes' behaviour), not its mean",
+    )
     p.add_argument("--no-video", action="store_true", help="no cameras for a state agent")
     p.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     p.add_argument("--realtime", type=nonnegative_float, default=0.0, help="target realtime rate")
@@ -82,6 +90,7 @@ def main(argv=None) -> int:
         realtime=args.realtime,
         episode_steps=args.episode_steps,
         device=resolve_device(args.device),
+        sample=args.sample,
     )
     for k, value in enumerate(summary["returns"]):
         print(f"episode {k} (seed {args.seed + k}): return {value:.2f}")

@@ -211,9 +211,21 @@ LIFTED_REWARD = 1.5
 grasp (0.5) give 1.5 with the cube still on the table; more is height above 3 cm."""
 
 
+def evaluation_cells(folder: Path) -> tuple[str, str]:
+    """An `evaluate_policy.py` run folder's return (mean ± sd) and how many of its
+    episodes lifted, or "–" twice when it is missing."""
+    summary = read_results(folder)
+    if summary is None:
+        return "–", "–"
+    final = [float(e["final_reward"]) for e in read_csv(folder / "eval.csv")]
+    lifted = f"{sum(r > LIFTED_REWARD for r in final)}/{len(final)}"
+    return f"{summary['mean']:.1f} ± {summary['std']:.1f}", lifted
+
+
 def tabletop_row(row: dict, root: Path) -> list[str] | None:
-    """One agent's run (`scripts/train_ivg.py`): its budget, training returns and greedy
-    evaluation, or None when the run is missing."""
+    """One agent's run (`scripts/train_ivg.py`): its budget, training returns, greedy
+    evaluation (eval/) and, where `evaluate_policy.py --sample` wrote eval_sampled/ in
+    the run folder, the sampled policy's evaluation; None when the run is missing."""
     run = root / row["run"]
     episodes_file, config = run / "episodes.csv", _json(run / "config.json")
     if not episodes_file.is_file() or config is None:
@@ -225,12 +237,6 @@ def tabletop_row(row: dict, root: Path) -> list[str] | None:
         rows = read_csv(metrics_file)
         updates = f"{int(rows[-1]['updates']):,}" if rows else "0"
     returns = np.array([float(e["return"]) for e in episodes])
-    summary = read_results(run / "eval")
-    greedy = lifted = "–"
-    if summary is not None:
-        greedy = f"{summary['mean']:.1f} ± {summary['std']:.1f}"
-        final = [float(e["final_reward"]) for e in read_csv(run / "eval" / "eval.csv")]
-        lifted = f"{sum(r > LIFTED_REWARD for r in final)}/{len(final)}"
     last = episodes[-1] if episodes else {"env_steps": 0, "wall_time": 0}
     return [
         row["name"],
@@ -239,8 +245,8 @@ def tabletop_row(row: dict, root: Path) -> list[str] | None:
         updates,
         f"{float(last['wall_time']) / 60:.0f}",
         f"{returns[-50:].mean():.1f}" if len(returns) else "–",
-        greedy,
-        lifted,
+        *evaluation_cells(run / "eval"),
+        *evaluation_cells(run / "eval_sampled"),
     ]
 
 
@@ -253,6 +259,8 @@ TABLETOP_HEADER = [
     "mean return, last 50 training episodes",
     "greedy return (mean ± sd)",
     "greedy episodes that lift",
+    "sampled return (mean ± sd)",
+    "sampled episodes that lift",
 ]
 
 

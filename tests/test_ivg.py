@@ -394,7 +394,10 @@ def test_transfer_copies_the_model_not_the_policy(tmp_path):
 # ---------------------------------------------------------------------------- in the diagram
 
 
-def test_the_policy_system_acts_as_the_actor_does():
+@pytest.mark.parametrize("sample", [False, True])
+def test_the_policy_system_acts_as_the_actor_does(sample):
+    """Greedy, the system takes the policy's mean as Acting(greedy=True) does; sampled and
+    seeded alike, it draws the training actor's actions."""
     from learned_systems.ivg.system import policy_env
 
     torch.manual_seed(0)
@@ -402,9 +405,10 @@ def test_the_policy_system_acts_as_the_actor_does():
     model = IVGModel(config).eval()
     with torch.no_grad():  # a policy that moves: a larger last layer
         model.policy.net[-1].weight.mul_(3000.0)
-    env = policy_env(model, "Reach-R", episode_steps=6)
-    acting = Acting(model, greedy=True)
+    env = policy_env(model, "Reach-R", episode_steps=6, sample=sample)
+    acting = Acting(model, greedy=not sample, seed=7)
     observation = env.reset(seed=3)
+    env.controller.seed(7)
     moved = []
     for _ in range(6):
         expected, _, _ = acting(observation)

@@ -10,10 +10,11 @@ once per control period in a periodic discrete update at offset 0, under no_grad
 eval mode. Its discrete state holds the embeddings of the last H - 1 observations (and
 how many are valid) and the action: each update encodes the last H observations from a
 zero LSTM state, as the learner and the actors do (learned_systems.ivg.training.Acting),
-and stores the policy's mean action clipped to [-1, 1]; the output reads that state.
+and stores the policy's mean action (or, `sample`, a draw from its Gaussian, as the
+training episodes act) clipped to [-1, 1]; the output reads that state.
 
-`evaluate_agent` runs greedy episodes this way and writes their returns, MCAP logs, a
-video strip and (pixel agents) the model's open-loop predictions.
+`evaluate_agent` runs greedy (or sampled) episodes this way and writes their returns, MCAP
+logs, a video strip and (pixel agents) the model's open-loop predictions.
 """
 
 from __future__ import annotations
@@ -35,12 +36,23 @@ from learned_systems.ivg.model import ACTION_SIZE, PROPRIO_SIZE, IVGModel
 class IVGPolicySystem(LeafSystem):
     """The greedy (mean) action of an IVG (or MPO) policy (see module doc), run as a copy
     made for inference (`networks.for_inference`); `task` picks the channel of a
-    multi-task agent."""
+    multi-task agent. With `sample` the action is the mean plus the policy's standard
+    deviation times a standard normal draw from the system's own generator (`seed` it
+    before an episode), as `Acting` draws it for the training episodes."""
 
-    def __init__(self, model: IVGModel, period: float = 0.05, task: int = 0, device="cpu"):
+    def __init__(
+        self,
+        model: IVGModel,
+        period: float = 0.05,
+        task: int = 0,
+        device="cpu",
+        sample: bool = False,
+    ):
         super().__init__()
         c = model.config
         self.device = torch.device(device)
+        self.sample = sample
+        self.generator = torch.Generator()
         self.model = for_inference(model, self.device)
         self.history = c.history
         self.task = model.task_onehot(torch.tensor([task], device=self.device))
@@ -58,6 +70,10 @@ class IVGPolicySystem(LeafSystem):
         self._action = self.DeclareDiscreteState(ACTION_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("action", self._action)
+
+    def seed(self, seed: int) -> None:
+        """Restarts the sampled actions' noise (with `sample`) from `seed`."""
+        self.generator.manual_seed(seed)
 
     def _tensor(self, x) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self.device)[None]
@@ -81,7 +97,12 @@ class IVGPolicySystem(LeafSystem):
         valid = int(context.get_discrete_state(self._valid).get_value()[0])
         past = stored[stored.shape[0] - valid :] if valid else stored[:0]
         window = [*past[:, None], current]
-        action = self.model.policy(encoder.window_latent(window), self.task).mean[0].cpu().numpy()
+        dist = self.model.policy(encoder.window_latent(window), self.task)
+        action = dist.mean
+        if self.sample:
+            noise = torch.randn(dist.mean.shape, generator=self.generator)
+            action = action + dist.stddev * noise.to(self.device)
+        action = action[0].cpu().numpy()
         if self.history > 1:
             kept = torch.cat([stored, current])[1:]
             discrete_state.set_value(self._embeddings, kept.reshape(-1).cpu().numpy())
@@ -96,16 +117,17 @@ def policy_env(
     task_id: int = 0,
     cameras: bool | None = None,
     device: str | torch.device = "cpu",
+    sample: bool = False,
     **config,
 ):
     """A TabletopEnv of `task` whose diagram holds `model`'s policy (IVGPolicySystem, on
-    `device`), with cameras at the agent's image size if it needs them (or if `cameras`);
-    `config` overrides TabletopConfig fields."""
+    `device`, greedy or `sample`d), with cameras at the agent's image size if it needs them
+    (or if `cameras`); `config` overrides TabletopConfig fields."""
     from diagrams.tabletop.env import TabletopEnv
     from diagrams.tabletop.scene import TabletopConfig
 
     env_config = TabletopConfig(image_size=model.config.image_size, **config)
-    system = IVGPolicySystem(model, env_config.control_period, task_id, device)
+    system = IVGPolicySystem(model, env_config.control_period, task_id, device, sample)
     system.set_name("ivg_policy")
     return TabletopEnv(
         task,
@@ -129,9 +151,11 @@ def evaluate_agent(
     episode_steps: int = 200,
     progress: bool = True,
     device: str | torch.device = "cpu",
+    sample: bool = False,
 ) -> dict:
     """Greedy episodes of `model`'s policy (run on `device`) in the tabletop diagram
-    (episode i seeded seed + i). Returns the returns and their mean and std; with `out`,
+    (episode i seeded seed + i; with `sample`, the policy's Gaussian sampled, its noise
+    seeded seed + i too). Returns the returns and their mean and std; with `out`,
     writes there eval.csv (per episode: seed, steps, return, final reward, failure), the MCAP log of
     every episode (cameras, proprioception, actions, reward terms), video.png (both
     cameras every 2 s of the first episode) and, for a pixel agent, predictions.png (the
@@ -145,6 +169,7 @@ def evaluate_agent(
         task_id,
         cameras=video or model.config.pixels,
         device=device,
+        sample=sample,
         episode_steps=episode_steps,
     )
     out = Path(out) if out is not None else None
@@ -156,6 +181,7 @@ def evaluate_agent(
     try:
         for i in tqdm(range(episodes), desc="evaluation", unit="ep", disable=not progress):
             observation = env.reset(seed=seed + i)
+            env.controller.seed(seed + i)
             if recorder is not None:
                 recorder.begin_episode()
                 recorder.record(observation, None, None)

@@ -224,8 +224,10 @@ def evaluation_cells(folder: Path) -> tuple[str, str]:
 
 def tabletop_row(row: dict, root: Path) -> list[str] | None:
     """One agent's run (`scripts/train_ivg.py`): its budget, training returns, greedy
-    evaluation (eval/) and, where `evaluate_policy.py --sample` wrote eval_sampled/ in
-    the run folder, the sampled policy's evaluation; None when the run is missing."""
+    evaluation (eval/), the greedy evaluation of the policy its evaluations during
+    training picked (eval_best/, `--eval-every`) and, where `evaluate_policy.py --sample`
+    wrote eval_sampled/ in the run folder, the sampled policy's; None when the run is
+    missing."""
     run = root / row["run"]
     episodes_file, config = run / "episodes.csv", _json(run / "config.json")
     if not episodes_file.is_file() or config is None:
@@ -246,6 +248,7 @@ def tabletop_row(row: dict, root: Path) -> list[str] | None:
         f"{float(last['wall_time']) / 60:.0f}",
         f"{returns[-50:].mean():.1f}" if len(returns) else "–",
         *evaluation_cells(run / "eval"),
+        *evaluation_cells(run / "eval_best"),
         *evaluation_cells(run / "eval_sampled"),
     ]
 
@@ -259,6 +262,8 @@ TABLETOP_HEADER = [
     "mean return, last 50 training episodes",
     "greedy return (mean ± sd)",
     "greedy episodes that lift",
+    "best evaluated policy: greedy return",
+    "best evaluated policy: episodes that lift",
     "sampled return (mean ± sd)",
     "sampled episodes that lift",
 ]

@@ -18,8 +18,10 @@ Examples:
 
 The run folder (see learned_systems.ivg.training) holds config.json, episodes.csv,
 metrics.csv, checkpoints/last.pt, learning_curves.png and eval/ (greedy episodes of the
-final policy); --resume continues a run from its checkpoint and saved replay (exactly,
-with --actors 0).
+final policy) and, with --eval-every N, evaluations.csv, checkpoints/best.pt and
+eval_best/ (greedy evaluations every N environment steps, the best one's policy kept and
+evaluated at the end); --resume continues a run from its checkpoint and saved replay
+(exactly, with --actors 0).
 Evaluate again with scripts/evaluate_policy.py.
 """
 
@@ -69,6 +71,7 @@ SPEC_FIELDS = {
     "checkpoint_period": positive_float,
     "metrics_period": positive_int,
     "eval_episodes": nonnegative_int,
+    "eval_every": nonnegative_int,
     "seed": nonnegative_int,
     "device": device_argument,
     "ray_address": ray_address,

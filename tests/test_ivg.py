@@ -27,6 +27,7 @@ from learned_systems.ivg.model import (
     vtrace_targets,
 )
 from learned_systems.ivg.training import (
+    VALIDATION_SEED,
     Acting,
     Learner,
     ReplayBuffer,
@@ -330,8 +331,9 @@ def test_a_resumed_run_continues(tmp_path):
 @pytest.mark.parametrize("agent", ["ivg", "mpo"])
 def test_a_run_stopped_and_resumed_ends_where_one_run_straight_through_does(tmp_path, agent):
     """The replay, the random streams and the update schedule are saved with the
-    checkpoint (actors = 0), so 40 + 40 steps give the same parameters as 80."""
-    spec = short_spec(config=tiny_config(agent=agent))
+    checkpoint (actors = 0), so 40 + 40 steps give the same parameters as 80, and the
+    same greedy evaluations during training (which leave the training's streams alone)."""
+    spec = short_spec(config=tiny_config(agent=agent), eval_every=20, eval_episodes=1)
     straight = train(dc.replace(spec, env_steps=80), tmp_path / "straight", progress=False)
     stopped = train(spec, tmp_path / "stopped", progress=False)
     assert (stopped / "checkpoints" / "replay.pt").is_file()
@@ -345,6 +347,51 @@ def test_a_run_stopped_and_resumed_ends_where_one_run_straight_through_does(tmp_
         assert torch.equal(tensor, b["learner"]["model"][name]), name
     returns = [list(csv.DictReader(open(run / "episodes.csv"))) for run in (straight, stopped)]
     assert [r["return"] for r in returns[0]] == [r["return"] for r in returns[1]]
+    evaluations = [list(csv.DictReader(open(r / "evaluations.csv"))) for r in (straight, stopped)]
+    assert [e["env_steps"] for e in evaluations[0]] == ["20", "40", "60", "80"]
+    assert [e["mean"] for e in evaluations[0]] == [e["mean"] for e in evaluations[1]]
+    unevaluated = dc.replace(spec, env_steps=80, eval_every=0)
+    c = read_agent_checkpoint(
+        train(unevaluated, tmp_path / "c", progress=False) / "checkpoints" / "last.pt"
+    )
+    for name, tensor in a["learner"]["model"].items():
+        assert torch.equal(tensor, c["learner"]["model"][name]), name
+
+
+@pytest.mark.slow
+def test_the_best_evaluation_during_training_is_kept_and_evaluated_at_the_end(
+    tmp_path, monkeypatch
+):
+    """Evaluations every 20 steps (their returns scripted 1, 3, 2, 0 here): best.pt holds
+    the parameters the second one saw, and eval_best/ evaluates them at the end."""
+    import learned_systems.ivg.system as system
+
+    real, scripted, seen = system.evaluate_agent, iter([1.0, 3.0, 2.0, 0.0]), []
+
+    def evaluate(model, task, episodes, seed=10_000, out=None, **options):
+        if out is not None:  # the final evaluations
+            return real(model, task, episodes, seed, out, **options)
+        assert seed == VALIDATION_SEED and not options["video"]
+        seen.append({k: v.clone() for k, v in model.state_dict().items()})
+        mean = next(scripted)
+        return {"returns": [mean], "final_rewards": [0.5], "mean": mean, "std": 0.0}
+
+    monkeypatch.setattr(system, "evaluate_agent", evaluate)
+    spec = short_spec(env_steps=80, eval_every=20, eval_episodes=1)
+    run = train(spec, tmp_path / "run", progress=False)
+    evaluations = list(csv.DictReader(open(run / "evaluations.csv")))
+    assert [int(e["env_steps"]) for e in evaluations] == [20, 40, 60, 80]
+    assert [float(e["mean"]) for e in evaluations] == [1.0, 3.0, 2.0, 0.0]
+    model, best = load_agent(run / "checkpoints" / "best.pt")
+    assert best["counters"]["best_eval"] == 3.0
+    for name, tensor in model.state_dict().items():
+        assert torch.equal(tensor, seen[1][name]), name
+    assert any(not torch.equal(seen[1][k], seen[3][k]) for k in seen[1])  # it learned on
+    for folder in ("eval", "eval_best"):
+        assert (run / folder / "results.json").is_file(), folder
+    with pytest.raises(ValueError, match="eval_episodes"):
+        train(dc.replace(spec, eval_episodes=0), tmp_path / "bad", progress=False)
+    assert not (tmp_path / "bad").exists()
 
 
 @pytest.mark.slow

@@ -153,11 +153,16 @@ def test_a_tabletop_document_tabulates_each_agents_run_and_draws_their_curves(tm
     (run / "eval" / "eval.csv").write_text(
         "seed,steps,return,final_reward,failure\n1,200,310,2.0,\n2,200,290,1.5,\n"
     )
-    (run / "eval_sampled").mkdir()  # evaluate_policy.py --sample
-    (run / "eval_sampled" / "results.json").write_text(json.dumps({"mean": 250.0, "std": 5.0}))
-    (run / "eval_sampled" / "eval.csv").write_text(
-        "seed,steps,return,final_reward,failure\n1,200,255,1.9,\n2,200,245,1.6,\n"
-    )
+    for folder, mean, finals in (
+        ("eval_best", 320.0, (1.8, 0.2)),
+        ("eval_sampled", 250.0, (1.9, 1.6)),
+    ):
+        (run / folder).mkdir()  # train_ivg.py --eval-every; evaluate_policy.py --sample
+        (run / folder / "results.json").write_text(json.dumps({"mean": mean, "std": 5.0}))
+        lines = [f"{k},200,{mean},{final}," for k, final in enumerate(finals)]
+        (run / folder / "eval.csv").write_text(
+            "\n".join(["seed,steps,return,final_reward,failure", *lines]) + "\n"
+        )
     manifest = {
         "title": "T",
         "table": "tabletop",
@@ -173,11 +178,11 @@ def test_a_tabletop_document_tabulates_each_agents_run_and_draws_their_curves(tm
     row = next(line for line in text.splitlines() if line.startswith("| MPO-State |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     # 12,000 steps, 11,975 updates, 60 min, mean of episodes 11-60 = 35.5, two greedy
-    # episodes of which one ends above the lifted reward (1.5 is still on the table), two
-    # sampled episodes that both do
+    # episodes of which one ends above the lifted reward (1.5 is still on the table), the
+    # best evaluated policy's two (one lifts) and two sampled episodes that both do
     assert cells[2:] == [
         *("12,000", "11,975", "60", "35.5"),
-        *("300.0 ± 10.0", "1/2", "250.0 ± 5.0", "2/2"),
+        *("300.0 ± 10.0", "1/2", "320.0 ± 5.0", "1/2", "250.0 ± 5.0", "2/2"),
     ]
     assert "Not run yet (no run folder): IVG(5)." in text
     assert "![learning curves](m.png)" in text and (tmp_path / "m.png").stat().st_size > 0

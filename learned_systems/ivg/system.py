@@ -155,7 +155,8 @@ def evaluate_agent(
 ) -> dict:
     """Greedy episodes of `model`'s policy (run on `device`) in the tabletop diagram
     (episode i seeded seed + i; with `sample`, the policy's Gaussian sampled, its noise
-    seeded seed + i too). Returns the returns and their mean and std; with `out`,
+    seeded seed + i too). Returns the returns, the final rewards, and the returns' mean
+    and std; with `out`,
     writes there eval.csv (per episode: seed, steps, return, final reward, failure), the MCAP log of
     every episode (cameras, proprioception, actions, reward terms), video.png (both
     cameras every 2 s of the first episode) and, for a pixel agent, predictions.png (the
@@ -219,6 +220,7 @@ def evaluate_agent(
     summary = {
         "task": task,
         "returns": returns.tolist(),
+        "final_rewards": [r["final_reward"] for r in rows],
         "mean": float(returns.mean()),
         "std": float(returns.std()),
     }

@@ -20,7 +20,10 @@ as if it had not: same updates, same episodes; with actors, whose episodes arriv
 as they finish, with the same replay but not the same timing), learning_curves.png
 (return against environment steps and wall time; plot_learning_curves draws several runs
 in one figure), and eval/ (greedy episodes of the final policy in the tabletop diagram:
-eval.csv, results.json, MCAP logs, video.png, predictions.png for pixel agents).
+eval.csv, results.json, MCAP logs, video.png, predictions.png for pixel agents). With
+`eval_every`, also evaluations.csv (greedy evaluations during training),
+checkpoints/best.pt (the parameters of the best of them) and eval_best/ (that policy
+evaluated as eval/'s).
 """
 
 from __future__ import annotations
@@ -82,6 +85,11 @@ class TrainSpec:
     """Learner updates between rows of metrics.csv."""
     eval_episodes: int = 5
     """Greedy episodes in the tabletop diagram at the end (learned_systems.ivg.system)."""
+    eval_every: int = 0
+    """Environment steps between greedy evaluations of the policy during training (0:
+    none): `eval_episodes` episodes each, seeded from `VALIDATION_SEED` (apart from the
+    final evaluation's), logged to evaluations.csv; the parameters of the best one are
+    kept as checkpoints/best.pt and evaluated at the end beside the last (eval_best/)."""
     seed: int = 0
     """Seeds the weights, the replay's sampling and the actors' episodes."""
     device: str = "auto"
@@ -377,6 +385,12 @@ EPISODE_FIELDS = [
     "version",
     "failure",
 ]
+EVALUATION_FIELDS = ["env_steps", "updates", "wall_time", "mean", "std", "final_reward"]
+"""evaluations.csv: a greedy evaluation during training (`TrainSpec.eval_every`): its
+returns' mean and standard deviation and its episodes' mean final reward."""
+VALIDATION_SEED = 20_000
+"""The first seed of the evaluations during training; the final evaluation's episodes
+start at evaluate_agent's 10,000, so the best checkpoint is not picked on them."""
 METRIC_FIELDS = [
     "updates",
     "env_steps",
@@ -410,6 +424,8 @@ def train(
     progress: bool = True,
 ) -> Path:
     """Trains an IVG agent (see module doc) into `run_dir`; returns the run folder."""
+    if spec.eval_every and not spec.eval_episodes:
+        raise ValueError("eval_every needs eval_episodes >= 1: an evaluation runs that many")
     folder = RunFolder(run_dir, resume)
     run, checkpoint_path = folder.path, folder.last
     torch.manual_seed(spec.seed)
@@ -438,6 +454,10 @@ def train(
     done = counters["env_steps"]
     episodes_log = folder.log("episodes.csv", EPISODE_FIELDS, "env_steps", done)
     metrics_log = folder.log("metrics.csv", METRIC_FIELDS, "env_steps", done)
+    evaluations_log = None
+    if spec.eval_every:
+        evaluations_log = folder.log("evaluations.csv", EVALUATION_FIELDS, "env_steps", done)
+    best_path = checkpoint_path.parent / "best.pt"
     start = time.monotonic() - counters["wall_time"]
     bar = tqdm(
         total=spec.env_steps,
@@ -468,6 +488,40 @@ def train(
         )
         bar.update(result["steps"])
         bar.set_postfix(ret=f"{result['return']:.1f}", updates=learner.updates)
+        if spec.eval_every and counters["env_steps"] >= counters.get("next_eval", spec.eval_every):
+            evaluate_during_training()
+
+    def evaluate_during_training() -> None:
+        """A greedy evaluation of the current policy (`TrainSpec.eval_every`), logged; its
+        parameters kept as best.pt when its mean return is the best so far."""
+        from learned_systems.ivg.system import evaluate_agent
+
+        summary = evaluate_agent(
+            learner.model,
+            spec.task,
+            spec.eval_episodes,
+            VALIDATION_SEED,
+            video=False,
+            episode_steps=spec.episode_steps,
+            progress=False,
+            device=learner.device,
+        )
+        counters["next_eval"] = (counters["env_steps"] // spec.eval_every + 1) * spec.eval_every
+        counters["wall_time"] = time.monotonic() - start
+        evaluations_log.write(
+            {
+                "env_steps": counters["env_steps"],
+                "updates": learner.updates,
+                "wall_time": round(counters["wall_time"], 2),
+                "mean": summary["mean"],
+                "std": summary["std"],
+                "final_reward": float(np.mean(summary["final_rewards"])),
+            }
+        )
+        tqdm.write(f"evaluation at {counters['env_steps']} steps: return {summary['mean']:.1f}")
+        if summary["mean"] > counters.get("best_eval", -math.inf):
+            counters["best_eval"] = summary["mean"]
+            save_checkpoint(best_path, learner, spec, counters)
 
     def may_update() -> bool:
         ratio_ok = (
@@ -559,16 +613,22 @@ def train(
     if spec.eval_episodes:
         from learned_systems.ivg.system import evaluate_agent
 
-        summary = evaluate_agent(
-            learner.model,
-            spec.task,
-            spec.eval_episodes,
-            out=run / "eval",
-            episode_steps=spec.episode_steps,
-            progress=progress,
-            device=learner.device,
-        )
-        write_results(run / "eval", summary)
+        evaluated = [(learner.model, run / "eval")]
+        if spec.eval_every and best_path.is_file():
+            best = make_agent(spec.config).to(learner.device)
+            best.load_state_dict(read_agent_checkpoint(best_path)["learner"]["model"])
+            evaluated.append((best, run / "eval_best"))
+        for model, out in evaluated:
+            summary = evaluate_agent(
+                model,
+                spec.task,
+                spec.eval_episodes,
+                out=out,
+                episode_steps=spec.episode_steps,
+                progress=progress,
+                device=learner.device,
+            )
+            write_results(out, summary)
     return run
 
 
@@ -585,25 +645,42 @@ def run_label(run: Path) -> str:
 
 def plot_learning_curves(runs: list[Path], path: Path, smooth: int = 20) -> Path:
     """Episode return against environment steps and against wall time for each run (its
-    episodes as dots, a running mean over `smooth` episodes as a line)."""
+    episodes as dots, a running mean over `smooth` episodes as a line, and its greedy
+    evaluations during training, evaluations.csv, as circles joined by a dashed line)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    def column(table: list[dict], key: str) -> np.ndarray:
+        """Environment steps, or wall time in minutes."""
+        x = np.array([float(r[key]) for r in table])
+        return x / 60.0 if key == "wall_time" else x
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
     for k, run in enumerate(runs):
         rows = read_csv(run / "episodes.csv")
         if not rows:
             continue
+        evaluations_file = run / "evaluations.csv"
+        evaluations = read_csv(evaluations_file) if evaluations_file.is_file() else []
         returns = np.array([float(r["return"]) for r in rows])
         window = min(smooth, len(returns))
         mean = np.convolve(returns, np.ones(window) / window, mode="valid")
         for ax, key in ((axes[0], "env_steps"), (axes[1], "wall_time")):
-            x = np.array([float(r[key]) for r in rows])
-            x = x / 60.0 if key == "wall_time" else x
+            x = column(rows, key)
             ax.plot(x, returns, ".", alpha=0.2, color=f"C{k}")
             ax.plot(x[len(x) - len(mean) :], mean, color=f"C{k}", label=run_label(run))
+            if evaluations:
+                greedy = [float(r["mean"]) for r in evaluations]
+                ax.plot(
+                    column(evaluations, key),
+                    greedy,
+                    "o--",
+                    color=f"C{k}",
+                    mec="k",
+                    label=f"{run_label(run)}, greedy",
+                )
     axes[0].set(xlabel="environment steps", ylabel="episode return")
     axes[1].set(xlabel="wall time (min)")
     axes[0].legend(fontsize=8)

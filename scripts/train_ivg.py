@@ -60,6 +60,9 @@ AGENTS = {
 }
 """Each --agent's changes to the --config preset."""
 
+CONFIG_FIELDS = {"policy_horizon": nonnegative_int, "learning_rate": positive_float}
+"""The IVGConfig fields the command line sets over the preset and the --agent's changes."""
+
 SPEC_FIELDS = {
     "actors": nonnegative_int,
     "env_steps": positive_int,
@@ -97,7 +100,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         "in place of the imagined values; mpo: the MPO baseline (model-free; with --observations "
         "state, MPO-State), at the thesis's lr 1e-4, policy 3 x 200 and Q 3 x 300",
     )
-    add_config_arguments(p, IVGConfig, {"policy_horizon": nonnegative_int})
+    add_config_arguments(p, IVGConfig, CONFIG_FIELDS)
     add_config_arguments(p, TrainSpec, SPEC_FIELDS, TrainSpec())
     p.add_argument("--out", type=output_folder, required=True, help="run folder")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
@@ -105,6 +108,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     args = p.parse_args(argv)
     if args.ray_address and args.actors == 0:
         p.error("--ray-address: runs Ray actors, so it needs --actors 1 or more")
+    if args.eval_every and not args.eval_episodes:
+        p.error("--eval-every: each evaluation runs --eval-episodes episodes: give 1 or more")
     if args.agent != "ivg" and args.policy_horizon is not None:
         p.error(f"--policy-horizon: only for --agent ivg, not {args.agent}")
     if problem := run_folder_problem(args.out, args.resume):
@@ -122,7 +127,7 @@ def main(argv=None) -> int:
         "num_rewards": len(task.channels),
     }
     overrides.update(AGENTS[args.agent])
-    overrides.update(config_changes(args, ["policy_horizon"]))
+    overrides.update(config_changes(args, list(CONFIG_FIELDS)))
     if args.transfer:
         read_agent_checkpoint(args.transfer)  # a bad file fails before any process starts
     spec = TrainSpec(

@@ -95,6 +95,8 @@ TRAIN_IVG = [
     (["--hours", "0", "--out", "RUN"], "--hours: must be positive"),
     (["--device", "cuda", "--out", "RUN"], "--device: "),
     (["--resume", "--out", "RUN"], "--resume: "),
+    (["--learning-rate", "0", "--out", "RUN"], "--learning-rate: must be positive"),
+    (["--eval-every", "9", "--eval-episodes", "0", "--out", "RUN"], "--eval-every: each"),
 ]
 EVALUATE_POLICY = [
     (["--checkpoint", "missing.pt"], "--checkpoint: no such file"),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses as dc
+import json
 import subprocess
 import sys
 
@@ -488,11 +489,14 @@ def test_train_and_evaluate_scripts(tmp_path):
         "1",
         "--eval-episodes",
         "1",
+        "--learning-rate",
+        "2e-4",
         "--out",
         str(run),
     ]
     result = subprocess.run(common + train_args, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
+    assert json.loads((run / "config.json").read_text())["spec"]["config"]["learning_rate"] == 2e-4
     for name in ("config.json", "episodes.csv", "metrics.csv", "learning_curves.png"):
         assert (run / name).exists(), name
     for name in ("eval.csv", "results.json", "video.png", "Reach-R.mcap"):

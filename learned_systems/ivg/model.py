@@ -74,6 +74,7 @@ class IVGConfig:
     discount: float = 0.99
     rho_clip: float = 1.0
     learning_rate: float = 5e-5
+    """Adam's learning rate for the model and the policy (MPO: also its critic)."""
     batch_size: int = 32
     target_period: int = 100
     """Learner updates between copies of the online network to the target network."""

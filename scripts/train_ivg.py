@@ -55,12 +55,17 @@ from learned_systems.ivg.training import TrainSpec, train
 
 AGENTS = {
     "ivg": {},
-    "svg0": {"policy_horizon": 0},
+    "svg0": {"policy_horizon": 0, "kl_weight": 1e-3, "learning_rate": 1e-4},
     "mpo": {"agent": "mpo", "learning_rate": 1e-4, "policy_hidden": 200, "critic_hidden": 300},
 }
-"""Each --agent's changes to the --config preset."""
+"""Each --agent's changes to the --config preset: the thesis's (4.5.6) for SVG(0), λ 1e-3
+and lr 1e-4, and for MPO; --learning-rate and --kl-weight override them."""
 
-CONFIG_FIELDS = {"policy_horizon": nonnegative_int, "learning_rate": positive_float}
+CONFIG_FIELDS = {
+    "policy_horizon": nonnegative_int,
+    "learning_rate": positive_float,
+    "kl_weight": nonnegative_float,
+}
 """The IVGConfig fields the command line sets over the preset and the --agent's changes."""
 
 SPEC_FIELDS = {
@@ -97,8 +102,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         default="ivg",
         choices=list(AGENTS),
         help="ivg: IVG(N) (N = --policy-horizon); svg0: SVG(0), IVG's model with a learned Q "
-        "in place of the imagined values; mpo: the MPO baseline (model-free; with --observations "
-        "state, MPO-State), at the thesis's lr 1e-4, policy 3 x 200 and Q 3 x 300",
+        "in place of the imagined values, at the thesis's λ 1e-3 and lr 1e-4; mpo: the MPO "
+        "baseline (model-free; with --observations state, MPO-State), at the thesis's lr 1e-4, "
+        "policy 3 x 200 and Q 3 x 300",
     )
     add_config_arguments(p, IVGConfig, CONFIG_FIELDS)
     add_config_arguments(p, TrainSpec, SPEC_FIELDS, TrainSpec())

@@ -83,8 +83,8 @@ rows:
       - python scripts/train_ivg.py --task Lift-R --observations state --agent ivg --actors 0 --update-ratio 0.25 --hours 3.25 --env-steps 1000000 --eval-episodes 10 --out runs/lift/ivg5_state --resume
     run: runs/lift/ivg5_state
   - name: SVG(0)
-    change: "IVG's model with a learned Q in place of the imagined values, from state (the cpu configuration)"
+    change: "IVG's model with a learned Q in place of the imagined values, from state (the cpu configuration's λ 0.01 and lr 3e-4, not the thesis's SVG(0) 1e-3 and 1e-4, the defaults of `--agent svg0`)"
     commands:
-      - python scripts/train_ivg.py --task Lift-R --observations state --agent svg0 --actors 0 --update-ratio 0.25 --hours 1.25 --env-steps 1000000 --eval-episodes 10 --out runs/lift/svg0_state
-      - python scripts/train_ivg.py --task Lift-R --observations state --agent svg0 --actors 0 --update-ratio 0.25 --hours 2.0 --env-steps 1000000 --eval-episodes 10 --out runs/lift/svg0_state --resume
+      - python scripts/train_ivg.py --task Lift-R --observations state --agent svg0 --kl-weight 0.01 --learning-rate 3e-4 --actors 0 --update-ratio 0.25 --hours 1.25 --env-steps 1000000 --eval-episodes 10 --out runs/lift/svg0_state
+      - python scripts/train_ivg.py --task Lift-R --observations state --agent svg0 --kl-weight 0.01 --learning-rate 3e-4 --actors 0 --update-ratio 0.25 --hours 2.0 --env-steps 1000000 --eval-episodes 10 --out runs/lift/svg0_state --resume
     run: runs/lift/svg0_state

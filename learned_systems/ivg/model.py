@@ -70,7 +70,9 @@ class IVGConfig:
     reward_weight: float = 1.0  # alpha
     value_weight: float = 1.0  # beta
     consistency_weight: float = 1.0  # zeta
-    kl_weight: float = 0.01  # lambda
+    kl_weight: float = 0.01
+    """λ of eq. 4.22: the weight of the policy's KL to the prior N(0, I) in the regularised
+    reward (the thesis's IVG 0.01, its SVG(0) 1e-3)."""
     discount: float = 0.99
     rho_clip: float = 1.0
     learning_rate: float = 5e-5

@@ -180,6 +180,8 @@ def test_losses_are_finite_and_reach_their_parameters(overrides):
             assert grad is not None, name
     if config.pixels:
         assert out["image"] > 0
+    # the policy's last layer starts near zero: std softplus(0.5413) + min_std = 1.01
+    assert float(out["policy_std"]) == pytest.approx(1.0 + config.min_std, abs=0.01)
 
 
 @pytest.mark.slow

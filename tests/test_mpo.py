@@ -170,6 +170,7 @@ def test_the_losses_train_the_critic_and_the_policy_each_on_its_own_parameters()
     assert all(torch.isfinite(g) for g in grads)
     # the same networks as target: the old policy is the online one, no KL yet
     assert out["kl_mean"] == 0 and out["kl_std"] == 0
+    assert float(out["policy_std"]) == pytest.approx(1.0 + config.min_std, abs=0.01)
 
 
 def test_an_mpo_state_agent_acts_on_its_last_observation():

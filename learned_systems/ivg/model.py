@@ -545,6 +545,7 @@ def losses(model: IVGModel, target: IVGModel, batch: dict) -> dict[str, torch.Te
         target_values = target.v(target_latents, task)
         # Importance weights and the KL-regularised reward under the current policy.
         dist = model.policy(target_latents, task)
+        policy_std = dist.stddev.mean()  # the exploration left, in action units
         log_pi = dist.log_prob(actions).sum(-1)
         rhos = torch.clamp(torch.exp(log_pi - batch["behaviour_log_prob"]), max=c.rho_clip)
         reg_rewards = own_rewards(batch) - c.kl_weight * kl_penalty(dist, actions)
@@ -623,4 +624,5 @@ def losses(model: IVGModel, target: IVGModel, batch: dict) -> dict[str, torch.Te
     parts = {k: v.detach() for k, v in parts.items()}
     parts["objective"] = objective.mean().detach()
     parts["rho"] = rhos[:, steps].mean()
+    parts["policy_std"] = policy_std
     return {"model": model_loss, "policy": policy_loss, **parts}

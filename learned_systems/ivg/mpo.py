@@ -234,4 +234,5 @@ def losses(
         "alpha_std": m_step["alpha_std"],
         "objective": sampled_q.mean().detach(),
         "rho": traces.mean(),
+        "policy_std": old.stddev.mean(),
     }

@@ -412,6 +412,7 @@ METRIC_FIELDS = [
     "kl_std",
     "alpha_mean",
     "alpha_std",
+    "policy_std",
     "updates_per_s",
 ]
 

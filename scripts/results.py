@@ -355,10 +355,10 @@ TABLES = {
 def learning_curves(
     manifest: dict, root: Path, path: Path, kept: dict | None = None
 ) -> Path | None:
-    """The measured rows' learning curves in one PNG (`plot_learning_curves`), or None.
-    The figure already at `path` stays as it is when a row the earlier document
-    tabulated (`kept`, its `documented_cells`) has no run folder here: it drew that
-    row's curve."""
+    """The measured rows' learning curves in one PNG (`plot_learning_curves`), each named
+    by its row, or None. The figure already at `path` stays as it is when a row the
+    earlier document tabulated (`kept`, its `documented_cells`) has no run folder here:
+    it drew that row's curve."""
     kept = kept or {}
     present = [(root / row["run"] / "episodes.csv").is_file() for row in manifest["rows"]]
     lost = any(
@@ -367,12 +367,13 @@ def learning_curves(
     )
     if lost and path.is_file():
         return path
-    runs = [root / row["run"] for row, here in zip(manifest["rows"], present, strict=True) if here]
-    if not runs:
+    drawn = [row for row, here in zip(manifest["rows"], present, strict=True) if here]
+    if not drawn:
         return None
     from learned_systems.ivg.training import plot_learning_curves
 
-    return plot_learning_curves(runs, path)
+    runs, labels = [root / row["run"] for row in drawn], [row["name"] for row in drawn]
+    return plot_learning_curves(runs, path, labels=labels)
 
 
 def documented_cells(document: str, header: list[str]) -> dict[tuple[str, str], list[str]]:

@@ -644,10 +644,13 @@ def run_label(run: Path) -> str:
     return f"{name} {spec['task']} ({observations})"
 
 
-def plot_learning_curves(runs: list[Path], path: Path, smooth: int = 20) -> Path:
+def plot_learning_curves(
+    runs: list[Path], path: Path, smooth: int = 20, labels: list[str] | None = None
+) -> Path:
     """Episode return against environment steps and against wall time for each run (its
     episodes as dots, a running mean over `smooth` episodes as a line, and its greedy
-    evaluations during training, evaluations.csv, as circles joined by a dashed line)."""
+    evaluations during training, evaluations.csv, as circles joined by a dashed line),
+    each named by its `labels` entry (default: `run_label`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -663,6 +666,7 @@ def plot_learning_curves(runs: list[Path], path: Path, smooth: int = 20) -> Path
         rows = read_csv(run / "episodes.csv")
         if not rows:
             continue
+        label = labels[k] if labels else run_label(run)
         evaluations_file = run / "evaluations.csv"
         evaluations = read_csv(evaluations_file) if evaluations_file.is_file() else []
         returns = np.array([float(r["return"]) for r in rows])
@@ -671,7 +675,7 @@ def plot_learning_curves(runs: list[Path], path: Path, smooth: int = 20) -> Path
         for ax, key in ((axes[0], "env_steps"), (axes[1], "wall_time")):
             x = column(rows, key)
             ax.plot(x, returns, ".", alpha=0.2, color=f"C{k}")
-            ax.plot(x[len(x) - len(mean) :], mean, color=f"C{k}", label=run_label(run))
+            ax.plot(x[len(x) - len(mean) :], mean, color=f"C{k}", label=label)
             if evaluations:
                 greedy = [float(r["mean"]) for r in evaluations]
                 ax.plot(
@@ -680,7 +684,7 @@ def plot_learning_curves(runs: list[Path], path: Path, smooth: int = 20) -> Path
                     "o--",
                     color=f"C{k}",
                     mec="k",
-                    label=f"{run_label(run)}, greedy",
+                    label=f"{label}, greedy",
                 )
     axes[0].set(xlabel="environment steps", ylabel="episode return")
     axes[1].set(xlabel="wall time (min)")

@@ -66,8 +66,23 @@ notes: |
   | random actions | | | 3.4 ± 5.7 | |
   | scripted reach (true poses) | | | 183.9 ± 5.1 (max 200) | |
 
-  Not run: Stack-R learned, transfer, and pixels at the thesis's 64×64 `paper`
-  configuration.
+  Not run: Stack-R learned and transfer (both wait on Lift-R learned), and pixels. The
+  `cpu` pixel configuration (32×32 cameras) runs 12.8 (IVG(5)) and 14.0 (MPO)
+  environment steps a second with its updates at one per four steps (3,000 steps in
+  234 s and 214 s, measured while two state runs shared the machine's 2 cores), against
+  54-80 for the state agents at the same ratio ([ivg_confounds.md](ivg_confounds.md)):
+  the 218K steps of the state control there, whose training episodes first lifted after
+  50K, would take 4.7 hours of one core, and the thesis's 64×64 `paper` configuration
+  more.
+
+  ```
+  python scripts/train_ivg.py --task Lift-R --observations pixels --agent ivg --actors 0 --update-ratio 0.25 --env-steps 3000 --eval-episodes 0 --out runs/pixels_rate/ivg
+  python scripts/train_ivg.py --task Lift-R --observations pixels --agent mpo --actors 0 --update-ratio 0.25 --env-steps 3000 --eval-episodes 0 --out runs/pixels_rate/mpo
+  ```
+
+  What holds IVG(5) back on Lift-R (the update ratio, the learning rate, the KL weight,
+  the greedy against the sampled policy), one change at a time against the same
+  command: [ivg_confounds.md](ivg_confounds.md).
 rows:
   - name: MPO-State
     change: "MPO on proprioception and object features (policy 3 x 200, Q 3 x 300, lr 1e-4)"

@@ -156,11 +156,11 @@ def evaluate_agent(
     """Greedy episodes of `model`'s policy (run on `device`) in the tabletop diagram
     (episode i seeded seed + i; with `sample`, the policy's Gaussian sampled, its noise
     seeded seed + i too). Returns the returns, the final rewards, and the returns' mean
-    and std; with `out`,
-    writes there eval.csv (per episode: seed, steps, return, final reward, failure), the MCAP log of
-    every episode (cameras, proprioception, actions, reward terms), video.png (both
-    cameras every 2 s of the first episode) and, for a pixel agent, predictions.png (the
-    first episode's frames against the model's open-loop predictions)."""
+    and std; with `out`, writes there eval.csv (per episode: seed, steps, return, final
+    reward, failure), the MCAP log of every episode (cameras, proprioception, actions,
+    reward terms), video.png (both cameras every 2 s of the first episode) and, for a
+    pixel agent, predictions.png (the first episode's frames against the model's
+    open-loop predictions)."""
     from diagrams.tabletop.env import EpisodeRecorder
 
     env = policy_env(

@@ -44,6 +44,7 @@ from learned_systems.common.checkpoints import (
     AGENT_VERSION,
     REPLAY,
     REPLAY_VERSION,
+    load_agent,
     make_agent,
     read_agent_checkpoint,
     read_tagged,
@@ -489,7 +490,8 @@ def train(
         )
         bar.update(result["steps"])
         bar.set_postfix(ret=f"{result['return']:.1f}", updates=learner.updates)
-        if spec.eval_every and counters["env_steps"] >= counters.get("next_eval", spec.eval_every):
+        steps, every = counters["env_steps"], spec.eval_every
+        if every and (steps - result["steps"]) // every < steps // every:  # crossed a multiple
             evaluate_during_training()
 
     def evaluate_during_training() -> None:
@@ -507,7 +509,6 @@ def train(
             progress=False,
             device=learner.device,
         )
-        counters["next_eval"] = (counters["env_steps"] // spec.eval_every + 1) * spec.eval_every
         counters["wall_time"] = time.monotonic() - start
         evaluations_log.write(
             {
@@ -616,9 +617,7 @@ def train(
 
         evaluated = [(learner.model, run / "eval")]
         if spec.eval_every and best_path.is_file():
-            best = make_agent(spec.config).to(learner.device)
-            best.load_state_dict(read_agent_checkpoint(best_path)["learner"]["model"])
-            evaluated.append((best, run / "eval_best"))
+            evaluated.append((load_agent(best_path)[0].to(learner.device), run / "eval_best"))
         for model, out in evaluated:
             summary = evaluate_agent(
                 model,
